@@ -1,0 +1,1 @@
+"""ei_msgs_py package."""

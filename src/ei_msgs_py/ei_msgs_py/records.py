@@ -1,0 +1,180 @@
+"""The records that cross the robot/simulator boundary, as pure dataclasses.
+
+This module is the project's interface definition, the way a ``*_msgs`` package is
+in ROS 2: the pure core (``ei_coordination``, ``ei_sim.world``) builds and consumes
+these records; the codecs in :mod:`ei_msgs_py.codecs` turn them into ROS messages.
+Nothing here imports rclpy or any message package.
+
+Every record is a *batch*: arrays whose first axis is the robot.  The headless runner
+passes all N robots at once; a robot node passes a batch of one.  Variable-length
+sensor contacts (pucks and robots a robot sees) are padded columns with a mask; the
+column order is the order of the simulator's object indices, in both runners, so that
+the controller's reductions (min/argmin) give bit-identical results either way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+
+class Method(IntEnum):
+    """The paper's three spatial-coordination methods (after Rosenfeld et al. 2008)."""
+
+    NOISE = 0
+    AGGRESSION = 1
+    REPEL = 2
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+    @classmethod
+    def parse(cls, name: str) -> "Method":
+        try:
+            return cls[name.upper()]
+        except KeyError:
+            raise ValueError(f"unknown coordination method {name!r}; expected one of "
+                             f"{', '.join(m.label for m in cls)}") from None
+
+
+NO_METHOD = -1  # value of Command.method when the robot is not coordinating
+
+
+@dataclass
+class Observation:
+    """What each robot of the batch senses at one tick (its local view only).
+
+    Shapes: B robots, K puck columns, L robot columns.  Vectors are world-frame
+    offsets from the observing robot's centre (metres); velocities are world-frame
+    (m/s).  ``puck_mask``/``robot_mask`` say which columns are real contacts.
+    """
+
+    tick: int
+    robot_id: np.ndarray  # (B,) int
+    pose: np.ndarray  # (B, 3) x, y, theta (rad)
+    velocity: np.ndarray  # (B, 3) vx, vy, omega
+    fuel: np.ndarray  # (B,) fuel gauge reading
+    carrying: np.ndarray  # (B,) bool
+    home: np.ndarray  # (B, 2) offset to the centre of the home region
+    puck_offset: np.ndarray  # (B, K, 2)
+    puck_mask: np.ndarray  # (B, K) bool
+    robot_offset: np.ndarray  # (B, L, 2)
+    robot_velocity: np.ndarray  # (B, L, 2)
+    robot_signal: np.ndarray  # (B, L) displayed signal (aggression level, 0 = none)
+    robot_ids: np.ndarray  # (B, L) int, id of the robot in each column (-1 padding)
+    robot_mask: np.ndarray  # (B, L) bool
+
+    @property
+    def size(self) -> int:
+        return int(self.robot_id.shape[0])
+
+    def row(self, i: int) -> "Observation":
+        """Robot i's observation as a batch of one, padding columns dropped."""
+        pk = self.puck_mask[i]
+        rk = self.robot_mask[i]
+        return Observation(
+            tick=self.tick,
+            robot_id=self.robot_id[i:i + 1].copy(),
+            pose=self.pose[i:i + 1].copy(),
+            velocity=self.velocity[i:i + 1].copy(),
+            fuel=self.fuel[i:i + 1].copy(),
+            carrying=self.carrying[i:i + 1].copy(),
+            home=self.home[i:i + 1].copy(),
+            puck_offset=self.puck_offset[i][pk][None],
+            puck_mask=np.ones((1, int(pk.sum())), dtype=bool),
+            robot_offset=self.robot_offset[i][rk][None],
+            robot_velocity=self.robot_velocity[i][rk][None],
+            robot_signal=self.robot_signal[i][rk][None],
+            robot_ids=self.robot_ids[i][rk][None],
+            robot_mask=np.ones((1, int(rk.sum())), dtype=bool),
+        )
+
+
+@dataclass
+class Command:
+    """What each robot of the batch asks of its body for the next tick."""
+
+    v: np.ndarray  # (B,) forward speed, m/s (negative = reverse)
+    w: np.ndarray  # (B,) turn rate, rad/s
+    grasp: np.ndarray  # (B,) bool: close the gripper on a puck ahead
+    drop: np.ndarray  # (B,) bool: release the carried puck
+    signal: np.ndarray  # (B,) displayed signal (aggression level, 0 = none)
+    method: np.ndarray  # (B,) int, Method value while coordinating, NO_METHOD otherwise
+
+    @classmethod
+    def zeros(cls, n: int) -> "Command":
+        return cls(v=np.zeros(n), w=np.zeros(n), grasp=np.zeros(n, dtype=bool),
+                   drop=np.zeros(n, dtype=bool), signal=np.zeros(n),
+                   method=np.full(n, NO_METHOD, dtype=np.int64))
+
+    @classmethod
+    def concat(cls, parts: list["Command"]) -> "Command":
+        return cls(*(np.concatenate([getattr(p, f) for p in parts])
+                     for f in ("v", "w", "grasp", "drop", "signal", "method")))
+
+
+@dataclass
+class ConflictEvent:
+    """One closed conflict event j of one robot: the paper's timeline, eqs. (1)-(3).
+
+    Times are in ticks; ``dt`` converts to seconds.  ``next_start_tick`` is c_{j+1},
+    or the trial's end for the robot's last event.  ``fuel`` is the fuel the robot's
+    own gauge saw spent during the active interval; ``c`` is that times the fuel
+    weight (0 for selectors that ignore fuel).
+    """
+
+    robot: int
+    index: int
+    method: Method
+    other: int  # id of the robot the conflict was with, -1 if unknown
+    start_tick: int
+    active_end_tick: int
+    next_start_tick: int
+    fuel: float
+    c: float
+    dt: float
+    ei: float = float("nan")
+    reward: float = float("nan")
+    q: dict[str, float] = field(default_factory=dict)
+    selector: str = ""
+
+    @property
+    def i_active(self) -> float:
+        return (self.active_end_tick - self.start_tick) * self.dt
+
+    @property
+    def i_passive(self) -> float:
+        return (self.next_start_tick - self.active_end_tick) * self.dt
+
+    def to_json(self) -> dict:
+        return {
+            "robot": self.robot,
+            "index": self.index,
+            "method": self.method.label,
+            "other": self.other,
+            "start_tick": self.start_tick,
+            "active_end_tick": self.active_end_tick,
+            "next_start_tick": self.next_start_tick,
+            "start_s": round(self.start_tick * self.dt, 6),
+            "i_active": self.i_active,
+            "i_passive": self.i_passive,
+            "fuel": self.fuel,
+            "c": self.c,
+            "ei": self.ei,
+            "reward": self.reward,
+            "q": dict(self.q),
+            "selector": self.selector,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict, dt: float) -> "ConflictEvent":
+        return cls(robot=int(d["robot"]), index=int(d["index"]), method=Method.parse(d["method"]),
+                   other=int(d.get("other", -1)), start_tick=int(d["start_tick"]),
+                   active_end_tick=int(d["active_end_tick"]),
+                   next_start_tick=int(d["next_start_tick"]), fuel=float(d.get("fuel", 0.0)),
+                   c=float(d["c"]), dt=dt, ei=float(d["ei"]), reward=float(d["reward"]),
+                   q={k: float(v) for k, v in d.get("q", {}).items()},
+                   selector=str(d.get("selector", "")))

@@ -1,0 +1,1 @@
+"""ei_sim package."""

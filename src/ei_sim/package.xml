@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ei_sim</name>
+  <version>0.1.0</version>
+  <description>pymunk foraging world, sensing, headless runner, simulator and recorder nodes, launcher and the ei-forage CLI.</description>
+  <maintainer email="dev@ei-foraging.invalid">EI foraging developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ei_msgs_py</exec_depend>
+  <exec_depend>ei_coordination</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+package_name = 'ei_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='EI foraging developers',
+    maintainer_email='dev@ei-foraging.invalid',
+    description='pymunk foraging world, sensing, headless runner, simulator and recorder nodes, launcher and the ei-forage CLI.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'sim_node = ei_sim.sim_node:main',
+            'recorder_node = ei_sim.recorder_node:main',
+            'ei-forage = ei_sim.cli:main',
+        ],
+    },
+)
