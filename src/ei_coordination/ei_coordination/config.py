@@ -1,0 +1,369 @@
+"""Trial configuration: frozen dataclasses with documented defaults.
+
+The paper gives no parameter values; every default below that is not a TeamBots /
+Nomad N150 constant (DESIGN.md, "World defaults") is the project's own choice and is
+named as such in the README.  A config file (TOML or YAML) has one table per section
+(``world``, ``cost``, ``robot``, ``learning``, ``acim``, ``trial``) whose keys are the
+field names below; the same dotted names (``world.arena_size``) are the ROS
+parameters of the nodes.  Unknown sections or keys are errors, not silently ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from ei_msgs_py.records import Method
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    arena_size: float = 5.0  # m, square, walled
+    robot_radius: float = 0.247  # m, Nomad N150
+    max_speed: float = 0.508  # m/s
+    max_turn_rate: float = 0.7854  # rad/s
+    robot_mass: float = 50.0  # kg (only ratios matter in collisions)
+    start_clearance: float = 0.05  # m kept between robots and walls at start
+    stationary_pucks: int = 20
+    moving_pucks: int = 20
+    puck_radius: float = 0.04  # m
+    puck_speed: float = 0.1  # m/s, random walk of the moving pucks
+    puck_turn_interval_s: float = 2.0  # mean time between random-walk heading changes
+    vision_range: float = 1.4  # m, puck camera
+    vision_fov_deg: float = 100.0
+    robot_sense_range: float = 1.0  # m, all round
+    gripper_range: float = 0.35  # m from the robot centre
+    gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp
+    home_radius: float = 0.6  # m, at the arena centre
+    dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
+    physics_substeps: int = 1
+    physics_iterations: int = 10
+
+    def validate(self) -> None:
+        _positive(self, "arena_size", "robot_radius", "max_speed", "max_turn_rate", "robot_mass",
+                  "puck_radius", "vision_range", "vision_fov_deg", "robot_sense_range",
+                  "gripper_range", "home_radius", "dt", "puck_turn_interval_s")
+        _nonnegative(self, "stationary_pucks", "moving_pucks", "puck_speed", "start_clearance")
+        if self.physics_substeps < 1 or self.physics_iterations < 1:
+            raise ConfigError("world.physics_substeps and world.physics_iterations must be >= 1")
+        if self.home_radius * 2 >= self.arena_size:
+            raise ConfigError("world.home_radius must leave room in the arena")
+        if not 0 < self.vision_fov_deg <= 360:
+            raise ConfigError("world.vision_fov_deg must be in (0, 360]")
+
+    def max_robots(self) -> int:
+        """A conservative bound on how many robots fit at random start poses."""
+        usable = self.arena_size - 2 * (self.robot_radius + self.start_clearance)
+        pitch = 2 * self.robot_radius + self.start_clearance
+        return max(0, int(usable // pitch) + 1) ** 2
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """Fuel model.  ``scenario`` is none | known | unknown (issue 3, paper Fig. 2).
+
+    none: no resource costs at all (gauge never moves, no limit).
+    known: motion burns ``motion_rate`` per metre driven and each coordination method
+    burns its nominal rate per second of coordination; a robot with an empty tank
+    stops where it is and stays an obstacle.
+    unknown: as known, but the coordination methods actually burn
+    ``unknown_multiplier`` times their nominal rates; ACIM keeps the thresholds it
+    learned under the nominal rates, EI measures what it spends.
+    """
+
+    scenario: str = "none"
+    fuel_capacity: float = 500.0  # units per robot (the project's choice; see README)
+    motion_rate: float = 0.5  # units per metre driven
+    noise_rate: float = 0.5  # nominal units per second of coordinating with Noise
+    aggression_rate: float = 1.0
+    repel_rate: float = 2.0
+    unknown_multiplier: float = 3.0
+
+    def validate(self) -> None:
+        if self.scenario not in ("none", "known", "unknown"):
+            raise ConfigError(f"unknown cost scenario {self.scenario!r}; expected none, known or unknown")
+        _positive(self, "fuel_capacity")
+        _nonnegative(self, "motion_rate", "noise_rate", "aggression_rate", "repel_rate",
+                     "unknown_multiplier")
+
+    def nominal_rates(self) -> tuple[float, float, float]:
+        """Nominal coordination burn rates indexed by Method."""
+        return (self.noise_rate, self.aggression_rate, self.repel_rate)
+
+    def actual_rates(self) -> tuple[float, float, float]:
+        """What the world really burns per second of each method."""
+        if self.scenario == "none":
+            return (0.0, 0.0, 0.0)
+        k = self.unknown_multiplier if self.scenario == "unknown" else 1.0
+        return tuple(k * r for r in self.nominal_rates())  # type: ignore[return-value]
+
+    def actual_motion_rate(self) -> float:
+        return 0.0 if self.scenario == "none" else self.motion_rate
+
+    @property
+    def limited(self) -> bool:
+        return self.scenario != "none"
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The robot's task behaviour, conflict detector and the three methods."""
+
+    conflict_range: float = 0.75  # m centre to centre: a pending collision
+    conflict_fov_deg: float = 180.0  # the other robot must be within this cone ahead
+    steer_gain: float = 2.0  # turn rate per radian of heading error
+    wander_turn_interval_s: float = 5.0  # mean time between wander heading changes
+    wall_margin: float = 0.45  # m: wander turns back inward closer than this to a wall
+    clear_ticks: int = 3  # ticks without a pending collision that end Noise / winning Aggression
+    max_coordination_s: float = 10.0  # any method gives up after this long
+    noise_angle_deg: float = 90.0  # Noise: heading perturbation, uniform in +-this
+    aggression_backoff_s: float = 1.5  # Aggression: the lower level reverses this long
+    aggression_backoff_speed: float = 0.5  # as a fraction of max speed
+    repel_min_distance: float = 0.3  # m, Repel: distance to move away, uniform in [min, max]
+    repel_max_distance: float = 1.5
+
+    def validate(self) -> None:
+        _positive(self, "conflict_range", "conflict_fov_deg", "steer_gain",
+                  "wander_turn_interval_s", "max_coordination_s", "aggression_backoff_s",
+                  "aggression_backoff_speed", "repel_max_distance")
+        _nonnegative(self, "wall_margin", "noise_angle_deg", "repel_min_distance")
+        if self.clear_ticks < 1:
+            raise ConfigError("robot.clear_ticks must be >= 1")
+        if self.repel_min_distance > self.repel_max_distance:
+            raise ConfigError("robot.repel_min_distance must not exceed robot.repel_max_distance")
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Stateless Q-learning with EI as the reward (paper, Sec. III-B).
+
+    Q(a) <- Q(a) + rho * (R - gamma * Q(a)), R = -EI; epsilon-greedy with rate beta.
+    The paper names the parameters but gives no values; it says the learning rate was
+    very high so robots keep adapting.  These defaults are ours.
+    """
+
+    rho: float = 0.8
+    gamma: float = 1.0
+    beta: float = 0.1
+    fuel_weight: float = 0.1  # C = fuel_weight * fuel spent in the active interval
+    q_init: float = 0.0
+
+    def validate(self) -> None:
+        if not (0.0 < self.rho <= 1.0):
+            raise ConfigError(f"learning.rho must be in (0, 1], got {self.rho}")
+        if not (0.0 <= self.beta <= 1.0):
+            raise ConfigError(f"learning.beta must be in [0, 1], got {self.beta}")
+        if not (0.0 < self.gamma <= 2.0):
+            raise ConfigError(f"learning.gamma must be in (0, 2], got {self.gamma}")
+        _nonnegative(self, "fuel_weight")
+
+
+@dataclass(frozen=True)
+class AcimConfig:
+    """ACIM (Rosenfeld et al.): offline-learned CCC thresholds."""
+
+    thresholds_file: str = ""  # empty: the thresholds shipped with the project
+    window_s: float = 30.0  # CCC is measured over this recent window
+    fuel_weight: float = 0.1  # weight of fuel in the fuel-aware CCC
+
+    def validate(self) -> None:
+        _positive(self, "window_s")
+        _nonnegative(self, "fuel_weight")
+
+
+SELECTORS = ("noise", "aggression", "repel", "rnd", "ei", "ei-nofuel", "acim", "acim-nofuel")
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    robots: int = 5
+    selector: str = "repel"
+    duration_s: float = 1200.0
+    checkpoints_s: tuple[float, ...] = (600.0, 1200.0)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    cost: CostConfig = field(default_factory=CostConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    learning: LearningConfig = field(default_factory=LearningConfig)
+    acim: AcimConfig = field(default_factory=AcimConfig)
+
+    def validate(self) -> "TrialConfig":
+        if self.robots < 1:
+            raise ConfigError(f"robots must be >= 1, got {self.robots}")
+        if self.selector not in SELECTORS:
+            raise ConfigError(f"unknown selector {self.selector!r}; expected one of {', '.join(SELECTORS)}")
+        if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
+            raise ConfigError(f"duration must be a positive number of seconds, got {self.duration_s}")
+        if any(c < 0 for c in self.checkpoints_s):
+            raise ConfigError("checkpoints must be non-negative seconds")
+        for section in (self.world, self.cost, self.robot, self.learning, self.acim):
+            section.validate()
+        fit = self.world.max_robots()
+        if self.robots > fit:
+            raise ConfigError(f"{self.robots} robots do not fit in a {self.world.arena_size} m arena "
+                              f"(at most {fit} at random start poses)")
+        return self
+
+    @property
+    def ticks(self) -> int:
+        return int(round(self.duration_s / self.world.dt))
+
+    def checkpoint_ticks(self) -> dict[str, int]:
+        """Checkpoint label (seconds, as in the JSON summary) -> tick."""
+        return {_label(c): int(round(c / self.world.dt)) for c in self.checkpoints_s}
+
+    @property
+    def learner_fuel_weight(self) -> float:
+        """Fuel weight in EI's C for this trial's selector (ei-nofuel: C = 0)."""
+        return 0.0 if self.selector == "ei-nofuel" else self.learning.fuel_weight
+
+
+def _label(seconds: float) -> str:
+    return str(int(seconds)) if float(seconds).is_integer() else repr(float(seconds))
+
+
+SECTIONS = {"world": WorldConfig, "cost": CostConfig, "robot": RobotConfig,
+            "learning": LearningConfig, "acim": AcimConfig}
+TOP_LEVEL = {f.name for f in fields(TrialConfig)} - set(SECTIONS)
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        if not (v > 0 and math.isfinite(v)):
+            raise ConfigError(f"{_section_of(obj)}.{n} must be > 0, got {v}")
+
+
+def _nonnegative(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        if not (v >= 0 and math.isfinite(v)):
+            raise ConfigError(f"{_section_of(obj)}.{n} must be >= 0, got {v}")
+
+
+def _section_of(obj: Any) -> str:
+    for name, cls in SECTIONS.items():
+        if isinstance(obj, cls):
+            return name
+    return "trial"
+
+
+def _coerce(cls: type, name: str, value: Any, where: str) -> Any:
+    """Check a file value against the field's type (int, float, str, tuple of floats)."""
+    ftype = {f.name: f.type for f in fields(cls)}[name]
+    ftype = ftype if isinstance(ftype, str) else getattr(ftype, "__name__", str(ftype))
+    try:
+        if ftype == "float":
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError
+            return float(value)
+        if ftype == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise TypeError
+            return value
+        if ftype == "str":
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if ftype.startswith("tuple"):
+            if not isinstance(value, (list, tuple)):
+                raise TypeError
+            return tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: expected {ftype}, got {value!r}") from None
+    return value
+
+
+def _apply(cls: type, base: Any, table: Any, where: str) -> Any:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table of keys")
+    known = {f.name for f in fields(cls)}
+    updates = {}
+    for k, v in table.items():
+        if k not in known:
+            raise ConfigError(f"{where}: unknown key {k!r}")
+        updates[k] = _coerce(cls, k, v, f"{where}.{k}")
+    return replace(base, **updates)
+
+
+def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "config") -> TrialConfig:
+    """Build a config from nested tables (as parsed from TOML/YAML/JSON)."""
+    cfg = base or TrialConfig()
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a table at the top level")
+    top = {}
+    sections = {}
+    for k, v in data.items():
+        if k in SECTIONS:
+            sections[k] = v
+        elif k == "trial":
+            if not isinstance(v, dict):
+                raise ConfigError(f"{where}: [trial] must be a table")
+            top.update(v)
+        elif k in TOP_LEVEL:
+            top[k] = v
+        else:
+            raise ConfigError(f"{where}: unknown section or key {k!r}")
+    for k in top:
+        if k not in TOP_LEVEL:
+            raise ConfigError(f"{where}: unknown key trial.{k!r}")
+    cfg = _apply(TrialConfig, cfg, top, where) if top else cfg
+    for name, table in sections.items():
+        cfg = replace(cfg, **{name: _apply(SECTIONS[name], getattr(cfg, name), table, f"{where} [{name}]")})
+    return cfg
+
+
+def load_file(path: str | Path, base: TrialConfig | None = None) -> TrialConfig:
+    """Load a TOML (.toml) or YAML (.yaml/.yml) or JSON (.json) config file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise ConfigError(f"cannot read config file {str(p)!r}: {e.strerror}") from None
+    try:
+        if p.suffix in (".yaml", ".yml"):
+            import yaml
+
+            data = yaml.safe_load(text) or {}
+        elif p.suffix == ".json":
+            data = json.loads(text)
+        else:
+            data = tomllib.loads(text)
+    except Exception as e:  # every parser has its own error class; all mean "malformed"
+        raise ConfigError(f"malformed config file {str(p)!r}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+    return from_mapping(data, base, where=str(p))
+
+
+def to_mapping(cfg: TrialConfig) -> dict:
+    """Nested plain dict (JSON/TOML-ready), the inverse of :func:`from_mapping`."""
+    d = dataclasses.asdict(cfg)
+    d["checkpoints_s"] = list(cfg.checkpoints_s)
+    return d
+
+
+def flatten(cfg: TrialConfig) -> dict[str, Any]:
+    """Dotted names -> values: the ROS parameter names and the results-table columns."""
+    out: dict[str, Any] = {}
+    for k, v in to_mapping(cfg).items():
+        if isinstance(v, dict):
+            for kk, vv in v.items():
+                out[f"{k}.{kk}"] = vv
+        else:
+            out[k] = v
+    return out
+
+
+def selector_method(selector: str) -> Method | None:
+    """The fixed method of a fixed-method selector name, else None."""
+    try:
+        return Method.parse(selector)
+    except ValueError:
+        return None

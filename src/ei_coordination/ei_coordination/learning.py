@@ -1,0 +1,32 @@
+"""Stateless Q-learning, exactly the paper's rule (Sec. III-B).
+
+    Q(a) <- Q(a) + rho * (R - gamma * Q(a)),   R = -EI of the event that just ended
+
+with epsilon-greedy choice at exploration rate beta.  Random numbers come in from the
+caller (two uniforms per choice, always two, so the stream consumption does not depend
+on the outcome).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class StatelessQ:
+    def __init__(self, n_actions: int, rho: float, gamma: float, beta: float, q_init: float = 0.0):
+        self.q = np.full(n_actions, float(q_init))
+        self.rho = rho
+        self.gamma = gamma
+        self.beta = beta
+
+    def update(self, action: int, reward: float) -> None:
+        self.q[action] += self.rho * (reward - self.gamma * self.q[action])
+
+    def choose(self, u_explore: float, u_pick: float) -> int:
+        """Epsilon-greedy: with probability beta a uniform action, else a greedy one
+        (ties broken uniformly with the same second number)."""
+        n = self.q.size
+        if u_explore < self.beta:
+            return min(int(u_pick * n), n - 1)
+        best = np.flatnonzero(self.q == self.q.max())
+        return int(best[min(int(u_pick * best.size), best.size - 1)])

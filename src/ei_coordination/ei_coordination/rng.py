@@ -1,0 +1,58 @@
+"""Per-robot random streams that a batch of robots can draw from with array ops.
+
+The determinism contract gives every robot its own ``numpy.random.Generator``.
+Drawing from 39 generators one by one each tick would cost a Python loop per tick;
+instead each robot keeps a block of uniforms drawn from its own generator and a read
+pointer.  A robot's sequence of numbers depends only on its own generator and on the
+order in which its own code asks for numbers, so a batch of one (the ROS node) and a
+batch of N (the headless runner) see identical streams.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class UniformStreams:
+    """Uniform [0, 1) numbers, one independent stream per robot of the batch."""
+
+    def __init__(self, generators: list[np.random.Generator], block: int = 64):
+        self.generators = generators
+        self.block = block
+        self.buf = np.stack([g.random(block) for g in generators]) if generators else np.zeros((0, block))
+        self.ptr = np.zeros(len(generators), dtype=np.int64)
+
+    def take(self, idx: np.ndarray) -> np.ndarray:
+        """One number for each robot in ``idx`` (distinct batch indices)."""
+        if idx.size == 0:
+            return np.zeros(0)
+        spent = idx[self.ptr[idx] >= self.block]
+        for i in spent:
+            self.buf[i] = self.generators[i].random(self.block)
+            self.ptr[i] = 0
+        p = self.ptr[idx]
+        out = self.buf[idx, p]
+        self.ptr[idx] = p + 1
+        return out
+
+    def one(self, i: int) -> float:
+        """One number for robot ``i``."""
+        if self.ptr[i] >= self.block:
+            self.buf[i] = self.generators[i].random(self.block)
+            self.ptr[i] = 0
+        u = float(self.buf[i, self.ptr[i]])
+        self.ptr[i] += 1
+        return u
+
+
+def robot_generators(seed: int, n_robots: int) -> tuple[np.random.Generator, list[np.random.Generator]]:
+    """The world's generator and one per robot, all spawned from ``SeedSequence(seed)``."""
+    ss = np.random.SeedSequence(seed)
+    world_ss, *robot_ss = ss.spawn(n_robots + 1)
+    return np.random.default_rng(world_ss), [np.random.default_rng(s) for s in robot_ss]
+
+
+def robot_generator(seed: int, robot: int, n_robots: int) -> np.random.Generator:
+    """Robot ``robot``'s generator alone (what a robot node needs)."""
+    ss = np.random.SeedSequence(seed)
+    return np.random.default_rng(ss.spawn(n_robots + 1)[robot + 1])

@@ -1,0 +1,66 @@
+"""Flags shared by the commands that run a trial (``sim``, ``launch``, ``acim-train``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+
+from ei_coordination.config import SELECTORS, ConfigError, TrialConfig, from_mapping, load_file
+
+
+def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
+                        default_duration: float | None = None) -> None:
+    p.add_argument("--robots", type=int, default=None, metavar="N",
+                   help=f"group size (default {default_robots})")
+    p.add_argument("--selector", default=None, metavar="NAME",
+                   help=f"coordination-method selector: {', '.join(SELECTORS)} (default repel)")
+    p.add_argument("--cost", default=None, metavar="SCENARIO",
+                   help="fuel-cost scenario: none, known, unknown (default none)")
+    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                   help="simulated trial length in seconds (default 1200)")
+    p.add_argument("--seed", type=int, default=0, help="trial seed (default 0)")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="TOML/YAML/JSON config file (sections world, cost, robot, learning, acim, trial)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override one config field, e.g. --set learning.rho=0.5 (repeatable)")
+    p.set_defaults(_default_robots=default_robots, _default_duration=default_duration)
+
+
+def _parse_value(text: str):
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare string
+
+
+def config_from_args(args: argparse.Namespace) -> TrialConfig:
+    """Defaults, then the config file, then --set overrides, then the explicit flags."""
+    cfg = TrialConfig(robots=args._default_robots)
+    if args._default_duration is not None:
+        cfg = replace(cfg, duration_s=args._default_duration)
+    if args.config:
+        cfg = load_file(args.config, cfg)
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set expects SECTION.KEY=VALUE, got {item!r}")
+        section, dot, field_ = key.partition(".")
+        data = {section: {field_: _parse_value(value)}} if dot else {key: _parse_value(value)}
+        cfg = from_mapping(data, cfg, where="--set")
+    flags = {"robots": args.robots, "selector": args.selector, "duration_s": args.duration}
+    cfg = replace(cfg, **{k: v for k, v in flags.items() if v is not None})
+    if args.cost is not None:
+        cfg = replace(cfg, cost=replace(cfg.cost, scenario=args.cost))
+    return cfg.validate()
+
+
+def progress_bar(total: int, desc: str, enabled: bool | None = None):
+    """A tqdm bar on stderr (shown when stderr is a terminal, unless forced)."""
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if enabled is None else enabled
+    return tqdm(total=total, desc=desc, unit="tick", disable=not show, file=sys.stderr,
+                mininterval=0.5, leave=False)

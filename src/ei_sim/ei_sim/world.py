@@ -1,0 +1,263 @@
+"""The foraging world: a walled pymunk arena with robots, pucks and a home region.
+
+Pure core: no rclpy, no I/O, no wall clock, no global RNG.  The world owns one
+``numpy.random.Generator`` (start poses, puck placement, the pucks' random walk).
+
+Physics: robots are dynamic discs with infinite moment (they turn only when told to)
+driven as unicycles by setting their body velocity each tick; they collide with each
+other and with the walls.  Pucks are small dynamic discs that collide only with the
+walls (robots drive over them, as in TeamBots); 20 stay put, 20 random-walk until
+grasped.  A grasped puck is carried (its body is parked) and, when dropped inside the
+home region, delivered: it leaves the arena.  All body data crosses the pymunk
+boundary through ``pymunk.batch`` once per tick in each direction, which is what keeps
+the per-tick Python cost near the bare physics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import pymunk
+import pymunk.batch as pbatch
+
+from ei_coordination.config import ConfigError, CostConfig, WorldConfig
+from ei_msgs_py.records import NO_METHOD, Command
+
+ROBOT_CAT, PUCK_CAT, WALL_CAT = 0b001, 0b010, 0b100
+_FIELDS_GET = pbatch.BodyFields.POSITION | pbatch.BodyFields.ANGLE | pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
+_FIELDS_SET = pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
+_GET = pbatch.get_body_layout(_FIELDS_GET).fields  # field -> (offset, width) in a record
+_SET = pbatch.get_body_layout(_FIELDS_SET).fields
+_ANG, _POS, _VEL, _OMG = (_GET[f][0] for f in (pbatch.BodyFields.ANGLE, pbatch.BodyFields.POSITION,
+                                               pbatch.BodyFields.VELOCITY, pbatch.BodyFields.ANGULAR_VELOCITY))
+_SVEL, _SOMG = _SET[pbatch.BodyFields.VELOCITY][0], _SET[pbatch.BodyFields.ANGULAR_VELOCITY][0]
+
+
+class PuckState(IntEnum):
+    FREE = 0
+    CARRIED = 1
+    DELIVERED = 2
+
+
+@dataclass
+class Delivery:
+    tick: int
+    robot: int
+    puck: int
+
+
+class World:
+    """One trial's physical state.  ``step(command)`` advances one control period."""
+
+    def __init__(self, n_robots: int, cfg: WorldConfig, cost: CostConfig, rng: np.random.Generator):
+        self.cfg = cfg
+        self.cost = cost
+        self.rng = rng
+        self.n = n_robots
+        self.tick = 0
+        self.home = np.array([cfg.arena_size / 2, cfg.arena_size / 2])
+        self._coord_rates = np.array(cost.actual_rates() + (0.0,))  # index NO_METHOD (-1) -> 0
+        self._motion_rate = cost.actual_motion_rate()
+
+        self.space = pymunk.Space()
+        self.space.iterations = cfg.physics_iterations
+        self._add_walls()
+        start = self._random_start_poses()
+        self.robot_bodies = [self._add_robot(p, th) for p, th in start]
+        m_s, m_m = cfg.stationary_pucks, cfg.moving_pucks
+        self.m = m_s + m_m
+        self.puck_moving = np.array([False] * m_s + [True] * m_m)
+        self.puck_bodies = [self._add_puck(p) for p in self._random_puck_positions(self.m)]
+        self.puck_heading = rng.uniform(-math.pi, math.pi, self.m)
+        self.puck_state = np.full(self.m, PuckState.FREE, dtype=np.int8)
+
+        self.fuel = np.full(n_robots, cost.fuel_capacity)
+        self.carrying = np.full(n_robots, -1, dtype=np.int64)  # puck index or -1
+        self.signal = np.zeros(n_robots)
+        self.method = np.full(n_robots, NO_METHOD, dtype=np.int64)
+        self.deliveries: list[Delivery] = []
+        self.fuel_spent = np.zeros(n_robots)
+
+        # pymunk.batch walks the dynamic bodies in insertion order (robots, then
+        # pucks), then the static body: one record each.
+        self._n_records = len(self.space.bodies) + 1
+        self._set_buf = np.zeros((self._n_records, 3))
+        self._read_state()
+
+    # -- construction -------------------------------------------------------------
+    def _add_walls(self) -> None:
+        s = self.cfg.arena_size
+        corners = [(0, 0), (s, 0), (s, s), (0, s)]
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            seg = pymunk.Segment(self.space.static_body, a, b, 0.0)
+            seg.friction = 0.0
+            seg.elasticity = 0.0
+            seg.filter = pymunk.ShapeFilter(categories=WALL_CAT, mask=ROBOT_CAT | PUCK_CAT)
+            self.space.add(seg)
+
+    def _add_robot(self, pos: np.ndarray, theta: float) -> pymunk.Body:
+        body = pymunk.Body(self.cfg.robot_mass, math.inf)
+        body.position = (float(pos[0]), float(pos[1]))
+        body.angle = float(theta)
+        shape = pymunk.Circle(body, self.cfg.robot_radius)
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CAT, mask=ROBOT_CAT | WALL_CAT)
+        self.space.add(body, shape)
+        return body
+
+    def _add_puck(self, pos: np.ndarray) -> pymunk.Body:
+        body = pymunk.Body(0.1, math.inf)
+        body.position = (float(pos[0]), float(pos[1]))
+        shape = pymunk.Circle(body, self.cfg.puck_radius)
+        shape.friction = 0.0
+        shape.elasticity = 1.0
+        shape.filter = pymunk.ShapeFilter(categories=PUCK_CAT, mask=WALL_CAT)
+        self.space.add(body, shape)
+        return body
+
+    def _random_start_poses(self) -> list[tuple[np.ndarray, float]]:
+        """Random sequential placement of non-overlapping robots (rejection sampling)."""
+        c = self.cfg
+        lo = c.robot_radius + c.start_clearance
+        hi = c.arena_size - lo
+        min_d = 2 * c.robot_radius + c.start_clearance
+        placed: list[np.ndarray] = []
+        for i in range(self.n):
+            for _attempt in range(5000):
+                p = self.rng.uniform(lo, hi, 2)
+                if all(np.hypot(*(p - q)) >= min_d for q in placed):
+                    placed.append(p)
+                    break
+            else:
+                raise ConfigError(f"could not place {self.n} robots without overlap in a "
+                                  f"{c.arena_size} m arena (placed {i})")
+        thetas = self.rng.uniform(-math.pi, math.pi, self.n)
+        return list(zip(placed, thetas))
+
+    def _random_puck_positions(self, m: int) -> np.ndarray:
+        """Pucks anywhere in the arena but inside the home region."""
+        c = self.cfg
+        lo = c.puck_radius + 0.05
+        hi = c.arena_size - lo
+        out = np.empty((m, 2))
+        k = 0
+        while k < m:
+            p = self.rng.uniform(lo, hi, 2)
+            if np.hypot(*(p - self.home)) > c.home_radius + c.puck_radius:
+                out[k] = p
+                k += 1
+        return out
+
+    # -- state ------------------------------------------------------------------------
+    def _read_state(self) -> None:
+        buf = pbatch.Buffer()
+        pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
+        a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
+        n = self.n
+        self.robot_pos = a[:n, _POS:_POS + 2].copy()
+        self.robot_theta = a[:n, _ANG].copy()
+        self.robot_vel = np.column_stack([a[:n, _VEL:_VEL + 2], a[:n, _OMG]])  # vx, vy, omega
+        self.puck_pos = a[n:n + self.m, _POS:_POS + 2].copy()
+        # a carried puck travels with its robot's centre (its body is parked)
+        held = self.carrying >= 0
+        if held.any():
+            self.puck_pos[self.carrying[held]] = self.robot_pos[held]
+
+    @property
+    def alive(self) -> np.ndarray:
+        """Robots that can still move (always all of them when fuel is unlimited)."""
+        if not self.cost.limited:
+            return np.ones(self.n, dtype=bool)
+        return self.fuel > 0.0
+
+    @property
+    def delivered(self) -> int:
+        return len(self.deliveries)
+
+    def free_pucks(self) -> np.ndarray:
+        return self.puck_state == PuckState.FREE
+
+    # -- dynamics ---------------------------------------------------------------------
+    def step(self, cmd: Command) -> None:
+        c = self.cfg
+        alive = self.alive
+        v = np.where(alive, np.clip(cmd.v, -c.max_speed, c.max_speed), 0.0)
+        w = np.where(alive, np.clip(cmd.w, -c.max_turn_rate, c.max_turn_rate), 0.0)
+        self.signal = np.where(alive, cmd.signal, 0.0)
+        self.method = np.where(alive, cmd.method, NO_METHOD)
+        self._grasp(np.flatnonzero(cmd.grasp & alive & (self.carrying < 0)))
+        self._drop(np.flatnonzero(cmd.drop & alive & (self.carrying >= 0)))
+        self._burn(v, alive)
+
+        sb = self._set_buf
+        th = self.robot_theta
+        sb[: self.n, _SVEL] = v * np.cos(th)
+        sb[: self.n, _SVEL + 1] = v * np.sin(th)
+        sb[: self.n, _SOMG] = w
+        self._walk_pucks(sb[self.n:self.n + self.m])
+        out = pbatch.Buffer()
+        out.set_float_buf(sb.tobytes())
+        pbatch.set_space_bodies(self.space, _FIELDS_SET, out)
+        h = c.dt / c.physics_substeps
+        for _ in range(c.physics_substeps):
+            self.space.step(h)
+        self.tick += 1
+        self._read_state()
+
+    def _walk_pucks(self, pv: np.ndarray) -> None:
+        """Moving free pucks random-walk: a new heading at exponential intervals."""
+        c = self.cfg
+        turn = self.rng.random(self.m) < (c.dt / c.puck_turn_interval_s)
+        n_turn = int(turn.sum())
+        if n_turn:
+            self.puck_heading[turn] = self.rng.uniform(-math.pi, math.pi, n_turn)
+        go = self.puck_moving & (self.puck_state == PuckState.FREE)
+        speed = np.where(go, c.puck_speed, 0.0)
+        pv[:, _SVEL] = speed * np.cos(self.puck_heading)
+        pv[:, _SVEL + 1] = speed * np.sin(self.puck_heading)
+        pv[:, _SOMG] = 0.0
+
+    def _grasp(self, robots: np.ndarray) -> None:
+        """Each asking robot takes the nearest free puck in its gripper (robot order)."""
+        c = self.cfg
+        cos_half = math.cos(math.radians(c.gripper_fov_deg) / 2)
+        for i in robots:
+            free = np.flatnonzero(self.puck_state == PuckState.FREE)
+            if free.size == 0:
+                return
+            d = self.puck_pos[free] - self.robot_pos[i]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            h = np.array([math.cos(self.robot_theta[i]), math.sin(self.robot_theta[i])])
+            ok = (dist <= c.gripper_range) & (d @ h >= dist * cos_half)
+            if ok.any():
+                k = free[np.flatnonzero(ok)[np.argmin(dist[ok])]]
+                self.puck_state[k] = PuckState.CARRIED
+                self.carrying[i] = k
+                self.puck_bodies[k].position = (-1.0, -1.0)  # parked outside the walls
+                self.puck_bodies[k].velocity = (0.0, 0.0)
+
+    def _drop(self, robots: np.ndarray) -> None:
+        """Release the carried puck: inside home it is delivered, elsewhere it lies there."""
+        for i in robots:
+            k = int(self.carrying[i])
+            self.carrying[i] = -1
+            if np.hypot(*(self.robot_pos[i] - self.home)) <= self.cfg.home_radius:
+                self.puck_state[k] = PuckState.DELIVERED
+                self.deliveries.append(Delivery(self.tick, int(i), k))
+            else:
+                self.puck_state[k] = PuckState.FREE
+                self.puck_bodies[k].position = tuple(float(x) for x in self.robot_pos[i])
+
+    def _burn(self, v: np.ndarray, alive: np.ndarray) -> None:
+        if not self.cost.limited:
+            return
+        c = self.cfg
+        burn = self._motion_rate * np.abs(v) * c.dt + self._coord_rates[self.method] * c.dt
+        burn = np.where(alive, burn, 0.0)
+        burn = np.minimum(burn, self.fuel)
+        self.fuel = self.fuel - burn
+        self.fuel_spent += burn
