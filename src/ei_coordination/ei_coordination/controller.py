@@ -1,35 +1,42 @@
 """One robot's decision, ``observation -> command``, written over a batch of robots.
 
 This is the single code path of both runners: the headless runner passes all N
-robots at once, the ROS 2 robot node a batch of one.  Per-robot Python runs only at
-events (a conflict starting or ending, a wander heading change); everything per tick
-is array operations.  Each tick:
+robots at once, the ROS 2 robot node a batch of one.  Per tick:
 
-1. the task layer reads the observation (search / approach / grasp / carry / drop);
-2. wander headings due for a change draw new ones;
-3. the detector finds pending collisions;
-4. running methods advance and may complete (the active interval ends);
-5. robots with a new pending collision close their previous event (its EI is now
-   known and the selector learns from it), choose a method and begin it;
-6. the commands: the method's where coordinating, the task's elsewhere.
+1. ``_perceive`` (compiled): for every robot, the wander timer (``fsm.wander_one``),
+   the task state and its command (``fsm.task_one``), the nearest pending collision
+   (``detector.detect_one``) and the running method's progress
+   (``methods.advance_one``);
+2. Python, only at events: robots whose method completed end their active interval;
+   robots with a new pending collision close their previous event (its EI is now known
+   and the selector learns from it), choose a method and begin it;
+3. ``methods.command_kernel`` (compiled): the commands, the method's where
+   coordinating, the task's elsewhere.
+
+All randomness is read from each robot's own stream (``rng.UniformStreams``) in a
+fixed order, so a robot's numbers do not depend on which batch it runs in.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
+from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
 
 from .config import TrialConfig
-from .detector import ConflictDetector
+from .detector import DetectParams, detect_one
 from .ei import Timeline
-from .fsm import Task, TaskLayer
-from .methods import CoordinationState, Methods
+from .fsm import Task, TaskParams, task_one, wander_one
+from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from .rng import UniformStreams
 from .selectors import Selector, make_selector
+
+_DEAD, _COORDINATE = int(Task.DEAD), int(Task.COORDINATE)
+# at most this many numbers a robot reads inside the compiled kernels in one tick
+_KERNEL_DRAWS = 3
 
 
 @dataclass
@@ -43,64 +50,96 @@ class RobotBatch:
     coord: CoordinationState
     wander_heading: np.ndarray
     wander_left: np.ndarray
-    task: np.ndarray = field(default=None)  # (B,) last Task state, for telemetry
+    task: np.ndarray  # (B,) the task state of the last tick, for telemetry
 
     @classmethod
     def create(cls, cfg: TrialConfig, ids: list[int], generators: list[np.random.Generator],
                thresholds: object | None = None) -> "RobotBatch":
         n = len(ids)
-        streams = UniformStreams(generators)
         fw = cfg.learner_fuel_weight
-        return cls(ids=np.asarray(ids, dtype=np.int64), streams=streams,
+        return cls(ids=np.asarray(ids, dtype=np.int64), streams=UniformStreams(generators),
                    selectors=[make_selector(cfg, thresholds) for _ in ids],
                    timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
                    coord=CoordinationState(n), wander_heading=np.zeros(n),
                    wander_left=np.zeros(n, dtype=np.int64), task=np.zeros(n, dtype=np.int64))
 
 
+@njit(cache=True)
+def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset, robot_mask,
+              robot_ids, robot_signal, wander_heading, wander_left, rand_buf, rand_ptr,
+              method, start_tick, other, clear, level, backoff, repel_origin, repel_target,
+              tp, dp, mp):
+    b = pose.shape[0]
+    state = np.empty(b, dtype=np.int64)
+    target = np.empty(b)
+    v = np.empty(b)
+    w = np.empty(b)
+    conflict_with = np.full(b, -1, dtype=np.int64)
+    conflict_offset = np.zeros((b, 2))
+    done = np.zeros(b, dtype=np.bool_)
+    starts = np.zeros(b, dtype=np.bool_)
+    for i in range(b):
+        wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, tp)
+        state[i], target[i], v[i], w[i] = task_one(i, pose, carrying, home, puck_offset,
+                                                   puck_mask, wander_heading, tp)
+        pending, conflict_with[i], conflict_offset[i, 0], conflict_offset[i, 1] = detect_one(
+            i, pose, robot_offset, robot_mask, robot_ids, dp)
+        done[i] = advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
+                              method, start_tick, other, clear, level, backoff, repel_origin,
+                              repel_target, mp)
+        starts[i] = pending and (method[i] < 0 or done[i]) and fuel[i] > 0.0
+    return (state, target, v, w, conflict_with, conflict_offset,
+            np.flatnonzero(done), np.flatnonzero(starts))
+
+
 class Controller:
     def __init__(self, cfg: TrialConfig):
         self.cfg = cfg
-        self.task = TaskLayer(cfg.world, cfg.robot)
-        self.detector = ConflictDetector(cfg.robot)
-        self.methods = Methods(cfg.world, cfg.robot, self.task)
-        self.wander_ticks = cfg.robot.wander_turn_interval_s / cfg.world.dt
+        self.tp = TaskParams.from_config(cfg.world, cfg.robot)
+        self.dp = DetectParams.from_config(cfg.robot)
+        self.mp = MethodParams.from_config(cfg.world, cfg.robot)
 
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""
-        st = rb.coord
-        alive = obs.fuel > 0.0
-        self._wander(obs, rb)
-        tv = self.task.read(obs, rb.wander_heading)
-        conflicts = self.detector.detect(obs, tv.heading)
+        st, streams = rb.coord, rb.streams
+        streams.ensure(_KERNEL_DRAWS)
+        (state, target, v, w, conflict_with, conflict_offset, done, starts) = _perceive(
+            obs.tick, obs.pose, obs.carrying, obs.home, obs.fuel, obs.puck_offset, obs.puck_mask,
+            obs.robot_offset, obs.robot_mask, obs.robot_ids, obs.robot_signal,
+            rb.wander_heading, rb.wander_left, streams.buf, streams.ptr, st.method,
+            st.start_tick, st.other, st.clear, st.level, st.backoff, st.repel_origin,
+            st.repel_target, self.tp, self.dp, self.mp)
+
         closed: list[ConflictEvent] = []
-
-        for i in np.flatnonzero(self.methods.advance(st, obs, conflicts, alive)):
+        for i in done:
             rb.timelines[i].end_active(obs.tick, float(obs.fuel[i]))
-            st.method[i] = NO_METHOD
-            st.level[i] = 0.0
-            st.backoff[i] = 0
+            st.reset(i)
+        for i in starts:
+            closed.extend(self._begin_conflict(obs, rb, int(i), int(conflict_with[i]),
+                                               conflict_offset[i]))
 
-        for i in np.flatnonzero(conflicts.pending & ~st.coordinating & alive):
-            tl, sel = rb.timelines[i], rb.selectors[i]
-            ev = tl.start(obs.tick, Method.NOISE, int(conflicts.other[i]), float(obs.fuel[i]))
-            if ev is not None:
-                sel.observe(ev)
-                closed.append(ev)
-            draw = _drawer(rb.streams, int(i))
-            method = sel.choose(draw, obs.tick, tl)
-            tl.current.method = method
-            self.methods.begin(st, int(i), method, obs, conflicts, draw)
+        v, w, grasp, drop, signal = command_kernel(
+            obs.pose, obs.fuel, state, v, w, target, st.method, st.backoff, st.level,
+            st.repel_dir, streams.buf, streams.ptr, self.mp)
+        rb.task = state
+        return Command(v=v, w=w, grasp=grasp, drop=drop, signal=signal, method=st.method.copy()), closed
 
-        v, w = self.methods.command(st, obs, tv, rb.streams)
-        v = np.where(alive, v, 0.0)
-        w = np.where(alive, w, 0.0)
-        coordinating = st.coordinating
-        rb.task = np.where(~alive, Task.DEAD, np.where(coordinating, Task.COORDINATE, tv.state))
-        cmd = Command(v=v, w=w, grasp=tv.grasp & alive, drop=tv.drop & alive,
-                      signal=np.where(st.method == Method.AGGRESSION, st.level, 0.0),
-                      method=st.method.copy())
-        return cmd, closed
+    def _begin_conflict(self, obs: Observation, rb: RobotBatch, i: int, other: int,
+                        offset: np.ndarray) -> list[ConflictEvent]:
+        """Close robot i's previous event (the selector learns from it), choose, begin."""
+        tl, sel = rb.timelines[i], rb.selectors[i]
+        ev = tl.start(obs.tick, other, float(obs.fuel[i]))
+        if ev is not None:
+            sel.observe(ev)
+        streams = rb.streams
+
+        def draw() -> float:
+            return streams.one(i)
+
+        method: Method = sel.choose(draw, obs.tick, tl)
+        tl.current.method = method
+        begin(rb.coord, i, method, obs.tick, obs.pose, other, offset, self.cfg.robot, draw)
+        return [ev] if ev is not None else []
 
     def finish(self, obs: Observation, rb: RobotBatch) -> list[ConflictEvent]:
         """The trial ends at ``obs.tick``: close every robot's last event."""
@@ -112,21 +151,6 @@ class Controller:
                 closed.append(ev)
         return closed
 
-    def _wander(self, obs: Observation, rb: RobotBatch) -> None:
-        """New wander headings: when the timer runs out, or to turn back from a wall."""
-        rb.wander_left -= 1
-        due = (rb.wander_left <= 0) | self.task.wall_bound(obs.pose, rb.wander_heading)
-        s = self.cfg.world.arena_size
-        for i in np.flatnonzero(due):
-            u_heading, u_time = rb.streams.one(i), rb.streams.one(i)
-            x, y = obs.pose[i, 0], obs.pose[i, 1]
-            if self.task.wall_bound(obs.pose[i:i + 1], rb.wander_heading[i:i + 1])[0]:
-                inward = math.atan2(s / 2 - y, s / 2 - x)
-                rb.wander_heading[i] = inward + (u_heading - 0.5) * math.pi / 2
-            else:
-                rb.wander_heading[i] = (2.0 * u_heading - 1.0) * math.pi
-            rb.wander_left[i] = 1 + int(-math.log(1.0 - u_time) * self.wander_ticks)
-
-
-def _drawer(streams: UniformStreams, i: int):
-    return lambda: streams.one(i)
+    def task_states(self, obs: Observation, rb: RobotBatch) -> np.ndarray:
+        """Each robot's FSM state after its last step (telemetry, tests)."""
+        return np.where(obs.fuel <= 0.0, _DEAD, np.where(rb.coord.coordinating, _COORDINATE, rb.task))

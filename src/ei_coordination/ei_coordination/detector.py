@@ -8,39 +8,32 @@ reports the nearest such robot: the one the coordination method deals with.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
-import numpy as np
+from numba import njit
 
 from ei_coordination.config import RobotConfig
-from ei_msgs_py.records import Observation
-
-from .geometry import in_cone, nearest
 
 
-@dataclass
-class Conflicts:
-    pending: np.ndarray  # (B,) bool
-    column: np.ndarray  # (B,) robot column of the nearest pending conflict
-    other: np.ndarray  # (B,) its robot id (-1 if none)
-    offset: np.ndarray  # (B, 2) world offset to it
+class DetectParams(NamedTuple):
+    conflict_range: float
+    cos_half: float
+
+    @classmethod
+    def from_config(cls, cfg: RobotConfig) -> "DetectParams":
+        return cls(cfg.conflict_range, math.cos(math.radians(min(cfg.conflict_fov_deg, 360.0)) / 2))
 
 
-class ConflictDetector:
-    def __init__(self, cfg: RobotConfig):
-        self.range = cfg.conflict_range
-        self.cos_half = math.cos(math.radians(min(cfg.conflict_fov_deg, 360.0)) / 2)
-
-    def detect(self, obs: Observation, heading: np.ndarray) -> Conflicts:
-        ro = obs.robot_offset
-        b = obs.size
-        if ro.shape[1] == 0:
-            return Conflicts(np.zeros(b, dtype=bool), np.zeros(b, dtype=np.int64),
-                             np.full(b, -1, dtype=np.int64), np.zeros((b, 2)))
-        dist = np.hypot(ro[..., 0], ro[..., 1])
-        cand = obs.robot_mask & (dist < self.range) & in_cone(ro, dist, heading, self.cos_half)
-        j, d = nearest(np.where(cand, dist, np.inf))
-        pending = np.isfinite(d)
-        rows = np.arange(b)
-        other = np.where(pending, obs.robot_ids[rows, j], -1)
-        return Conflicts(pending, j, other, ro[rows, j])
+@njit(cache=True)
+def detect_one(i, pose, robot_offset, robot_mask, robot_ids, p):
+    """Robot i's nearest pending collision: (pending, other id, offset x, offset y)."""
+    hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+    best2 = p.conflict_range * p.conflict_range
+    other, bx, by = -1, 0.0, 0.0
+    for j in range(robot_offset.shape[1]):
+        if robot_mask[i, j]:
+            ox, oy = robot_offset[i, j, 0], robot_offset[i, j, 1]
+            d2 = ox * ox + oy * oy
+            if d2 < best2 and ox * hx + oy * hy >= math.sqrt(d2) * p.cos_half:
+                best2, other, bx, by = d2, robot_ids[i, j], ox, oy
+    return other >= 0, other, bx, by

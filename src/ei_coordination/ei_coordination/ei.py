@@ -59,8 +59,11 @@ class Timeline:
     def active(self) -> bool:
         return self.current is not None and self.current.active_end_tick < 0
 
-    def start(self, tick: int, method: Method, other: int, fuel: float) -> ConflictEvent | None:
-        """A new conflict begins at ``tick``; returns the event it closes, if any."""
+    def start(self, tick: int, other: int, fuel: float, method: Method = Method.NOISE) -> ConflictEvent | None:
+        """A new conflict begins at ``tick``; returns the event it closes, if any.
+
+        The method may be set afterwards (``current.method``): a selector chooses it
+        after the previous event has been closed and learned from."""
         prev = self._close(tick)
         self.current = _Open(self.count, method, other, tick, fuel)
         self.count += 1

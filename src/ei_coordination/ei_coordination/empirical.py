@@ -558,6 +558,16 @@ def group_size_drift(trials: Sequence[TrialEvents]) -> list[GroupSizeDrift]:
 # ------------------------------------------------------------ synthetic telemetry
 
 
+#: A made-up EI table (own method x other's method, Method order) whose symmetric game
+#: is Hawk-Dove-like: Aggression wins against a yielding method but two aggressive
+#: robots deadlock, so the symmetric equilibrium mixes Noise 0.7 / Aggression 0.3 and
+#: Repel is never played.  Tests, docs and scripts/plot_matching.py use it as "an
+#: empirical game with a mixed equilibrium".
+EXAMPLE_MIXED_EI_TABLE = np.array([[0.30, 0.45, 0.35],
+                                   [0.15, 0.80, 0.10],
+                                   [0.35, 0.50, 0.40]])
+
+
 def synthetic_events(ei_table: np.ndarray, n_robots: int = 10, n_rounds: int = 200,
                      seed: int = 0, round_ticks: int = 200, noise: float = 0.1,
                      fuel_weight: float = 0.0, fuel_per_tick: float = 0.01,

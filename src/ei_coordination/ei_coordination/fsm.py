@@ -5,26 +5,28 @@
       +------puck lost-------+                    DROP <--inside home---------+
       +------------------------------- dropped ------+
 
-COORDINATE is an interrupt on top of any task state (see ``controller.py``): while a
-method runs the robot is in COORDINATE and returns to the task state its observation
-implies when the method completes.  DEAD: the fuel tank is empty.
+COORDINATE is an interrupt on top of any task state (``controller.py``): while a
+method runs the robot is in COORDINATE, and it returns to the task state its
+observation implies when the method completes.  DEAD: the fuel tank is empty.
 
-Every task state is a function of the current observation (and, for SEARCH, of the
+Every task state is a function of the current observation (and, in SEARCH, of the
 robot's wander heading), so the FSM needs no memory beyond the coordination state.
+The per-robot functions here are compiled (numba) and composed by the controller's
+per-tick kernel.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
-from ei_msgs_py.records import Observation
 
-from .geometry import in_cone, nearest, wrap
+from .geometry import steer
 
 
 class Task(IntEnum):
@@ -37,79 +39,80 @@ class Task(IntEnum):
     DEAD = 6
 
 
-@dataclass
-class TaskView:
-    """The task layer's reading of one observation batch."""
-
-    state: np.ndarray  # (B,) Task
-    heading: np.ndarray  # (B, 2) unit heading vectors
-    target_heading: np.ndarray  # (B,) where the task wants to go (rad)
-    v: np.ndarray  # (B,) task command
-    w: np.ndarray
-    grasp: np.ndarray  # (B,) bool
-    drop: np.ndarray  # (B,) bool
+_SEARCH, _APPROACH, _GRASP, _CARRY, _DROP = (int(Task.SEARCH), int(Task.APPROACH), int(Task.GRASP),
+                                            int(Task.CARRY), int(Task.DROP))
 
 
-class TaskLayer:
-    """Search/wander, approach, grasp, carry home, drop."""
+class TaskParams(NamedTuple):
+    """The task layer's constants, as one compiled-code argument."""
 
-    def __init__(self, world: WorldConfig, robot: RobotConfig):
-        self.world = world
-        self.robot = robot
-        self.cos_grip = math.cos(math.radians(world.gripper_fov_deg) / 2)
-        self.drop_radius = 0.8 * world.home_radius  # drop with the centre well inside home
+    home_radius: float
+    drop_radius: float
+    gripper_range: float
+    cos_grip: float
+    gain: float
+    max_speed: float
+    max_turn: float
+    arena: float
+    wall_margin: float
+    wander_ticks: float
 
-    def read(self, obs: Observation, wander_heading: np.ndarray) -> TaskView:
-        wc = self.world
-        th = obs.pose[:, 2]
-        heading = np.stack([np.cos(th), np.sin(th)], axis=1)
-        carrying = obs.carrying
-        home_dist = np.hypot(obs.home[:, 0], obs.home[:, 1])
-        in_home = home_dist <= self.drop_radius
+    @classmethod
+    def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "TaskParams":
+        return cls(home_radius=world.home_radius, drop_radius=0.8 * world.home_radius,
+                   gripper_range=world.gripper_range,
+                   cos_grip=math.cos(math.radians(world.gripper_fov_deg) / 2),
+                   gain=robot.steer_gain, max_speed=world.max_speed, max_turn=world.max_turn_rate,
+                   arena=world.arena_size, wall_margin=robot.wall_margin,
+                   wander_ticks=robot.wander_turn_interval_s / world.dt)
 
+
+@njit(cache=True)
+def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
+    """Count down robot i's wander timer; when it runs out, or the heading points at a
+    nearby wall, draw a new heading (two numbers from the robot's stream)."""
+    wander_left[i] -= 1
+    x, y = pose[i, 0], pose[i, 1]
+    cx, cy = math.cos(wander_heading[i]), math.sin(wander_heading[i])
+    m, s = p.wall_margin, p.arena
+    wall = (x < m and cx < 0) or (x > s - m and cx > 0) or (y < m and cy < 0) or (y > s - m and cy > 0)
+    if wall or wander_left[i] <= 0:
+        u_heading, u_time = rand_buf[i, rand_ptr[i]], rand_buf[i, rand_ptr[i] + 1]
+        rand_ptr[i] += 2
+        if wall:
+            inward = math.atan2(s / 2 - y, s / 2 - x)
+            wander_heading[i] = inward + (u_heading - 0.5) * math.pi / 2
+        else:
+            wander_heading[i] = (2.0 * u_heading - 1.0) * math.pi
+        wander_left[i] = 1 + int(-math.log(1.0 - u_time) * p.wander_ticks)
+
+
+@njit(cache=True)
+def task_one(i, pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
+    """Robot i's task state, target heading and task command (state, target, v, w)."""
+    th = pose[i, 2]
+    gx, gy = home[i, 0], home[i, 1]
+    if carrying[i]:
+        state = _DROP if math.sqrt(gx * gx + gy * gy) <= p.drop_radius else _CARRY
+        target = math.atan2(gy, gx)
+    else:
         # the nearest visible puck that is not already inside the home region
-        po = obs.puck_offset
-        pdist = np.hypot(po[..., 0], po[..., 1])
-        ph = po - obs.home[:, None, :]
-        usable = obs.puck_mask & (np.hypot(ph[..., 0], ph[..., 1]) > wc.home_radius)
-        k, nd = nearest(np.where(usable, pdist, np.inf))
-        has_puck = np.isfinite(nd) & ~carrying
-        b = np.arange(obs.size)
-        p_off = po[b, k] if po.shape[1] else np.zeros((obs.size, 2))
-        grip = has_puck & (nd <= wc.gripper_range)
-        if po.shape[1]:
-            grip &= in_cone(p_off[:, None, :], nd[:, None], heading, self.cos_grip)[:, 0]
-
-        state = np.where(carrying, np.where(in_home, Task.DROP, Task.CARRY),
-                         np.where(has_puck, np.where(grip, Task.GRASP, Task.APPROACH), Task.SEARCH))
-        target = np.where(carrying, np.arctan2(obs.home[:, 1], obs.home[:, 0]),
-                          np.where(has_puck, np.arctan2(p_off[:, 1], p_off[:, 0]), wander_heading))
-        v, w = self.steer(target, th)
-        return TaskView(state=state, heading=heading, target_heading=target, v=v, w=w,
-                        grasp=state == Task.GRASP, drop=state == Task.DROP)
-
-    def steer(self, target: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Turn toward ``target``; slow down while the heading error is large."""
-        wc, rc = self.world, self.robot
-        err = wrap(target - theta)
-        w = np.clip(rc.steer_gain * err, -wc.max_turn_rate, wc.max_turn_rate)
-        v = wc.max_speed * np.clip(np.cos(err), 0.0, 1.0)
-        return v, w
-
-    def steer_either_way(self, target: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Move along ``target`` forwards or backwards, whichever needs less turning."""
-        wc, rc = self.world, self.robot
-        err = wrap(target - theta)
-        back = np.abs(err) > math.pi / 2
-        err = np.where(back, wrap(err - math.pi), err)
-        w = np.clip(rc.steer_gain * err, -wc.max_turn_rate, wc.max_turn_rate)
-        v = wc.max_speed * np.clip(np.cos(err), 0.0, 1.0) * np.where(back, -1.0, 1.0)
-        return v, w
-
-    def wall_bound(self, pose: np.ndarray, wander_heading: np.ndarray) -> np.ndarray:
-        """Robots near a wall whose wander heading points at it (they turn back in)."""
-        s, m = self.world.arena_size, self.robot.wall_margin
-        x, y = pose[:, 0], pose[:, 1]
-        cx, cy = np.cos(wander_heading), np.sin(wander_heading)
-        return (((x < m) & (cx < 0)) | ((x > s - m) & (cx > 0))
-                | ((y < m) & (cy < 0)) | ((y > s - m) & (cy > 0)))
+        best2, bx, by = math.inf, 0.0, 0.0
+        hr2 = p.home_radius * p.home_radius
+        for k in range(puck_offset.shape[1]):
+            if puck_mask[i, k]:
+                ox, oy = puck_offset[i, k, 0], puck_offset[i, k, 1]
+                d2 = ox * ox + oy * oy
+                if d2 < best2 and (ox - gx) ** 2 + (oy - gy) ** 2 > hr2:
+                    best2, bx, by = d2, ox, oy
+        if best2 < math.inf:
+            best = math.sqrt(best2)
+            hx, hy = math.cos(th), math.sin(th)
+            grip = best <= p.gripper_range and bx * hx + by * hy >= best * p.cos_grip
+            state = _GRASP if grip else _APPROACH
+            target = math.atan2(by, bx)
+        else:
+            state = _SEARCH
+            target = wander_heading[i]
+    v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
+    return state, target, v, w

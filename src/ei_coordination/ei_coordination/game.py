@@ -269,22 +269,31 @@ def is_equilibrium(game: MatrixGame, x: np.ndarray, y: np.ndarray, tol: float = 
     return bool(u_row.max() - x @ u_row <= tol * scale and u_col.max() - u_col @ y <= tol * scale)
 
 
+def _normalised(u: np.ndarray) -> np.ndarray:
+    """u mapped affinely onto [1, 2]: the same equilibria (a positive affine map of one
+    player's payoffs changes none), strictly positive for vertex enumeration, and on a
+    common scale so the solvers' float comparisons behave alike for every game."""
+    span = float(np.ptp(u))
+    return 1.0 + (u - u.min()) / span if span > 0 else np.ones_like(u)
+
+
 def _nashpy_pairs(game: MatrixGame, method: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Raw strategy pairs from nashpy's support or vertex enumeration."""
     import nashpy  # solver dependency, kept local so importing this module stays cheap
 
-    g = nashpy.Game(game.row, game.col)
-    if method == "vertex" and min(game.shape) > 1:
-        # nashpy shifts negative matrices to a minimum of 0, which can leave the best-
-        # response polytope unbounded; a shift to strictly positive payoffs does not
-        # change the equilibria and keeps it bounded.
-        a = game.row - game.row.min() + 1.0
-        b = game.col - game.col.min() + 1.0
-        return [(np.asarray(r), np.asarray(c)) for r, c in nashpy.Game(a, b).vertex_enumeration()]
-    if method not in ("support", "vertex"):
-        raise GameError(f"unknown equilibrium method {method!r}; expected 'support' or 'vertex'")
-    # non_degenerate=False also tries supports of unequal size, which degenerate games
-    # (ties, as in a game with weakly dominated strategies) need.
-    return [(np.asarray(r), np.asarray(c)) for r, c in g.support_enumeration(non_degenerate=False)]
+    a, b = _normalised(game.row), _normalised(game.col)
+    with warnings.catch_warnings():
+        # nashpy warns "degenerate" whenever it returns an even count, which also happens
+        # when round-off makes it miss one; degeneracy is judged below instead.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if method == "vertex" and min(game.shape) > 1:
+            pairs = nashpy.Game(a, b).vertex_enumeration()
+        else:
+            # non_degenerate=False also tries supports of unequal size, which degenerate
+            # games (ties, weakly dominated strategies) need.  (Vertex enumeration needs
+            # two strategies a side; support enumeration handles 1 x n.)
+            pairs = nashpy.Game(a, b).support_enumeration(non_degenerate=False)
+        return [(np.asarray(r, dtype=float), np.asarray(c, dtype=float)) for r, c in pairs]
 
 
 @dataclass(frozen=True)
@@ -306,41 +315,67 @@ class EquilibriumSet:
         return self.equilibria[i]
 
 
-def equilibria(game: MatrixGame, method: str = "support") -> EquilibriumSet:
+def _has_extra_best_responses(game: MatrixGame, e: Equilibrium) -> bool:
+    """More pure best responses than support size: the mark of a degenerate game."""
+    scale = max(1.0, float(np.ptp(game.row)), float(np.ptp(game.col)))
+    u_row, u_col = game.row @ e.col, e.row @ game.col
+    n_br_row = int(np.sum(u_row >= u_row.max() - 1e-9 * scale))
+    n_br_col = int(np.sum(u_col >= u_col.max() - 1e-9 * scale))
+    return n_br_row > int(np.sum(e.col > 0)) or n_br_col > int(np.sum(e.row > 0))
+
+
+METHODS = ("both", "support", "vertex")
+
+
+def equilibria(game: MatrixGame, method: str = "both") -> EquilibriumSet:
     """All Nash equilibria of ``game`` (pure and mixed), by nashpy.
 
-    ``method`` is ``"support"`` (support enumeration) or ``"vertex"`` (vertex enumeration
-    of the best-response polytopes).  Results are cleaned of round-off, deduplicated,
-    re-verified as best responses, and sorted (pure first, then by larger payoff sum) so
-    that output is deterministic.  A nondegenerate game has an odd number of equilibria;
-    an even count, or nashpy's degeneracy warning, sets ``degenerate`` (the list may then
-    hold only the extreme points of infinite equilibrium components).
+    ``method``: ``"support"`` (support enumeration), ``"vertex"`` (vertex enumeration of
+    the best-response polytopes) or ``"both"`` (default: the union of the two).  The
+    union is the default because nashpy tests its candidates with exact float
+    comparisons, and each algorithm occasionally drops a genuine equilibrium of a game
+    with non-integer payoffs (an empirical game) to round-off; every candidate is
+    re-verified here with a tolerance, so the union adds no false ones.  Payoffs are
+    normalised per player first (which changes no equilibrium).  Results are cleaned of
+    round-off, deduplicated and sorted (pure first, then larger payoff sum).
+
+    A nondegenerate game has an odd number of equilibria.  ``degenerate`` is set when
+    the count is even or an equilibrium has more pure best responses than its support
+    size; the list may then hold only extreme points of continua of equilibria.
     """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        pairs = _nashpy_pairs(game, method)
-    degenerate = any("degenerate" in str(w.message) for w in caught)
+    if method not in METHODS:
+        raise GameError(f"unknown equilibrium method {method!r}; expected one of "
+                        f"{', '.join(METHODS)}")
+    algos = ("support", "vertex") if method == "both" else (method,)
     found: list[Equilibrium] = []
-    for r, c in pairs:
-        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(c))) or r.sum() <= 0 or c.sum() <= 0:
-            continue
-        x, y = _clean(r), _clean(c)
-        if not is_equilibrium(game, x, y):
-            continue
-        if any(np.max(np.abs(x - e.row)) < DEDUP_TOL and np.max(np.abs(y - e.col)) < DEDUP_TOL
-               for e in found):
-            continue
-        found.append(Equilibrium(x, y, game.expected_payoffs(x, y)))
+    per_algo: dict[str, int] = {}
+    for algo in algos:
+        n_ok = 0
+        for r, c in _nashpy_pairs(game, algo):
+            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(c))) or \
+                    r.sum() <= 0 or c.sum() <= 0:
+                continue
+            x, y = _clean(r), _clean(c)
+            if not is_equilibrium(game, x, y):
+                continue
+            n_ok += 1
+            if any(np.max(np.abs(x - e.row)) < DEDUP_TOL and
+                   np.max(np.abs(y - e.col)) < DEDUP_TOL for e in found):
+                continue
+            found.append(Equilibrium(x, y, game.expected_payoffs(x, y)))
+        per_algo[algo] = n_ok
     notes: list[str] = []
     if not found:
         # Nash's theorem guarantees one; only numerical trouble gets here.
-        notes.append(f"nashpy {method} enumeration found no equilibrium (numerical trouble); "
-                     "try the other method")
-    if len(found) % 2 == 0:
-        degenerate = True
+        notes.append(f"nashpy ({method}) found no equilibrium (numerical trouble)")
+    degenerate = len(found) % 2 == 0 or any(_has_extra_best_responses(game, e) for e in found)
     if degenerate:
         notes.append("the game is degenerate (ties in payoffs): equilibria may form "
                      "continua, of which only extreme points are listed")
+    if len(per_algo) == 2 and len(set(per_algo.values())) > 1 and not degenerate:
+        notes.append("support and vertex enumeration disagreed ("
+                     + ", ".join(f"{k} {v}" for k, v in per_algo.items())
+                     + "); the union is listed")
     found.sort(key=lambda e: (not e.is_pure, -round(e.welfare, 12),
                               tuple(-e.row), tuple(-e.col)))
     return EquilibriumSet(tuple(found), method, degenerate, tuple(notes))

@@ -1,28 +1,35 @@
-"""Small array helpers shared by the task layer, the detector and the methods."""
+"""Scalar geometry shared by the compiled per-tick kernels (numba, nopython)."""
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
+from numba import njit
 
 
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angles to (-pi, pi]."""
-    return np.arctan2(np.sin(a), np.cos(a))
+@njit(cache=True, inline="always")
+def wrap(a: float) -> float:
+    """An angle to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
 
 
-def nearest(dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Column and value of each row's minimum (inf rows: column 0, value inf).
-
-    ``dist`` is (B, K) with masked entries already set to inf; K may be 0.
-    """
-    b = dist.shape[0]
-    if dist.shape[1] == 0:
-        return np.zeros(b, dtype=np.int64), np.full(b, np.inf)
-    j = np.argmin(dist, axis=1)
-    return j, dist[np.arange(b), j]
+@njit(cache=True, inline="always")
+def steer(target: float, theta: float, gain: float, max_speed: float, max_turn: float):
+    """Turn toward ``target``; slow down while the heading error is large."""
+    err = wrap(target - theta)
+    w = min(max(gain * err, -max_turn), max_turn)
+    v = max_speed * min(max(math.cos(err), 0.0), 1.0)
+    return v, w
 
 
-def in_cone(offset: np.ndarray, dist: np.ndarray, heading: np.ndarray, cos_half: float) -> np.ndarray:
-    """Offsets (B, K, 2) within the cone of half-angle acos(cos_half) around heading (B, 2)."""
-    along = offset[..., 0] * heading[:, 0:1] + offset[..., 1] * heading[:, 1:2]
-    return along >= dist * cos_half
+@njit(cache=True, inline="always")
+def steer_either_way(target: float, theta: float, gain: float, max_speed: float, max_turn: float):
+    """Move along ``target`` forwards or backwards, whichever needs less turning."""
+    err = wrap(target - theta)
+    sign = 1.0
+    if abs(err) > math.pi / 2:
+        err = wrap(err - math.pi)
+        sign = -1.0
+    w = min(max(gain * err, -max_turn), max_turn)
+    v = sign * max_speed * min(max(math.cos(err), 0.0), 1.0)
+    return v, w

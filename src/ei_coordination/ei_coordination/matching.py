@@ -54,16 +54,21 @@ class MatchingParams:
     ``population`` is the number of agents per population (per role in the two-population
     design; it must be even in the one-population design so everyone is paired).
     ``noise_sd`` is the standard deviation of Gaussian noise added to each payoff, in
-    payoff units.  ``average_fraction`` is the final part of the run that is averaged.
+    payoff units.  ``q_init`` is every agent's initial Q-value; ``None`` (default) means
+    the game's largest payoff, an optimistic start that makes each agent try every
+    action.  A pessimistic start (below the payoffs) freezes the population near its
+    random initial split when rho and beta are small, because an action an agent never
+    played keeps its low initial value.  ``average_fraction`` is the final part of the run
+    that is averaged.
     """
 
     population: int = 100
-    rounds: int = 4000
-    rho: float = 0.1
+    rounds: int = 8000
+    rho: float = 0.01
     gamma: float = 1.0
     beta: float = 0.02
     noise_sd: float = 0.1
-    q_init: float = 0.0
+    q_init: float | None = None
     average_fraction: float = 0.5
 
     def __post_init__(self) -> None:
@@ -74,7 +79,8 @@ class MatchingParams:
             (self.gamma > 0.0, f"gamma must be > 0, got {self.gamma}"),
             (0.0 <= self.beta <= 1.0, f"beta must be in [0, 1], got {self.beta}"),
             (self.noise_sd >= 0.0, f"noise sd must be >= 0, got {self.noise_sd}"),
-            (math.isfinite(self.q_init), f"q_init must be finite, got {self.q_init}"),
+            (self.q_init is None or math.isfinite(self.q_init),
+             f"q_init must be finite, got {self.q_init}"),
             (0.0 < self.average_fraction <= 1.0,
              f"average fraction must be in (0, 1], got {self.average_fraction}"),
         ]
@@ -136,6 +142,13 @@ def _noise_matrices(game: MatrixGame, noise: float | tuple[np.ndarray, np.ndarra
     return r, c
 
 
+def _q0(game: MatrixGame, params: MatchingParams) -> float:
+    """Initial Q-value: the given one, or optimistic (the largest payoff of the game)."""
+    if params.q_init is not None:
+        return float(params.q_init)
+    return float(max(game.row.max(), game.col.max()))
+
+
 def _choose(q: np.ndarray, beta: float, rng: np.random.Generator) -> np.ndarray:
     """Epsilon-greedy actions for every agent: greedy with ties broken at random,
     a uniformly random action with probability beta."""
@@ -165,8 +178,8 @@ def run_two_population(game: MatrixGame, params: MatchingParams = MatchingParams
     m, n = game.shape
     big = params.population
     sd_r, sd_c = _noise_matrices(game, noise, params)
-    q_r = np.full((big, m), params.q_init)
-    q_c = np.full((big, n), params.q_init)
+    q_r = np.full((big, m), _q0(game, params))
+    q_c = np.full((big, n), _q0(game, params))
     rows = np.empty((params.rounds, m))
     cols = np.empty((params.rounds, n))
     idx = np.arange(big)
@@ -199,7 +212,7 @@ def run_one_population(game: MatrixGame, params: MatchingParams = MatchingParams
     k = game.shape[0]
     big = params.population
     sd, _ = _noise_matrices(game, noise, params)
-    q = np.full((big, k), params.q_init)
+    q = np.full((big, k), _q0(game, params))
     shares = np.empty((params.rounds, k))
     half = big // 2
     for t in range(params.rounds):

@@ -4,8 +4,8 @@ Each method is a controller that runs from the conflict's start until its own
 completion condition (and never longer than ``max_coordination_s``):
 
 * **Noise**: keep doing the task but with strong random heading noise (uniform in
-  +-``noise_angle_deg`` each tick); collisions are allowed.  Complete when no pending
-  collision has been seen for ``clear_ticks`` ticks.
+  +-``noise_angle_deg`` each tick) at full speed; collisions are allowed.  Complete
+  when no pending collision has been seen for ``clear_ticks`` ticks.
 * **Aggression** (Vaughan et al. 2000): draw an aggression level in (0, 1] and show
   it on the displayed signal.  A robot that sees the robot it is in conflict with
   display a higher level concedes: it backs away for ``aggression_backoff_s`` and is
@@ -14,23 +14,26 @@ completion condition (and never longer than ``max_coordination_s``):
   whichever turns less) for a random distance in [``repel_min_distance``,
   ``repel_max_distance``], then done.
 
-Random numbers come from the robot's own stream, drawn in a fixed order.
+Random numbers come from the robot's own stream (``rng.py``), drawn in a fixed order.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
 from ei_msgs_py.records import NO_METHOD, Method, Observation
 
-from .detector import Conflicts
-from .fsm import TaskLayer, TaskView
-from .geometry import wrap
-from .rng import UniformStreams
+from .fsm import Task
+from .geometry import steer, steer_either_way
+
+_NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Method.REPEL)
+_GRASP, _DROP = int(Task.GRASP), int(Task.DROP)
 
 
 @dataclass
@@ -64,85 +67,120 @@ class CoordinationState:
     def coordinating(self) -> np.ndarray:
         return self.method != NO_METHOD
 
-
-class Methods:
-    def __init__(self, world: WorldConfig, robot: RobotConfig, task: TaskLayer):
-        self.world = world
-        self.robot = robot
-        self.task = task
-        self.noise = math.radians(robot.noise_angle_deg)
-        self.backoff_ticks = max(1, int(round(robot.aggression_backoff_s / world.dt)))
-        self.max_ticks = max(1, int(round(robot.max_coordination_s / world.dt)))
-
-    def begin(self, st: CoordinationState, i: int, method: Method, obs: Observation,
-              conflicts: Conflicts, draw) -> None:
-        """Robot ``i`` starts ``method`` at this tick (draws its parameters)."""
-        st.method[i] = int(method)
-        st.start_tick[i] = obs.tick
-        st.other[i] = conflicts.other[i]
-        st.clear[i] = 0
-        st.backoff[i] = 0
-        st.level[i] = 0.0
-        if method == Method.AGGRESSION:
-            st.level[i] = 1.0 - draw()  # in (0, 1]
-        elif method == Method.REPEL:
-            off = conflicts.offset[i]
-            d = math.hypot(off[0], off[1])
-            st.repel_dir[i] = (-off / d) if d > 0 else np.array([1.0, 0.0])
-            st.repel_origin[i] = obs.pose[i, 0:2]
-            rc = self.robot
-            st.repel_target[i] = rc.repel_min_distance + draw() * (rc.repel_max_distance - rc.repel_min_distance)
-
-    def other_signal(self, st: CoordinationState, obs: Observation) -> np.ndarray:
-        """The signal displayed by the robot each one is coordinating with (0 if unseen)."""
-        if obs.robot_ids.shape[1] == 0:
-            return np.zeros(obs.size)
-        match = obs.robot_mask & (obs.robot_ids == st.other[:, None])
-        return np.max(np.where(match, obs.robot_signal, 0.0), axis=1)
-
-    def advance(self, st: CoordinationState, obs: Observation, conflicts: Conflicts,
-                alive: np.ndarray) -> np.ndarray:
-        """Update the running methods with this tick's observation; returns which are done."""
-        coord = st.coordinating
-        st.clear = np.where(conflicts.pending, 0, st.clear + 1)
-        elapsed = obs.tick - st.start_tick
-        clear = st.clear >= self.robot.clear_ticks
-
-        aggr = coord & (st.method == Method.AGGRESSION)
-        conceding = st.backoff > 0
-        st.backoff = np.where(conceding, st.backoff - 1, st.backoff)
-        conceded = conceding & (st.backoff == 0)
-        newly = aggr & ~conceding & ~conceded & (self.other_signal(st, obs) > st.level)
-        st.backoff = np.where(newly, self.backoff_ticks, st.backoff)
-        aggr_done = aggr & (conceded | (~conceding & ~newly & clear))
-
-        noise_done = (st.method == Method.NOISE) & clear
-        moved = obs.pose[:, 0:2] - st.repel_origin
-        repel_done = (st.method == Method.REPEL) & (np.hypot(moved[:, 0], moved[:, 1]) >= st.repel_target)
-        done = noise_done | aggr_done | repel_done | (elapsed >= self.max_ticks) | ~alive
-        return coord & done & (elapsed >= 1)
-
-    def command(self, st: CoordinationState, obs: Observation, tv: TaskView,
-                streams: UniformStreams) -> tuple[np.ndarray, np.ndarray]:
-        """Velocity commands of every robot: its method's where coordinating, else the task's."""
-        v, w = tv.v.copy(), tv.w.copy()
-        th = obs.pose[:, 2]
-        noise = np.flatnonzero(st.method == Method.NOISE)
-        if noise.size:
-            jitter = self.noise * (2.0 * streams.take(noise) - 1.0)
-            nv, nw = self.task.steer(tv.target_heading[noise] + jitter, th[noise])
-            v[noise] = self.world.max_speed
-            w[noise] = nw
-        conceding = (st.method == Method.AGGRESSION) & (st.backoff > 0)
-        v = np.where(conceding, -self.robot.aggression_backoff_speed * self.world.max_speed, v)
-        w = np.where(conceding, 0.0, w)
-        repel = st.method == Method.REPEL
-        if repel.any():
-            target = np.arctan2(st.repel_dir[:, 1], st.repel_dir[:, 0])
-            rv, rw = self.task.steer_either_way(target, th)
-            v = np.where(repel, rv, v)
-            w = np.where(repel, rw, w)
-        return v, w
+    def reset(self, i: int) -> None:
+        self.method[i] = NO_METHOD
+        self.level[i] = 0.0
+        self.backoff[i] = 0
 
 
-__all__ = ["CoordinationState", "Methods", "wrap"]
+class MethodParams(NamedTuple):
+    clear_ticks: int
+    backoff_ticks: int
+    max_ticks: int
+    noise_angle: float  # rad
+    backoff_speed: float  # fraction of max speed
+    gain: float
+    max_speed: float
+    max_turn: float
+
+    @classmethod
+    def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "MethodParams":
+        return cls(clear_ticks=robot.clear_ticks,
+                   backoff_ticks=max(1, int(round(robot.aggression_backoff_s / world.dt))),
+                   max_ticks=max(1, int(round(robot.max_coordination_s / world.dt))),
+                   noise_angle=math.radians(robot.noise_angle_deg),
+                   backoff_speed=robot.aggression_backoff_speed, gain=robot.steer_gain,
+                   max_speed=world.max_speed, max_turn=world.max_turn_rate)
+
+
+@njit(cache=True)
+def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
+                method, start_tick, other, clear, level, backoff, repel_origin, repel_target, p):
+    """Advance robot i's running method by one observation; True when it completed."""
+    clear[i] = 0 if pending else clear[i] + 1
+    m = method[i]
+    if m < 0:
+        return False
+    elapsed = tick - start_tick[i]
+    is_clear = clear[i] >= p.clear_ticks
+    finished = False
+    if m == _NOISE:
+        finished = is_clear
+    elif m == _AGGRESSION:
+        if backoff[i] > 0:  # conceding: back away until the time is up
+            backoff[i] -= 1
+            finished = backoff[i] == 0
+        else:
+            seen = 0.0  # the level the other robot displays, if it is in view
+            for j in range(robot_ids.shape[1]):
+                if robot_mask[i, j] and robot_ids[i, j] == other[i]:
+                    seen = max(seen, robot_signal[i, j])
+            if seen > level[i]:
+                backoff[i] = p.backoff_ticks
+            else:
+                finished = is_clear
+    elif m == _REPEL:
+        moved = math.hypot(pose[i, 0] - repel_origin[i, 0], pose[i, 1] - repel_origin[i, 1])
+        finished = moved >= repel_target[i]
+    if elapsed >= p.max_ticks or fuel[i] <= 0.0:
+        finished = True
+    return finished and elapsed >= 1
+
+
+@njit(cache=True)
+def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backoff, level,
+                   repel_dir, rand_buf, rand_ptr, p):
+    """The batch's command (v, w, grasp, drop, signal): the method's where coordinating,
+    the task's elsewhere.  Noise robots read one number each from their own stream."""
+    b = pose.shape[0]
+    v = task_v.copy()
+    w = task_w.copy()
+    grasp = np.zeros(b, dtype=np.bool_)
+    drop = np.zeros(b, dtype=np.bool_)
+    signal = np.zeros(b)
+    for i in range(b):
+        th = pose[i, 2]
+        m = method[i]
+        if m == _NOISE:
+            u = rand_buf[i, rand_ptr[i]]
+            rand_ptr[i] += 1
+            _, w[i] = steer(target[i] + p.noise_angle * (2.0 * u - 1.0), th, p.gain,
+                            p.max_speed, p.max_turn)
+            v[i] = p.max_speed
+        elif m == _AGGRESSION:
+            signal[i] = level[i]
+            if backoff[i] > 0:
+                v[i] = -p.backoff_speed * p.max_speed
+                w[i] = 0.0
+        elif m == _REPEL:
+            v[i], w[i] = steer_either_way(math.atan2(repel_dir[i, 1], repel_dir[i, 0]), th,
+                                          p.gain, p.max_speed, p.max_turn)
+        if fuel[i] <= 0.0:
+            v[i] = 0.0
+            w[i] = 0.0
+            signal[i] = 0.0
+        else:
+            grasp[i] = task_state[i] == _GRASP
+            drop[i] = task_state[i] == _DROP
+    return v, w, grasp, drop, signal
+
+
+def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,
+          other: int, offset: np.ndarray, robot: RobotConfig, draw: Callable[[], float]) -> None:
+    """Robot ``i`` starts ``method`` at ``tick`` against robot ``other`` (at ``offset``);
+    Aggression draws its level, Repel its distance, from the robot's own stream."""
+    st.method[i] = int(method)
+    st.start_tick[i] = tick
+    st.other[i] = other
+    st.clear[i] = 0
+    st.backoff[i] = 0
+    st.level[i] = 0.0
+    if method == Method.AGGRESSION:
+        st.level[i] = 1.0 - draw()  # in (0, 1]
+    elif method == Method.REPEL:
+        ox, oy = float(offset[0]), float(offset[1])
+        d = math.hypot(ox, oy)
+        st.repel_dir[i] = (-ox / d, -oy / d) if d > 0 else (1.0, 0.0)
+        st.repel_origin[i] = pose[i, 0:2]
+        st.repel_target[i] = (robot.repel_min_distance
+                              + draw() * (robot.repel_max_distance - robot.repel_min_distance))

@@ -26,10 +26,8 @@ class UniformStreams:
         """One number for each robot in ``idx`` (distinct batch indices)."""
         if idx.size == 0:
             return np.zeros(0)
-        spent = idx[self.ptr[idx] >= self.block]
-        for i in spent:
-            self.buf[i] = self.generators[i].random(self.block)
-            self.ptr[i] = 0
+        for i in idx[self.ptr[idx] >= self.block]:
+            self.refill(int(i))
         p = self.ptr[idx]
         out = self.buf[idx, p]
         self.ptr[idx] = p + 1
@@ -38,11 +36,25 @@ class UniformStreams:
     def one(self, i: int) -> float:
         """One number for robot ``i``."""
         if self.ptr[i] >= self.block:
-            self.buf[i] = self.generators[i].random(self.block)
-            self.ptr[i] = 0
+            self.refill(i)
         u = float(self.buf[i, self.ptr[i]])
         self.ptr[i] += 1
         return u
+
+    def ensure(self, k: int) -> None:
+        """Make sure every robot has at least ``k`` unread numbers (for compiled kernels
+        that read ``buf``/``ptr`` directly)."""
+        for i in np.flatnonzero(self.ptr > self.block - k):
+            self.refill(int(i))
+
+    def refill(self, i: int) -> None:
+        """Keep robot i's unread numbers, top up from its generator: the stream a robot
+        reads is exactly its generator's sequence, whenever refills happen."""
+        p = int(self.ptr[i])
+        if p:
+            self.buf[i, : self.block - p] = self.buf[i, p:]
+            self.buf[i, self.block - p:] = self.generators[i].random(p)
+            self.ptr[i] = 0
 
 
 def robot_generators(seed: int, n_robots: int) -> tuple[np.random.Generator, list[np.random.Generator]]:

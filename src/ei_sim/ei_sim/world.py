@@ -22,6 +22,7 @@ from enum import IntEnum
 import numpy as np
 import pymunk
 import pymunk.batch as pbatch
+from numba import njit
 
 from ei_coordination.config import ConfigError, CostConfig, WorldConfig
 from ei_msgs_py.records import NO_METHOD, Command
@@ -80,11 +81,16 @@ class World:
         self.method = np.full(n_robots, NO_METHOD, dtype=np.int64)
         self.deliveries: list[Delivery] = []
         self.fuel_spent = np.zeros(n_robots)
+        self._held = False
 
         # pymunk.batch walks the dynamic bodies in insertion order (robots, then
         # pucks), then the static body: one record each.
         self._n_records = len(self.space.bodies) + 1
         self._set_buf = np.zeros((self._n_records, 3))
+        self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
+        # random walk: P(new heading) per tick, speed
+        self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
+                               cfg.max_turn_rate, cfg.dt])
         self._read_state()
 
     # -- construction -------------------------------------------------------------
@@ -154,17 +160,18 @@ class World:
 
     # -- state ------------------------------------------------------------------------
     def _read_state(self) -> None:
-        buf = pbatch.Buffer()
+        buf = self._get
+        buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
         a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
         n = self.n
-        self.robot_pos = a[:n, _POS:_POS + 2].copy()
-        self.robot_theta = a[:n, _ANG].copy()
-        self.robot_vel = np.column_stack([a[:n, _VEL:_VEL + 2], a[:n, _OMG]])  # vx, vy, omega
+        self.robot_pos = a[:n, _POS:_POS + 2]  # views of this tick's fresh buffer
+        self.robot_theta = a[:n, _ANG]
+        self.robot_vel = a[:n, (_VEL, _VEL + 1, _OMG)]  # vx, vy, omega
         self.puck_pos = a[n:n + self.m, _POS:_POS + 2].copy()
         # a carried puck travels with its robot's centre (its body is parked)
-        held = self.carrying >= 0
-        if held.any():
+        if self._held:
+            held = self.carrying >= 0
             self.puck_pos[self.carrying[held]] = self.robot_pos[held]
 
     @property
@@ -184,42 +191,22 @@ class World:
     # -- dynamics ---------------------------------------------------------------------
     def step(self, cmd: Command) -> None:
         c = self.cfg
-        alive = self.alive
-        v = np.where(alive, np.clip(cmd.v, -c.max_speed, c.max_speed), 0.0)
-        w = np.where(alive, np.clip(cmd.w, -c.max_turn_rate, c.max_turn_rate), 0.0)
-        self.signal = np.where(alive, cmd.signal, 0.0)
-        self.method = np.where(alive, cmd.method, NO_METHOD)
-        self._grasp(np.flatnonzero(cmd.grasp & alive & (self.carrying < 0)))
-        self._drop(np.flatnonzero(cmd.drop & alive & (self.carrying >= 0)))
-        self._burn(v, alive)
-
-        sb = self._set_buf
-        th = self.robot_theta
-        sb[: self.n, _SVEL] = v * np.cos(th)
-        sb[: self.n, _SVEL + 1] = v * np.sin(th)
-        sb[: self.n, _SOMG] = w
-        self._walk_pucks(sb[self.n:self.n + self.m])
-        out = pbatch.Buffer()
-        out.set_float_buf(sb.tobytes())
-        pbatch.set_space_bodies(self.space, _FIELDS_SET, out)
+        if cmd.grasp.any():
+            self._grasp(np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)))
+        if cmd.drop.any():
+            self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
+        self._held = bool(self.carrying.max() >= 0)
+        _actuate(cmd.v, cmd.w, cmd.signal, cmd.method, self.robot_theta, self.fuel,
+                 self.fuel_spent, self.signal, self.method, self._coord_rates, self._motion_rate,
+                 self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
+                 self.rng.random(2 * self.m), self._walk, self._set_buf, _SVEL, _SOMG)
+        self._set.set_float_buf(self._set_buf.tobytes())
+        pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         h = c.dt / c.physics_substeps
         for _ in range(c.physics_substeps):
             self.space.step(h)
         self.tick += 1
         self._read_state()
-
-    def _walk_pucks(self, pv: np.ndarray) -> None:
-        """Moving free pucks random-walk: a new heading at exponential intervals."""
-        c = self.cfg
-        turn = self.rng.random(self.m) < (c.dt / c.puck_turn_interval_s)
-        n_turn = int(turn.sum())
-        if n_turn:
-            self.puck_heading[turn] = self.rng.uniform(-math.pi, math.pi, n_turn)
-        go = self.puck_moving & (self.puck_state == PuckState.FREE)
-        speed = np.where(go, c.puck_speed, 0.0)
-        pv[:, _SVEL] = speed * np.cos(self.puck_heading)
-        pv[:, _SVEL + 1] = speed * np.sin(self.puck_heading)
-        pv[:, _SOMG] = 0.0
 
     def _grasp(self, robots: np.ndarray) -> None:
         """Each asking robot takes the nearest free puck in its gripper (robot order)."""
@@ -252,12 +239,40 @@ class World:
                 self.puck_state[k] = PuckState.FREE
                 self.puck_bodies[k].position = tuple(float(x) for x in self.robot_pos[i])
 
-    def _burn(self, v: np.ndarray, alive: np.ndarray) -> None:
-        if not self.cost.limited:
-            return
-        c = self.cfg
-        burn = self._motion_rate * np.abs(v) * c.dt + self._coord_rates[self.method] * c.dt
-        burn = np.where(alive, burn, 0.0)
-        burn = np.minimum(burn, self.fuel)
-        self.fuel = self.fuel - burn
-        self.fuel_spent += burn
+
+_FREE = int(PuckState.FREE)
+
+
+@njit(cache=True)
+def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, signal, method,
+             coord_rates, motion_rate, limited, puck_moving, puck_state, puck_heading, u, walk,
+             set_buf, vel, omg):
+    """Commands -> body velocities (unicycle, limits; robots out of fuel stop), fuel
+    burn, displayed signals; and the moving free pucks' random walk (a new heading with
+    probability walk[0] a tick, drawn from ``u``)."""
+    turn_p, puck_speed, max_speed, max_turn, dt = walk[0], walk[1], walk[2], walk[3], walk[4]
+    n, m = v_cmd.shape[0], puck_heading.shape[0]
+    for i in range(n):
+        v = w = 0.0
+        signal[i] = 0.0
+        method[i] = -1
+        if fuel[i] > 0.0 or not limited:
+            v = min(max(v_cmd[i], -max_speed), max_speed)
+            w = min(max(w_cmd[i], -max_turn), max_turn)
+            signal[i] = signal_cmd[i]
+            method[i] = method_cmd[i]
+            if limited:
+                burn = motion_rate * abs(v) * dt + coord_rates[method[i]] * dt
+                burn = min(burn, fuel[i])
+                fuel[i] -= burn
+                fuel_spent[i] += burn
+        set_buf[i, vel] = v * math.cos(theta[i])
+        set_buf[i, vel + 1] = v * math.sin(theta[i])
+        set_buf[i, omg] = w
+    for k in range(m):
+        if u[k] < turn_p:
+            puck_heading[k] = (2.0 * u[m + k] - 1.0) * math.pi
+        speed = puck_speed if puck_moving[k] and puck_state[k] == 0 else 0.0
+        set_buf[n + k, vel] = speed * math.cos(puck_heading[k])
+        set_buf[n + k, vel + 1] = speed * math.sin(puck_heading[k])
+        set_buf[n + k, omg] = 0.0
