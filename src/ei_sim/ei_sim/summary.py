@@ -35,7 +35,8 @@ def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
         "cost": cfg.cost.scenario,
         "duration_s": cfg.duration_s,
         "pucks_delivered": len(delivery_ticks),
-        "delivered_at": {label: sum(1 for t in delivery_ticks if t <= tick)
+        # a checkpoint past the end of the trial was not reached: null
+        "delivered_at": {label: (sum(1 for t in delivery_ticks if t <= tick) if tick <= cfg.ticks else None)
                          for label, tick in checkpoints.items()},
         "conflicts": len(events),
         "fuel_spent": round(float(fuel_spent), 6),
