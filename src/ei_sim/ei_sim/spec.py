@@ -1,0 +1,417 @@
+"""Sweep specifications: a declarative batch of trials, parsed and checked up front.
+
+A sweep is a file (TOML or YAML) naming lists of group sizes, selectors and cost
+scenarios, the replicate seeds, the trial length and checkpoints, and config
+overrides.  Its trials are the cartesian product of those lists (optionally several
+products, one per ``[[grid]]`` block, so that one file can hold all three panels of
+Figure 2 with their own selector sets) times the seed list.
+
+Everything that can be wrong with a sweep is found here, before any trial runs: an
+unknown key, an empty or duplicated list, a selector or scenario that does not exist,
+a negative trial count, a group that does not fit in the arena.  A sweep that dies
+after an hour because point 17 of 36 had a typo wastes the hour; so every point's
+:class:`TrialConfig` is built and validated at parse time.
+
+Seeds are the replicate axis and are *the same list for every point*: seed ``s`` gives
+the same start poses whatever the selector (common random numbers), so differences
+between selectors at one group size are not partly differences in luck of placement.
+
+The identity of one trial (for ``--resume``) is ``(robots, selector, cost, seed,
+config_hash)``, where ``config_hash`` covers every other config field (overrides,
+duration, checkpoints and the project defaults) - see :func:`config_hash`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterator
+
+from ei_coordination.config import (
+    SELECTORS,
+    ConfigError,
+    TrialConfig,
+    flatten,
+    from_mapping,
+    load_file,
+)
+
+#: Cost scenarios a spec may list (the values of ``cost.scenario``).
+COST_SCENARIOS = ("none", "known", "unknown")
+
+#: Keys allowed at the top level of a spec, and in a ``[[grid]]`` block.
+GRID_KEYS = ("robots", "selectors", "costs")
+TOP_KEYS = ("name", "description", *GRID_KEYS, "trials", "seed_base", "seeds", "duration_s",
+            "checkpoints_s", "config_file", "config", "grid")
+
+#: Config fields a sweep sets itself; a ``[config]`` table may not set them.
+_RESERVED = {"robots": "list group sizes in 'robots'", "selector": "list them in 'selectors'",
+             "duration_s": "use the top-level 'duration_s'",
+             "checkpoints_s": "use the top-level 'checkpoints_s'"}
+
+PRESET_PACKAGE = "ei_sim"
+PRESET_DIR = "presets"
+
+
+class SpecError(ConfigError):
+    """A sweep spec that cannot be run; the message is one line for the user."""
+
+
+@dataclass(frozen=True, order=True)
+class Point:
+    """One point of Figure 2: a cost scenario, a selector and a group size."""
+
+    cost: str
+    selector: str
+    robots: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.cost}/{self.selector}/{self.robots}"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial to run: a fully built config and a seed (picklable, so it can travel
+    to a worker process or a Dask worker unchanged)."""
+
+    cfg: TrialConfig
+    seed: int
+    config_hash: str
+
+    @property
+    def point(self) -> Point:
+        return Point(self.cfg.cost.scenario, self.cfg.selector, self.cfg.robots)
+
+    @property
+    def key(self) -> tuple[str, str, str, str, str]:
+        return trial_key(self.cfg.robots, self.cfg.selector, self.cfg.cost.scenario, self.seed,
+                         self.config_hash)
+
+
+def trial_key(robots: int | str, selector: str, cost: str, seed: int | str,
+              config_hash: str) -> tuple[str, str, str, str, str]:
+    """The row identity, as strings, so that keys built from a config and keys read
+    back from the CSV compare equal."""
+    return (str(int(robots)), str(selector), str(cost), str(int(seed)), str(config_hash))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep.
+
+    ``base`` is the trial config shared by every point (defaults, ``config_file``,
+    ``[config]`` overrides, duration and checkpoints); a point only changes robots,
+    selector and cost scenario.
+    """
+
+    name: str
+    description: str
+    points: tuple[Point, ...]
+    seeds: tuple[int, ...]
+    base: TrialConfig
+    source: str  # the path, or "preset:NAME"
+    text: str  # the spec file as read, saved beside the results
+    fmt: str  # "toml" or "yaml"
+    config_hash: str = field(default="")
+
+    @property
+    def duration_s(self) -> float:
+        return self.base.duration_s
+
+    @property
+    def checkpoints_s(self) -> tuple[float, ...]:
+        return self.base.checkpoints_s
+
+    @property
+    def selectors(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(p.selector for p in self.points))
+
+    def config_for(self, point: Point) -> TrialConfig:
+        return replace(self.base, robots=point.robots, selector=point.selector,
+                       cost=replace(self.base.cost, scenario=point.cost))
+
+    def trials(self) -> list[Trial]:
+        """Every trial, in spec order: points as listed, then seeds."""
+        return [Trial(self.config_for(p), s, self.config_hash) for p in self.points for s in self.seeds]
+
+    def __len__(self) -> int:
+        return len(self.points) * len(self.seeds)
+
+
+# ------------------------------------------------------------------------ hashing
+
+
+def config_hash(cfg: TrialConfig) -> str:
+    """Short sha256 of every config field except the grid axes (robots, selector,
+    cost scenario).
+
+    Two rows with the same key but a different hash come from different settings
+    (another override, trial length, or a changed project default); ``--resume``
+    refuses to mix them in one table rather than silently averaging them together.
+    """
+    flat = flatten(cfg)
+    for k in ("robots", "selector", "cost.scenario"):
+        flat.pop(k, None)
+    text = json.dumps(flat, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+# ------------------------------------------------------------------------ locating
+
+
+def preset_names() -> list[str]:
+    """The presets shipped in ``ei_sim/presets`` (file stems)."""
+    d = resources.files(PRESET_PACKAGE).joinpath(PRESET_DIR)
+    try:
+        return sorted(p.name.rsplit(".", 1)[0] for p in d.iterdir()
+                      if p.name.endswith((".toml", ".yaml", ".yml")))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+
+
+def locate(spec: str) -> tuple[str, str, str, Path | None]:
+    """Resolve SPEC (a file, or a shipped preset's name) to (text, format, source, dir).
+
+    A path that exists wins over a preset of the same name, so a user's local
+    ``quick.toml`` is never shadowed.  ``dir`` anchors a relative ``config_file``.
+    """
+    p = Path(spec)
+    if p.is_file():
+        try:
+            text = p.read_text()
+        except OSError as e:
+            raise SpecError(f"cannot read sweep spec {spec!r}: {e.strerror}") from None
+        return text, _format_of(p.name), str(p), p.resolve().parent
+    if p.exists():
+        raise SpecError(f"sweep spec {spec!r} is not a file")
+    d = resources.files(PRESET_PACKAGE).joinpath(PRESET_DIR)
+    for ext in ("toml", "yaml", "yml"):
+        f = d.joinpath(f"{spec}.{ext}")
+        if "/" not in spec and f.is_file():
+            return f.read_text(), _format_of(f.name), f"preset:{spec}", None
+    names = ", ".join(preset_names()) or "none"
+    raise SpecError(f"no sweep spec file or preset named {spec!r} (presets: {names})")
+
+
+def _format_of(name: str) -> str:
+    return "yaml" if name.endswith((".yaml", ".yml")) else "toml"
+
+
+# ------------------------------------------------------------------------ parsing
+
+
+def load_spec(spec: str) -> SweepSpec:
+    """Locate, parse and validate a spec (see :func:`locate` and :func:`parse_spec`)."""
+    text, fmt, source, base_dir = locate(spec)
+    return parse_spec(text, fmt=fmt, source=source, base_dir=base_dir)
+
+
+def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
+               base_dir: Path | None = None) -> SweepSpec:
+    """Parse spec text and check everything that can be checked without running."""
+    where = source
+    try:
+        if fmt == "yaml":
+            import yaml
+
+            data = yaml.safe_load(text)
+            data = {} if data is None else data
+        else:
+            data = tomllib.loads(text)
+    except Exception as e:  # each parser has its own error type; all mean "malformed"
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise SpecError(f"{where}: malformed {fmt.upper()}: {first}") from None
+    if not isinstance(data, dict):
+        raise SpecError(f"{where}: expected a table of keys at the top level")
+    unknown = [k for k in data if k not in TOP_KEYS]
+    if unknown:
+        raise SpecError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(TOP_KEYS)})")
+
+    name = _string(data, "name", where, default=_default_name(source))
+    description = _string(data, "description", where, default="")
+    seeds = _seeds(data, where)
+
+    base = TrialConfig()
+    if "config_file" in data:
+        cf = _string(data, "config_file", where)
+        path = Path(cf) if Path(cf).is_absolute() or base_dir is None else base_dir / cf
+        base = load_file(path, base)  # raises ConfigError naming the file
+    if "config" in data:
+        overrides = data["config"]
+        if not isinstance(overrides, dict):
+            raise SpecError(f"{where}: 'config' must be a table of config sections")
+        _check_reserved(overrides, where)
+        base = from_mapping(overrides, base, where=f"{where} [config]")
+    duration = _number(data, "duration_s", where, default=base.duration_s)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise SpecError(f"{where}: duration_s must be a positive number of seconds, got {duration}")
+    checkpoints = _checkpoints(data, where, duration, base.checkpoints_s)
+    base = replace(base, duration_s=duration, checkpoints_s=checkpoints)
+
+    points = _points(data, where)
+    for p in points:  # every point's config must be valid, not just the first
+        try:
+            replace(base, robots=p.robots, selector=p.selector,
+                    cost=replace(base.cost, scenario=p.cost)).validate()
+        except ConfigError as e:
+            raise SpecError(f"{where}: point {p.label}: {e}") from None
+    spec = SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
+                     base=base, source=source, text=text, fmt=fmt)
+    return replace(spec, config_hash=config_hash(base))
+
+
+def _default_name(source: str) -> str:
+    if source.startswith("preset:"):
+        return source.split(":", 1)[1]
+    return Path(source).name.rsplit(".", 1)[0] or "sweep"
+
+
+def _string(data: dict, key: str, where: str, default: str | None = None) -> str:
+    if key not in data:
+        if default is None:
+            raise SpecError(f"{where}: missing {key!r}")
+        return default
+    v = data[key]
+    if not isinstance(v, str) or (key in ("name", "config_file") and not v.strip()):
+        raise SpecError(f"{where}: {key} must be a non-empty string, got {v!r}")
+    if key == "name" and any(c in v for c in "/\\"):
+        raise SpecError(f"{where}: name must not contain a path separator, got {v!r}")
+    return v
+
+
+def _number(data: dict, key: str, where: str, default: float) -> float:
+    v = data.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SpecError(f"{where}: {key} must be a number, got {v!r}")
+    return float(v)
+
+
+def _int(v: Any, what: str, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise SpecError(f"{where}: {what} must be an integer, got {v!r}")
+    return v
+
+
+def _list(data: dict, key: str, where: str) -> list:
+    if key not in data:
+        raise SpecError(f"{where}: missing {key!r} (a list)")
+    v = data[key]
+    if not isinstance(v, list):
+        raise SpecError(f"{where}: {key} must be a list, got {v!r}")
+    if not v:
+        raise SpecError(f"{where}: {key} is empty; a sweep needs at least one value")
+    seen = set()
+    for x in v:
+        if isinstance(x, (list, dict)):
+            raise SpecError(f"{where}: {key} must be a flat list, got {x!r}")
+        if x in seen:
+            raise SpecError(f"{where}: {key} lists {x!r} twice")
+        seen.add(x)
+    return v
+
+
+def _seeds(data: dict, where: str) -> tuple[int, ...]:
+    has_trials, has_seeds = "trials" in data, "seeds" in data
+    if has_trials and has_seeds:
+        raise SpecError(f"{where}: give either 'trials' (with optional 'seed_base') or 'seeds', not both")
+    if has_seeds:
+        if "seed_base" in data:
+            raise SpecError(f"{where}: 'seed_base' goes with 'trials', not with an explicit 'seeds' list")
+        seeds = [_int(s, "every seed", where) for s in _list(data, "seeds", where)]
+        if any(s < 0 for s in seeds):
+            raise SpecError(f"{where}: seeds must be >= 0")
+        return tuple(seeds)
+    if not has_trials:
+        raise SpecError(f"{where}: missing 'trials' (the number of seeds per point) or 'seeds'")
+    k = _int(data["trials"], "trials", where)
+    if k < 1:
+        raise SpecError(f"{where}: trials must be >= 1, got {k}")
+    base = _int(data.get("seed_base", 0), "seed_base", where)
+    if base < 0:
+        raise SpecError(f"{where}: seed_base must be >= 0, got {base}")
+    return tuple(range(base, base + k))
+
+
+def _checkpoints(data: dict, where: str, duration: float,
+                 inherited: tuple[float, ...]) -> tuple[float, ...]:
+    """The spec's checkpoints; by default the config's that fall inside the trial
+    (or just the trial's end), so that a short sweep never reports a checkpoint it
+    did not reach."""
+    if "checkpoints_s" not in data:
+        inside = tuple(c for c in inherited if 0 < c <= duration)
+        return inside or (duration,)
+    cps = []
+    for c in _list(data, "checkpoints_s", where):
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c):
+            raise SpecError(f"{where}: checkpoints_s must be numbers of seconds, got {c!r}")
+        if not 0 < c <= duration:
+            raise SpecError(f"{where}: checkpoint {c:g} s is outside the trial (0, {duration:g}] s")
+        cps.append(float(c))
+    if cps != sorted(cps):
+        raise SpecError(f"{where}: checkpoints_s must be in increasing order")
+    return tuple(cps)
+
+
+def _check_reserved(overrides: dict, where: str) -> None:
+    """The grid axes belong to the sweep; setting them in [config] would be ignored."""
+    for k, hint in _RESERVED.items():
+        if k in overrides or k in (overrides.get("trial") or {}):
+            raise SpecError(f"{where}: [config] must not set {k!r}: {hint}")
+    cost = overrides.get("cost")
+    if isinstance(cost, dict) and "scenario" in cost:
+        raise SpecError(f"{where}: [config] must not set cost.scenario: list scenarios in 'costs'")
+
+
+def _points(data: dict, where: str) -> list[Point]:
+    blocks: list[tuple[dict, str]]
+    if "grid" in data:
+        grid = data["grid"]
+        if not isinstance(grid, list) or not grid or not all(isinstance(b, dict) for b in grid):
+            raise SpecError(f"{where}: 'grid' must be a non-empty list of tables ([[grid]] blocks)")
+        blocks = []
+        for i, b in enumerate(grid, 1):
+            bad = [k for k in b if k not in GRID_KEYS]
+            if bad:
+                raise SpecError(f"{where}: [[grid]] block {i}: unknown key {bad[0]!r} "
+                                f"(allowed: {', '.join(GRID_KEYS)})")
+            merged = {k: data[k] for k in GRID_KEYS if k in data}
+            merged.update(b)
+            blocks.append((merged, f"{where} [[grid]] block {i}"))
+    else:
+        blocks = [(data, where)]
+    points: list[Point] = []
+    seen: dict[Point, str] = {}
+    for block, bwhere in blocks:
+        robots = [_int(r, "every group size in robots", bwhere) for r in _list(block, "robots", bwhere)]
+        for r in robots:
+            if r < 1:
+                raise SpecError(f"{bwhere}: group sizes must be >= 1, got {r}")
+        selectors = _list(block, "selectors", bwhere)
+        for s in selectors:
+            if s not in SELECTORS:
+                raise SpecError(f"{bwhere}: unknown selector {s!r}; expected one of {', '.join(SELECTORS)}")
+        costs = _list(block, "costs", bwhere)
+        for c in costs:
+            if c not in COST_SCENARIOS:
+                raise SpecError(f"{bwhere}: unknown cost scenario {c!r}; expected one of "
+                                f"{', '.join(COST_SCENARIOS)}")
+        for c in costs:
+            for s in selectors:
+                for r in robots:
+                    p = Point(c, s, r)
+                    if p in seen:
+                        raise SpecError(f"{bwhere}: point {p.label} is already in {seen[p]}")
+                    seen[p] = bwhere
+                    points.append(p)
+    return points
+
+
+def iter_labels(spec: SweepSpec) -> Iterator[str]:
+    """Checkpoint labels as the summary names them ("600", "1200")."""
+    yield from spec.base.checkpoint_ticks().keys()
