@@ -65,9 +65,16 @@ class World:
 
         self.space = pymunk.Space()
         self.space.iterations = cfg.physics_iterations
+        # pymunk's defaults are tuned for pixels; in metres a 0.1 slop lets discs sink
+        # 10 cm into each other
+        self.space.collision_slop = 0.005
         self._add_walls()
         start = self._random_start_poses()
-        self.robot_bodies = [self._add_robot(p, th) for p, th in start]
+        self.robot_bodies, self.control_bodies = [], []
+        for p, th in start:
+            body, control = self._add_robot(p, th)
+            self.robot_bodies.append(body)
+            self.control_bodies.append(control)
         m_s, m_m = cfg.stationary_pucks, cfg.moving_pucks
         self.m = m_s + m_m
         self.puck_moving = np.array([False] * m_s + [True] * m_m)
@@ -83,9 +90,14 @@ class World:
         self.fuel_spent = np.zeros(n_robots)
         self._held = False
 
-        # pymunk.batch walks the dynamic bodies in insertion order (robots, then
-        # pucks), then the static body: one record each.
-        self._n_records = len(self.space.bodies) + 1
+        # pymunk.batch has one record per body, in its own order: find each body's row
+        probe = pbatch.Buffer()
+        pbatch.get_space_bodies(self.space, pbatch.BodyFields.BODY_ID, probe)
+        row = {int(b): k for k, b in enumerate(np.frombuffer(probe.int_buf(), dtype=np.int64))}
+        self._n_records = len(row)
+        self._robot_rows = np.array([row[b.id] for b in self.robot_bodies], dtype=np.int64)
+        self._control_rows = np.array([row[b.id] for b in self.control_bodies], dtype=np.int64)
+        self._puck_rows = np.array([row[b.id] for b in self.puck_bodies], dtype=np.int64)
         self._set_buf = np.zeros((self._n_records, 3))
         self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
         # random walk: P(new heading) per tick, speed
@@ -104,7 +116,11 @@ class World:
             seg.filter = pymunk.ShapeFilter(categories=WALL_CAT, mask=ROBOT_CAT | PUCK_CAT)
             self.space.add(seg)
 
-    def _add_robot(self, pos: np.ndarray, theta: float) -> pymunk.Body:
+    def _add_robot(self, pos: np.ndarray, theta: float) -> tuple[pymunk.Body, pymunk.Body]:
+        """A robot disc, driven through a kinematic control body and a pivot joint of
+        bounded force (pymunk's top-down vehicle idiom): the contact solver, not our
+        velocity command, has the last word, so robots push but do not sink into each
+        other or the walls."""
         body = pymunk.Body(self.cfg.robot_mass, math.inf)
         body.position = (float(pos[0]), float(pos[1]))
         body.angle = float(theta)
@@ -112,8 +128,13 @@ class World:
         shape.friction = 0.0
         shape.elasticity = 0.0
         shape.filter = pymunk.ShapeFilter(categories=ROBOT_CAT, mask=ROBOT_CAT | WALL_CAT)
-        self.space.add(body, shape)
-        return body
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = body.position
+        drive = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+        drive.max_bias = 0.0  # velocity coupling only
+        drive.max_force = self.cfg.robot_mass * 20.0  # N: up to 2 g of traction
+        self.space.add(body, shape, control, drive)
+        return body, control
 
     def _add_puck(self, pos: np.ndarray) -> pymunk.Body:
         body = pymunk.Body(0.1, math.inf)
@@ -164,15 +185,32 @@ class World:
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
         a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
-        n = self.n
-        self.robot_pos = a[:n, _POS:_POS + 2]  # views of this tick's fresh buffer
-        self.robot_theta = a[:n, _ANG]
-        self.robot_vel = a[:n, (_VEL, _VEL + 1, _OMG)]  # vx, vy, omega
-        self.puck_pos = a[n:n + self.m, _POS:_POS + 2].copy()
+        r = a[self._robot_rows]
+        self.robot_pos = r[:, _POS:_POS + 2]
+        self.robot_theta = r[:, _ANG]
+        self.robot_vel = r[:, (_VEL, _VEL + 1, _OMG)]  # vx, vy, omega
+        self.puck_pos = a[self._puck_rows, _POS:_POS + 2]
         # a carried puck travels with its robot's centre (its body is parked)
         if self._held:
             held = self.carrying >= 0
             self.puck_pos[self.carrying[held]] = self.robot_pos[held]
+
+    def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
+        """Put robot i at a pose (scenario set-up and tests)."""
+        body = self.robot_bodies[i]
+        body.position = (float(x), float(y))
+        body.angle = float(theta)
+        body.velocity = (0.0, 0.0)
+        self.space.reindex_shapes_for_body(body)
+        self._read_state()
+
+    def place_puck(self, k: int, x: float, y: float) -> None:
+        """Put a free puck somewhere (scenario set-up and tests)."""
+        body = self.puck_bodies[k]
+        body.position = (float(x), float(y))
+        body.velocity = (0.0, 0.0)
+        self.space.reindex_shapes_for_body(body)
+        self._read_state()
 
     @property
     def alive(self) -> np.ndarray:
@@ -199,7 +237,8 @@ class World:
         _actuate(cmd.v, cmd.w, cmd.signal, cmd.method, self.robot_theta, self.fuel,
                  self.fuel_spent, self.signal, self.method, self._coord_rates, self._motion_rate,
                  self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
-                 self.rng.random(2 * self.m), self._walk, self._set_buf, _SVEL, _SOMG)
+                 self.rng.random(2 * self.m), self._walk, self.robot_vel, self._robot_rows,
+                 self._control_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG)
         self._set.set_float_buf(self._set_buf.tobytes())
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         h = c.dt / c.physics_substeps
@@ -246,7 +285,7 @@ _FREE = int(PuckState.FREE)
 @njit(cache=True)
 def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, signal, method,
              coord_rates, motion_rate, limited, puck_moving, puck_state, puck_heading, u, walk,
-             set_buf, vel, omg):
+             robot_vel, robot_rows, control_rows, puck_rows, set_buf, vel, omg):
     """Commands -> body velocities (unicycle, limits; robots out of fuel stop), fuel
     burn, displayed signals; and the moving free pucks' random walk (a new heading with
     probability walk[0] a tick, drawn from ``u``)."""
@@ -266,13 +305,18 @@ def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, sign
                 burn = min(burn, fuel[i])
                 fuel[i] -= burn
                 fuel_spent[i] += burn
-        set_buf[i, vel] = v * math.cos(theta[i])
-        set_buf[i, vel + 1] = v * math.sin(theta[i])
-        set_buf[i, omg] = w
+        c, r = control_rows[i], robot_rows[i]
+        set_buf[c, vel] = v * math.cos(theta[i])
+        set_buf[c, vel + 1] = v * math.sin(theta[i])
+        set_buf[c, omg] = 0.0
+        set_buf[r, vel] = robot_vel[i, 0]  # the disc keeps its velocity: the joint drives it
+        set_buf[r, vel + 1] = robot_vel[i, 1]
+        set_buf[r, omg] = w
     for k in range(m):
         if u[k] < turn_p:
             puck_heading[k] = (2.0 * u[m + k] - 1.0) * math.pi
         speed = puck_speed if puck_moving[k] and puck_state[k] == 0 else 0.0
-        set_buf[n + k, vel] = speed * math.cos(puck_heading[k])
-        set_buf[n + k, vel + 1] = speed * math.sin(puck_heading[k])
-        set_buf[n + k, omg] = 0.0
+        p = puck_rows[k]
+        set_buf[p, vel] = speed * math.cos(puck_heading[k])
+        set_buf[p, vel + 1] = speed * math.sin(puck_heading[k])
+        set_buf[p, omg] = 0.0

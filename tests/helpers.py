@@ -1,0 +1,46 @@
+"""Small builders shared by the core tests: worlds with hand-placed objects and
+hand-written observations (batches of one)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ei_coordination.config import CostConfig, TrialConfig, WorldConfig
+from ei_msgs_py.records import Observation
+from ei_sim.world import World
+
+
+def empty_world(n_robots: int = 1, cost: str = "none", pucks: tuple[int, int] = (0, 0),
+                seed: int = 0, **world_overrides) -> World:
+    cfg = replace(WorldConfig(), stationary_pucks=pucks[0], moving_pucks=pucks[1], **world_overrides)
+    return World(n_robots, cfg, replace(CostConfig(), scenario=cost), np.random.default_rng(seed))
+
+
+def observation(*, pose=(1.0, 1.0, 0.0), pucks=(), robots=(), carrying=False, fuel=100.0,
+                home=(2.5, 2.5), tick=10) -> Observation:
+    """Robot 0's observation: ``pucks`` as world offsets (dx, dy); ``robots`` as
+    (id, dx, dy, signal)."""
+    x, y, th = pose
+    k, l = len(pucks), len(robots)
+    return Observation(
+        tick=tick, robot_id=np.array([0]), pose=np.array([[x, y, th]]),
+        velocity=np.zeros((1, 3)), fuel=np.array([fuel]), carrying=np.array([carrying]),
+        home=np.array([[home[0] - x, home[1] - y]]),
+        puck_offset=np.array(pucks, dtype=float).reshape(1, k, 2),
+        puck_mask=np.ones((1, k), dtype=bool),
+        robot_offset=np.array([r[1:3] for r in robots], dtype=float).reshape(1, l, 2),
+        robot_velocity=np.zeros((1, l, 2)),
+        robot_signal=np.array([r[3] for r in robots], dtype=float).reshape(1, l),
+        robot_ids=np.array([r[0] for r in robots], dtype=np.int64).reshape(1, l),
+        robot_mask=np.ones((1, l), dtype=bool))
+
+
+def polar(r: float, deg: float) -> tuple[float, float]:
+    return (r * math.cos(math.radians(deg)), r * math.sin(math.radians(deg)))
+
+
+def trial(**kw) -> TrialConfig:
+    return replace(TrialConfig(), **kw)
