@@ -1,0 +1,91 @@
+"""Each coordination method runs until its own completion condition."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ei_coordination.config import RobotConfig, WorldConfig
+from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
+from ei_msgs_py.records import Method
+
+from helpers import observation, polar
+
+RC, WC = RobotConfig(), WorldConfig()
+P = MethodParams.from_config(WC, RC)
+
+
+class Run:
+    """Robot 0 coordinating against robot 1; the test says what it sees each tick."""
+
+    def __init__(self, method, u=0.5, tick=100):
+        self.st = CoordinationState(1)
+        self.tick = tick
+        obs = observation(tick=tick, robots=[(1, *polar(0.6, 0), 0.0)])
+        begin(self.st, 0, method, tick, obs.pose, 1, obs.robot_offset[0, 0], RC, lambda: u)
+
+    def advance(self, pending=True, other_signal=0.0, pose=(1.0, 1.0, 0.0), fuel=100.0):
+        self.tick += 1
+        robots = [(1, *polar(0.6, 0), other_signal)]
+        obs = observation(tick=self.tick, pose=pose, robots=robots, fuel=fuel)
+        st = self.st
+        return advance_one(0, obs.tick, obs.pose, obs.fuel, obs.robot_mask, obs.robot_ids,
+                           obs.robot_signal, pending, st.method, st.start_tick, st.other, st.clear,
+                           st.level, st.backoff, st.repel_origin, st.repel_target, P)
+
+    def command(self, pose=(1.0, 1.0, 0.0)):
+        st = self.st
+        buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
+        return command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
+                              np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
+                              st.repel_dir, buf, ptr, P)
+
+
+def test_noise_ends_after_clear_ticks_without_a_pending_collision():
+    r = Run(Method.NOISE)
+    assert not any(r.advance(pending=True) for _ in range(20))
+    results = [r.advance(pending=False) for _ in range(RC.clear_ticks)]
+    assert results == [False] * (RC.clear_ticks - 1) + [True]
+    v, *_ = r.command()
+    assert v[0] == WC.max_speed  # keeps going
+
+
+def test_aggression_lower_level_backs_away_then_is_done():
+    r = Run(Method.AGGRESSION, u=0.8)  # level 0.2
+    assert r.st.level[0] == pytest.approx(0.2)
+    assert not r.advance(other_signal=0.9)
+    v, w, _, _, signal = r.command()
+    assert v[0] < 0 and signal[0] == pytest.approx(0.2)
+    backoff = max(1, round(RC.aggression_backoff_s / WC.dt))
+    results = [r.advance(other_signal=0.9) for _ in range(backoff)]
+    assert results == [False] * (backoff - 1) + [True]
+
+
+def test_aggression_higher_level_goes_on_until_clear():
+    r = Run(Method.AGGRESSION, u=0.1)  # level 0.9
+    assert not r.advance(other_signal=0.5)
+    v, *_ = r.command()
+    assert v[0] > 0
+    assert [r.advance(pending=False, other_signal=0.5) for _ in range(RC.clear_ticks)][-1]
+
+
+def test_repel_moves_away_its_drawn_distance():
+    r = Run(Method.REPEL, u=0.5)  # the other robot is straight ahead (+x)
+    target = RC.repel_min_distance + 0.5 * (RC.repel_max_distance - RC.repel_min_distance)
+    assert r.st.repel_target[0] == pytest.approx(target)
+    v, w, *_ = r.command()
+    assert v[0] < 0 and w[0] == pytest.approx(0.0)  # backs straight away
+    assert not r.advance(pose=(1.0 - 0.5 * target, 1.0, 0.0))
+    assert r.advance(pose=(1.0 - target, 1.0, 0.0))
+
+
+def test_every_method_gives_up_after_max_coordination_time():
+    for m in Method:
+        r = Run(m, u=0.99)
+        ticks = [r.advance(pending=True, other_signal=0.0) for _ in range(P.max_ticks)]
+        assert ticks[-1] and not any(ticks[:-1]), m
+
+
+def test_running_out_of_fuel_ends_the_method():
+    r = Run(Method.NOISE)
+    assert r.advance(pending=True, fuel=0.0)
