@@ -325,6 +325,8 @@ def _has_extra_best_responses(game: MatrixGame, e: Equilibrium) -> bool:
 
 
 METHODS = ("both", "support", "vertex")
+#: Beyond this many strategies a side, support enumeration (2^m x 2^n supports) is skipped.
+MAX_SUPPORT_STRATEGIES = 8
 
 
 def equilibria(game: MatrixGame, method: str = "both") -> EquilibriumSet:
@@ -347,6 +349,14 @@ def equilibria(game: MatrixGame, method: str = "both") -> EquilibriumSet:
         raise GameError(f"unknown equilibrium method {method!r}; expected one of "
                         f"{', '.join(METHODS)}")
     algos = ("support", "vertex") if method == "both" else (method,)
+    notes: list[str] = []
+    if max(game.shape) > MAX_SUPPORT_STRATEGIES and "support" in algos:
+        if method == "support":
+            raise GameError(f"support enumeration tries 2^m x 2^n supports: impractical for a "
+                            f"{game.shape[0]}x{game.shape[1]} game (more than "
+                            f"{MAX_SUPPORT_STRATEGIES} strategies a side); use vertex")
+        algos = ("vertex",)
+        notes.append("game too large for support enumeration; vertex enumeration only")
     found: list[Equilibrium] = []
     per_algo: dict[str, int] = {}
     for algo in algos:
@@ -364,7 +374,6 @@ def equilibria(game: MatrixGame, method: str = "both") -> EquilibriumSet:
                 continue
             found.append(Equilibrium(x, y, game.expected_payoffs(x, y)))
         per_algo[algo] = n_ok
-    notes: list[str] = []
     if not found:
         # Nash's theorem guarantees one; only numerical trouble gets here.
         notes.append(f"nashpy ({method}) found no equilibrium (numerical trouble)")

@@ -114,13 +114,23 @@ def _params(args: argparse.Namespace) -> mt.MatchingParams:
 
 
 def _equilibria_json(es: gm.EquilibriumSet) -> tuple[list[dict], list[int]]:
+    """Equilibria as JSON, each marked Hicks-optimal (largest payoff sum) or not, and
+    symmetric or not (only symmetric ones are reachable by a single population)."""
     hicks = gm.hicks_optimal(es)
     out = []
     for i, e in enumerate(es):
         d = e.to_json()
         d["hicks_optimal"] = i in hicks
+        d["symmetric"] = e.is_symmetric
         out.append(d)
     return out, hicks
+
+
+def _hicks_symmetric(es: gm.EquilibriumSet) -> list[int]:
+    """Hicks-optimal among the symmetric equilibria (indices into the full list)."""
+    sym = [i for i, e in enumerate(es) if e.is_symmetric]
+    best = gm.hicks_optimal([es[i] for i in sym])
+    return [sym[k] for k in best]
 
 
 def _matching_part(game: gm.MatrixGame, es: gm.EquilibriumSet, params: mt.MatchingParams,
@@ -169,6 +179,7 @@ def analyse_matrix(game: gm.MatrixGame, args: argparse.Namespace) -> tuple[dict,
         "symmetric": game.is_symmetric(),
         "equilibria": eq_json,
         "hicks_optimal": hicks,
+        "hicks_optimal_symmetric": _hicks_symmetric(es) if game.is_symmetric() else [],
         "degenerate": es.degenerate,
         "notes": list(es.notes),
         "dominant": dict(zip(("row", "col"), gm.dominant_strategies(game))),
@@ -270,6 +281,7 @@ def analyse_events(args: argparse.Namespace) -> tuple[dict, dict]:
         "symmetric": True,
         "equilibria": eq_json,
         "hicks_optimal": hicks,
+        "hicks_optimal_symmetric": _hicks_symmetric(es),
         "degenerate": es.degenerate,
         "notes": list(es.notes),
         "eq5_8_check": _eq58_check(eg, es, T, rate, cw, args.solver),
@@ -312,9 +324,13 @@ def _eq_text(report: dict, game: gm.MatrixGame) -> list[str]:
         row = ", ".join(f"{lab}={p:.3f}" for lab, p in zip(game.row_labels, e["row"]))
         col = ", ".join(f"{lab}={p:.3f}" for lab, p in zip(game.col_labels, e["col"]))
         mark = "*" if e["hicks_optimal"] else " "
-        kind = "pure " if e["pure"] else "mixed"
+        kind = ("pure " if e["pure"] else "mixed") + (" sym" if e["symmetric"] and
+                                                       report["symmetric"] else "")
         lines.append(f" {mark}[{k}] {kind} row ({row})  col ({col})  payoffs "
                      f"({_fmt(e['payoffs'][0])}, {_fmt(e['payoffs'][1])})")
+    if report["symmetric"] and report.get("hicks_optimal_symmetric"):
+        lines.append("  Hicks-optimal among symmetric equilibria (those one population can "
+                     f"reach): {report['hicks_optimal_symmetric']}")
     lines += [f"  note: {n}" for n in report["notes"]]
     return lines
 
