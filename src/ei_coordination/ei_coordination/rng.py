@@ -51,6 +51,8 @@ class UniformStreams:
         """Keep robot i's unread numbers, top up from its generator: the stream a robot
         reads is exactly its generator's sequence, whenever refills happen."""
         p = int(self.ptr[i])
+        if p > self.block:
+            raise RuntimeError(f"robot {i} read past its random block: a kernel did not ensure()")
         if p:
             self.buf[i, : self.block - p] = self.buf[i, p:]
             self.buf[i, self.block - p:] = self.generators[i].random(p)

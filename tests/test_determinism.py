@@ -1,0 +1,71 @@
+"""A trial is a pure function of (config, seed), and the controller gives the same
+result whether the robots run in one batch or each in a batch of one (as ROS nodes do)."""
+
+import json
+import subprocess
+import sys
+
+from ei_coordination.config import TrialConfig
+from ei_coordination.controller import Controller, RobotBatch
+from ei_coordination.rng import robot_generator, robot_generators
+from ei_msgs_py.records import Command
+from ei_sim.runner import run_trial
+from ei_sim.sensing import Sensors
+from ei_sim.summary import summarize
+from ei_sim.world import World
+
+
+def sim_json(*args):
+    out = subprocess.run([sys.executable, "-m", "ei_sim.cli", "sim", "--json", *args],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_same_seed_byte_identical_json_different_seed_differs():
+    args = ["--robots", "6", "--duration", "60", "--selector", "ei"]
+    a, b = sim_json(*args, "--seed", "3"), sim_json(*args, "--seed", "3")
+    c = sim_json(*args, "--seed", "4")
+    assert a == b
+    assert json.loads(a)["events_digest"] != json.loads(c)["events_digest"]
+    assert json.loads(a).keys() >= {"seed", "robots", "selector", "cost", "duration_s",
+                                    "pucks_delivered", "delivered_at", "conflicts", "fuel_spent",
+                                    "method_uses", "events_digest"}
+
+
+def run_one_robot_per_batch(cfg: TrialConfig, seed: int) -> dict:
+    """The headless loop, but every robot has its own controller state (batch of one)
+    and its own generator, built exactly as a robot node builds them."""
+    world_rng, _ = robot_generators(seed, cfg.robots)
+    world = World(cfg.robots, cfg.world, cfg.cost, world_rng)
+    sensors = Sensors(cfg.world, cfg.robots, world.m)
+    ctrl = Controller(cfg)
+    batches = [RobotBatch.create(cfg, [i], [robot_generator(seed, i, cfg.robots)])
+               for i in range(cfg.robots)]
+    events = []
+    for _ in range(cfg.ticks):
+        obs = sensors.observe(world)
+        parts = []
+        for i, rb in enumerate(batches):
+            cmd, closed = ctrl.step(obs.row(i), rb)
+            parts.append(cmd)
+            events.extend(closed)
+        world.step(Command.concat(parts))
+    obs = sensors.observe(world)
+    for i, rb in enumerate(batches):
+        events.extend(ctrl.finish(obs.row(i), rb))
+    return summarize(cfg, seed, [d.tick for d in world.deliveries], events,
+                     float(world.fuel_spent.sum()), int((~world.alive).sum()))
+
+
+def test_batch_of_one_equals_the_whole_batch():
+    from dataclasses import replace
+
+    from ei_coordination.config import CostConfig
+
+    for selector, cost in (("ei", "known"), ("aggression", "none"), ("rnd", "unknown")):
+        cfg = TrialConfig(robots=5, selector=selector, duration_s=60.0,
+                          cost=replace(CostConfig(), scenario=cost))
+        whole = run_trial(cfg, 11).summary
+        assert whole["conflicts"] > 0
+        assert run_one_robot_per_batch(cfg, 11) == whole

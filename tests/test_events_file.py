@@ -1,0 +1,48 @@
+"""``ei-forage sim --events``: one JSON line per closed event, self-consistent."""
+
+import json
+import subprocess
+import sys
+from collections import defaultdict
+
+import pytest
+
+from ei_coordination.config import LearningConfig
+
+
+def run_events(tmp_path, *args):
+    path = tmp_path / "events.jsonl"
+    out = subprocess.run([sys.executable, "-m", "ei_sim.cli", "sim", "--events", str(path), "--json",
+                          *args], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout), [json.loads(line) for line in path.read_text().splitlines()]
+
+
+@pytest.mark.parametrize("selector, cost", [("ei", "known"), ("ei-nofuel", "unknown")])
+def test_events_recompute_and_q_values_follow_the_rewards(tmp_path, selector, cost):
+    summary, events = run_events(tmp_path, "--robots", "8", "--duration", "120",
+                                 "--selector", selector, "--cost", cost, "--seed", "2")
+    assert len(events) == summary["conflicts"] > 20
+    lc = LearningConfig()
+    for e in events:
+        assert {"robot", "method", "start_s", "i_active", "i_passive", "c", "ei", "reward", "q"} <= e.keys()
+        assert e["ei"] == pytest.approx((e["i_active"] + e["c"]) / (e["i_active"] + e["i_passive"]))
+        assert e["reward"] == pytest.approx(-e["ei"])
+        if selector == "ei-nofuel":
+            assert e["c"] == 0.0
+        else:
+            assert e["c"] == pytest.approx(lc.fuel_weight * e["fuel"])
+    # replay each robot's learner from its rewards
+    by_robot = defaultdict(list)
+    for e in events:
+        by_robot[e["robot"]].append(e)
+    for evs in by_robot.values():
+        evs.sort(key=lambda e: e["index"])
+        q = {m: lc.q_init for m in ("noise", "aggression", "repel")}
+        for e in evs:
+            q[e["method"]] += lc.rho * (e["reward"] - lc.gamma * q[e["method"]])
+            assert e["q"] == pytest.approx(q)
+    uses = defaultdict(int)
+    for e in events:
+        uses[e["method"]] += 1
+    assert dict(uses) == {k: v for k, v in summary["method_uses"].items() if v}
