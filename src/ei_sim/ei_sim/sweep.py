@@ -88,6 +88,8 @@ def columns(base: TrialConfig) -> list[str]:
 def cell(value: Any) -> str:
     """One CSV cell.  Floats use ``repr`` (shortest round-trip form), so a value read
     back parses to the identical float; lists (the checkpoints) are JSON."""
+    if value is None:  # e.g. delivered_at of a checkpoint the trial did not reach
+        return ""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -365,7 +367,7 @@ class DaskExecutor:
         # Largest groups get the highest priority: the longest trials start first.
         futures = {self.client.submit(run_one, t, pure=False, priority=t.cfg.robots): t for t in trials}
         try:
-            for f in as_completed(list(futures)):
+            for f in as_completed(list(futures), loop=self.client.loop):
                 t = futures[f]
                 try:
                     done(t, f.result())
