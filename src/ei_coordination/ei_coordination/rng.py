@@ -44,8 +44,9 @@ class UniformStreams:
     def ensure(self, k: int) -> None:
         """Make sure every robot has at least ``k`` unread numbers (for compiled kernels
         that read ``buf``/``ptr`` directly)."""
-        for i in np.flatnonzero(self.ptr > self.block - k):
-            self.refill(int(i))
+        if self.ptr.size and self.ptr.max() > self.block - k:
+            for i in np.flatnonzero(self.ptr > self.block - k):
+                self.refill(int(i))
 
     def refill(self, i: int) -> None:
         """Keep robot i's unread numbers, top up from its generator: the stream a robot

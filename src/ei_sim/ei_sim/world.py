@@ -98,6 +98,8 @@ class World:
         self._robot_rows = np.array([row[b.id] for b in self.robot_bodies], dtype=np.int64)
         self._control_rows = np.array([row[b.id] for b in self.control_bodies], dtype=np.int64)
         self._puck_rows = np.array([row[b.id] for b in self.puck_bodies], dtype=np.int64)
+        self._robot_slice = _as_slice(self._robot_rows)
+        self._puck_slice = _as_slice(self._puck_rows)
         self._set_buf = np.zeros((self._n_records, 3))
         self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
         # random walk: P(new heading) per tick, speed
@@ -185,11 +187,11 @@ class World:
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
         a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
-        r = a[self._robot_rows]
+        r = a[self._robot_slice]  # robots' rows are contiguous: views, no copies
         self.robot_pos = r[:, _POS:_POS + 2]
         self.robot_theta = r[:, _ANG]
         self.robot_vel = r[:, (_VEL, _VEL + 1, _OMG)]  # vx, vy, omega
-        self.puck_pos = a[self._puck_rows, _POS:_POS + 2]
+        self.puck_pos = a[self._puck_slice, _POS:_POS + 2]
         # a carried puck travels with its robot's centre (its body is parked)
         if self._held:
             held = self.carrying >= 0
@@ -280,6 +282,13 @@ class World:
 
 
 _FREE = int(PuckState.FREE)
+
+
+def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
+    """A contiguous run of rows as a slice (views when reading), else the index array."""
+    if rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size)):
+        return slice(int(rows[0]), int(rows[0]) + rows.size)
+    return rows
 
 
 @njit(cache=True)
