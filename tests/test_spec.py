@@ -244,3 +244,13 @@ def test_dry_run_prints_the_plan(tmp_path: Path, capsys):
 def test_every_selector_is_accepted():
     s = spec_of(TINY.replace('["repel"]', "[" + ", ".join(f'"{x}"' for x in SELECTORS) + "]"))
     assert {p.selector for p in s.points} == set(SELECTORS)
+
+
+@pytest.mark.parametrize("address", ["bogus://x", "tcp://hostonly", "localhost"])
+def test_malformed_scheduler_addresses_exit_2(address: str, tmp_path: Path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text(TINY)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", address]) == 2
+    assert "bad Dask scheduler address" in capsys.readouterr().err
+    assert not out.exists()

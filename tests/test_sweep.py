@@ -11,6 +11,7 @@ uninterrupted run.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -25,7 +26,7 @@ import pytest
 from ei_coordination.config import TrialConfig, flatten
 from ei_sim import cli
 from ei_sim.runner import run_trial
-from ei_sim.spec import Point, load_spec, parse_spec
+from ei_sim.spec import Point, SpecError, load_spec, parse_spec
 from ei_sim.sweep import (
     RESULTS,
     ResultsWriter,
@@ -36,7 +37,6 @@ from ei_sim.sweep import (
     run_one,
     run_sweep,
 )
-from ei_sim.spec import SpecError
 
 SMALL = """
 name = "small"
@@ -260,7 +260,7 @@ def test_sigkill_loses_no_finished_trial_and_resume_completes_it(tmp_path: Path)
         f.write(",".join(reference[1][:7]))
     assert sweep(str(spec), "--out", str(out), "--resume", "--workers", "2", "--no-analyze") == 0
     assert sorted_rows(out) == reference
-    runs = __import__("json").loads((out / "sweep.json").read_text())["runs"]
+    runs = json.loads((out / "sweep.json").read_text())["runs"]
     assert len(runs) == 2 and runs[1]["to_run"] == 32 - done and runs[1]["ran"] == 32 - done
     assert "--resume" in runs[1]["command"]
 

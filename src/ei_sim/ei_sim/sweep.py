@@ -48,7 +48,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Sequence
 
 from ei_coordination.config import ConfigError, TrialConfig, flatten
 from ei_msgs_py.records import Method
@@ -307,11 +307,12 @@ class ProcessExecutor:
     @staticmethod
     def _deliver(f: Future, t: Trial, done: Done) -> None:
         try:
-            done(t, f.result())
-        except BrokenProcessPool:
+            res: Outcome | BaseException = f.result()
+        except BrokenProcessPool:  # a worker died: nothing more can run in this pool
             raise
         except Exception as e:  # the trial raised in the worker: recorded, not fatal
-            done(t, e)
+            res = e
+        done(t, res)  # outside the try: a failure to write the row is not a trial failure
 
 
 class DaskExecutor:
@@ -339,10 +340,11 @@ class DaskExecutor:
 
         from distributed import Client, LocalCluster
 
+        self._check_address()
         try:
             if self.address == "local":
                 self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                            processes=True, dashboard_address=None,
+                                            processes=True, dashboard_address=":0",  # any free port
                                             silence_logs=logging.ERROR)
                 self.client = Client(self.cluster, set_as_default=False)
             else:
@@ -360,6 +362,20 @@ class DaskExecutor:
                             f"{self.timeout_s:g} s); start some with `dask worker {self.address} "
                             "--nthreads 1`") from None
 
+    def _check_address(self) -> None:
+        """Refuse a malformed address up front (a Client built on one fails slowly and
+        noisily in its destructor)."""
+        from distributed.comm.registry import backends
+
+        if self.address == "local":
+            return
+        scheme, sep, rest = self.address.partition("://")
+        if not sep:
+            scheme, rest = "tcp", self.address  # Dask's default: host:port
+        if scheme not in backends or not rest or ":" not in rest:
+            raise SpecError(f"bad Dask scheduler address {self.address!r}: expected "
+                            "tcp://host:port (or 'local' for a local cluster)")
+
     def run(self, trials: Sequence[Trial], done: Done, note: Callable[[str], None]) -> None:
         from distributed import as_completed
 
@@ -368,11 +384,11 @@ class DaskExecutor:
         futures = {self.client.submit(run_one, t, pure=False, priority=t.cfg.robots): t for t in trials}
         try:
             for f in as_completed(list(futures), loop=self.client.loop):
-                t = futures[f]
                 try:
-                    done(t, f.result())
-                except Exception as e:
-                    done(t, e)
+                    res: Outcome | BaseException = f.result()
+                except Exception as e:  # raised on the worker (or the worker was lost)
+                    res = e
+                done(futures[f], res)
         except KeyboardInterrupt:
             self.client.cancel(list(futures))
             raise
@@ -393,6 +409,10 @@ class DaskExecutor:
 
 
 # ------------------------------------------------------------------ the sweep
+
+
+class SweepAborted(RuntimeError):
+    """The executor broke mid-sweep (a worker process died); finished rows are safe."""
 
 
 @dataclass
@@ -528,6 +548,19 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
     else:
         executor = ProcessExecutor(min(workers, max(1, len(todo))))
 
+    try:
+        return _execute(spec, out, executor, todo, run, resume=resume, progress=progress,
+                        command=command, say=say)
+    finally:
+        if isinstance(executor, DaskExecutor):
+            executor.close()
+
+
+def _execute(spec: SweepSpec, out: Path, executor: "ProcessExecutor | DaskExecutor",
+             todo: list[Trial], run: SweepRun, *, resume: bool, progress: bool | None,
+             command: str | None, say: Callable[[str], None]) -> SweepRun:
+    """The writing half of :func:`run_sweep`: files, progress bar, executor loop."""
+    done_before = run.already_done
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
     cut = _repair_torn(path) if resume else 0
@@ -549,14 +582,12 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
 
     if not todo:
         say(f"nothing to run: all {len(spec)} trials are in {path}")
-        if isinstance(executor, DaskExecutor):
-            executor.close()
         return run
 
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=len(todo), desc=f"sweep {spec.name}", unit="trial", file=sys.stderr,
+    bar = tqdm(initial=done_before, total=done_before + len(todo), desc=f"sweep {spec.name}", unit="trial", file=sys.stderr,
                disable=not show, smoothing=0.05, dynamic_ncols=True, mininterval=0.5)
     failures_path = out / FAILURES
     t0 = time.perf_counter()
@@ -582,13 +613,11 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
             raise
         except BrokenProcessPool:
             run.interrupted = True
-            raise SpecError("a worker process died (out of memory?); finished trials are saved, "
-                            "rerun with --resume") from None
+            raise SweepAborted("a worker process died (out of memory?); finished trials are saved, "
+                               "rerun with --resume") from None
         finally:
             run.wall_s = time.perf_counter() - t0
             bar.close()
-            if isinstance(executor, DaskExecutor):
-                executor.close()
             record.update(ran=run.ran, failed=run.failed, wall_s=round(run.wall_s, 3),
                           interrupted=run.interrupted)
             _write_json_atomic(out / META, meta)
@@ -657,6 +686,9 @@ def run(args: argparse.Namespace) -> int:
                            command=command_line(args, out), connect_timeout_s=args.connect_timeout)
     except ConfigError as e:
         return fail(str(e))
+    except SweepAborted as e:
+        print(f"ei-forage sweep: {e}", file=sys.stderr)
+        return 1
     except OSError as e:
         return fail(f"cannot write to {str(out)!r}: {e.strerror or e}")
     if result.ran:
