@@ -49,6 +49,20 @@ def subset_spec(sizes: list[int], kinds: list[str], seeds: int, duration: float)
     return parse_spec(text, source="bench")
 
 
+def _explain(header: list[str], rows: dict[int, list], counts: list[int]) -> None:
+    """Which trials and columns differ (a determinism failure, or code that changed
+    between the runs: the workers import the source afresh for each worker count)."""
+    key_cols = [header.index(c) for c in ("robots", "selector", "cost.scenario", "seed")]
+    ref = {tuple(r[i] for i in key_cols): r for r in rows[counts[0]]}
+    for w in counts[1:]:
+        for r in rows[w]:
+            k = tuple(r[i] for i in key_cols)
+            a = ref.get(k)
+            if a != r:
+                diff = [h for h, x, y in zip(header, a or [], r) if x != y] if a else ["(missing)"]
+                print(f"  differs with {w} workers: {'/'.join(k)}: {', '.join(diff)}")
+
+
 def loadavg() -> str:
     try:
         return " ".join(f"{x:.2f}" for x in os.getloadavg())
@@ -90,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
             results[w] = {"workers": w, "trials": run.ran, "failed": run.failed, "wall_s": wall,
                           "trials_per_s": run.ran / wall, "trial_s_sum": busy,
                           "trial_s_by_size": {r: sum(v) / len(v) for r, v in sorted(by_size.items())}}
-            rows[w] = sorted(read_table(out / RESULTS).rows)
+            table = read_table(out / RESULTS)
+            header, rows[w] = table.header, sorted(table.rows)
             print(f"  {w} worker(s): {run.ran} trials in {wall:.1f} s wall = {run.ran / wall:.3f} trials/s"
                   f" (sum of per-trial times {busy:.1f} s; failed {run.failed})")
     print(f"load average after: {loadavg()}")
@@ -107,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(efficiency {sp / (w / counts[0]):.0%})")
     same = all(rows[w] == rows[counts[0]] for w in counts)
     print(f"rows identical across worker counts: {'yes' if same else 'NO'}")
+    if not same:
+        _explain(header, rows, counts)
 
     # The one extrapolation, labelled as such.
     full = [load_spec(n) for n in FULL]

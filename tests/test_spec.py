@@ -6,6 +6,7 @@ status 2, a one-line message, and that the output directory was never created.
 
 from __future__ import annotations
 
+import json
 import socket
 import textwrap
 from pathlib import Path
@@ -254,3 +255,35 @@ def test_malformed_scheduler_addresses_exit_2(address: str, tmp_path: Path, caps
     assert cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", address]) == 2
     assert "bad Dask scheduler address" in capsys.readouterr().err
     assert not out.exists()
+
+
+def _thresholds_file(tmp_path: Path, name: str, bounds: list[float]) -> Path:
+    """A copy of the shipped thresholds with the fuel-aware variant's bounds replaced."""
+    from importlib import resources
+
+    data = json.loads(resources.files("ei_coordination").joinpath("data/acim_thresholds.json").read_text())
+    data["fuel_aware"] = {"bounds": bounds, "methods": ["noise", "aggression", "repel"][: len(bounds) + 1]}
+    p = tmp_path / name
+    p.write_text(json.dumps(data))
+    return p
+
+
+def test_acim_trials_hash_their_thresholds_too(tmp_path: Path):
+    a = _thresholds_file(tmp_path, "a.json", [0.1])
+    b = _thresholds_file(tmp_path, "b.json", [0.2])
+    text = TINY.replace('["repel"]', '["repel", "acim"]')
+    sa = spec_of(text + f"[config.acim]\nthresholds_file = '{a}'\n")
+    b.replace(a)  # same path, other content: only the thresholds digest can tell them apart
+    sb = spec_of(text + f"[config.acim]\nthresholds_file = '{a}'\n")
+    assert sa.config_hash == sb.config_hash and sa.acim_hash != sb.acim_hash
+    assert {t.cfg.selector: t.config_hash for t in sa.trials()} == {"repel": sa.config_hash,
+                                                                     "acim": sa.acim_hash}
+    assert sa.thresholds is not None and spec_of(TINY).thresholds is None
+
+
+def test_a_bad_thresholds_file_fails_before_any_trial(tmp_path: Path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text(TINY.replace('["repel"]', '["acim"]') + "[config.acim]\nthresholds_file = 'nope.json'\n")
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 2
+    assert "nope.json" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -274,3 +274,21 @@ def test_results_are_plain_csv(tmp_path: Path):
         rows = list(csv.DictReader(f))
     assert len(rows) == 3 and {r["selector"] for r in rows} == {"ei", "repel", "rnd"}
     assert all(r["checkpoints_s"] == "[20.0, 40.0]" for r in rows)
+
+
+def test_the_parents_thresholds_table_is_what_workers_use(tmp_path: Path):
+    """A thresholds file rewritten after the spec was read (acim-train running
+    meanwhile) must not change the sweep: the table loaded and hashed once is shipped."""
+    from importlib import resources
+
+    shipped = resources.files("ei_coordination").joinpath("data/acim_thresholds.json").read_text()
+    th = tmp_path / "th.json"
+    th.write_text(shipped)
+    text = (SMALL.format(trials=1).replace('"ei", "repel", "rnd", "noise"', '"acim", "acim-nofuel"')
+            + f"[config.acim]\nthresholds_file = '{th}'\n")
+    spec = parse_spec(text, source="s.toml")
+    th.write_text("not json")
+    res = run_sweep(spec, tmp_path / "out", workers=2, progress=False, note=lambda m: None)
+    assert res.ran == 2 and res.failed == 0
+    assert {r[columns(spec.base).index("config_hash")] for r in read_table(tmp_path / "out" / RESULTS).rows} \
+        == {spec.acim_hash}

@@ -17,8 +17,12 @@ the same start poses whatever the selector (common random numbers), so differenc
 between selectors at one group size are not partly differences in luck of placement.
 
 The identity of one trial (for ``--resume``) is ``(robots, selector, cost, seed,
-config_hash)``, where ``config_hash`` covers every other config field (overrides,
-duration, checkpoints and the project defaults) - see :func:`config_hash`.
+config_hash)``, where ``config_hash`` covers everything else the trial depends on:
+every other config field (overrides, duration, checkpoints, the project defaults) and,
+for the ACIM selectors only, the thresholds table they use - see :func:`config_hash`.
+The table is loaded here, once, and the sweep ships this very table to every worker,
+so a thresholds file rewritten mid-sweep (``acim-train``) cannot mix two tables in
+one sweep, and remote Dask workers need no copy of the file.
 """
 
 from __future__ import annotations
@@ -78,7 +82,8 @@ class Point:
 @dataclass(frozen=True)
 class Trial:
     """One trial to run: a fully built config and a seed (picklable, so it can travel
-    to a worker process or a Dask worker unchanged)."""
+    to a worker process or a Dask worker unchanged).  ``config_hash`` is this trial's:
+    ACIM trials' hashes include the thresholds digest."""
 
     cfg: TrialConfig
     seed: int
@@ -118,7 +123,10 @@ class SweepSpec:
     source: str  # the path, or "preset:NAME"
     text: str  # the spec file as read, saved beside the results
     fmt: str  # "toml" or "yaml"
-    config_hash: str = field(default="")
+    config_hash: str = field(default="")  # of every trial that does not use ACIM
+    acim_hash: str = field(default="")  # of ACIM trials: also covers the thresholds table
+    thresholds: object | None = field(default=None, compare=False, repr=False)
+    thresholds_digest: str = ""
 
     @property
     def duration_s(self) -> float:
@@ -132,13 +140,22 @@ class SweepSpec:
     def selectors(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(p.selector for p in self.points))
 
+    def hash_for(self, selector: str) -> str:
+        return self.acim_hash if uses_thresholds(selector) else self.config_hash
+
+    @property
+    def hashes(self) -> set[str]:
+        """Every config hash a trial of this spec can carry."""
+        return {self.hash_for(p.selector) for p in self.points}
+
     def config_for(self, point: Point) -> TrialConfig:
         return replace(self.base, robots=point.robots, selector=point.selector,
                        cost=replace(self.base.cost, scenario=point.cost))
 
     def trials(self) -> list[Trial]:
         """Every trial, in spec order: points as listed, then seeds."""
-        return [Trial(self.config_for(p), s, self.config_hash) for p in self.points for s in self.seeds]
+        return [Trial(self.config_for(p), s, self.hash_for(p.selector))
+                for p in self.points for s in self.seeds]
 
     def __len__(self) -> int:
         return len(self.points) * len(self.seeds)
@@ -147,19 +164,42 @@ class SweepSpec:
 # ------------------------------------------------------------------------ hashing
 
 
-def config_hash(cfg: TrialConfig) -> str:
+def uses_thresholds(selector: str) -> bool:
+    return selector in ("acim", "acim-nofuel")
+
+
+def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
     """Short sha256 of every config field except the grid axes (robots, selector,
-    cost scenario).
+    cost scenario), plus the ACIM thresholds' digest for ACIM trials.
 
     Two rows with the same key but a different hash come from different settings
-    (another override, trial length, or a changed project default); ``--resume``
-    refuses to mix them in one table rather than silently averaging them together.
+    (another override, trial length, a changed project default, retrained ACIM
+    thresholds); ``--resume`` refuses to mix them in one table rather than silently
+    averaging them together.
     """
-    flat = flatten(cfg)
+    flat: dict[str, Any] = flatten(cfg)
     for k in ("robots", "selector", "cost.scenario"):
         flat.pop(k, None)
+    if thresholds_digest:
+        flat["acim.thresholds_digest"] = thresholds_digest
     text = json.dumps(flat, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def load_acim_thresholds(cfg: TrialConfig) -> tuple[object, str]:
+    """(table, digest) of the thresholds an ACIM trial of ``cfg`` uses.
+
+    The digest covers what changes a trial - both variants' bounds and methods - and
+    not the file's provenance notes.
+    """
+    try:
+        from ei_coordination.acim import VARIANTS, load_thresholds
+    except ImportError as e:
+        raise SpecError(f"the acim selectors need the ACIM module, which this build lacks ({e})") from None
+    table = load_thresholds(cfg.acim.thresholds_file)  # ConfigError with a one-line message
+    body = {v: getattr(table, v).to_json() for v in sorted(set(VARIANTS.values()))}
+    digest = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+    return table, digest
 
 
 # ------------------------------------------------------------------------ locating
@@ -261,9 +301,16 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
                     cost=replace(base.cost, scenario=p.cost)).validate()
         except ConfigError as e:
             raise SpecError(f"{where}: point {p.label}: {e}") from None
-    spec = SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
-                     base=base, source=source, text=text, fmt=fmt)
-    return replace(spec, config_hash=config_hash(base))
+    table, digest = None, ""
+    if any(uses_thresholds(p.selector) for p in points):
+        try:
+            table, digest = load_acim_thresholds(base)
+        except ConfigError as e:
+            raise SpecError(f"{where}: {e}") from None
+    return SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
+                     base=base, source=source, text=text, fmt=fmt,
+                     config_hash=config_hash(base), acim_hash=config_hash(base, digest),
+                     thresholds=table, thresholds_digest=digest)
 
 
 def _default_name(source: str) -> str:

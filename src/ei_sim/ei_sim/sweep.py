@@ -53,7 +53,7 @@ from typing import Any, Callable, Sequence
 from ei_coordination.config import ConfigError, TrialConfig, flatten
 from ei_msgs_py.records import Method
 
-from .spec import SpecError, SweepSpec, Trial, load_spec, trial_key
+from .spec import SpecError, SweepSpec, Trial, load_spec, trial_key, uses_thresholds
 
 RESULTS = "results.csv"
 META = "sweep.json"
@@ -196,27 +196,17 @@ class Outcome:
     worker: str
 
 
-_THRESHOLDS: dict[str, object] = {}
+def run_one(trial: Trial, thresholds: object | None = None) -> Outcome:
+    """Run one trial and format its row: the one function every executor calls.
 
-
-def _thresholds_for(cfg: TrialConfig) -> object | None:
-    """ACIM's table, loaded once per worker process (it is the same for every trial)."""
-    if not cfg.selector.startswith("acim"):
-        return None
-    path = cfg.acim.thresholds_file
-    if path not in _THRESHOLDS:
-        from ei_coordination.acim import load_thresholds  # lazily: only ACIM sweeps need it
-
-        _THRESHOLDS[path] = load_thresholds(path)
-    return _THRESHOLDS[path]
-
-
-def run_one(trial: Trial) -> Outcome:
-    """Run one trial and format its row: the one function every executor calls."""
+    ``thresholds`` is the ACIM table the parent loaded (and hashed) once; it is passed
+    rather than loaded here so that every worker, local or remote, uses the same one.
+    """
     from .runner import run_trial
 
+    table = thresholds if uses_thresholds(trial.cfg.selector) else None
     t0 = time.perf_counter()
-    result = run_trial(trial.cfg, trial.seed, thresholds=_thresholds_for(trial.cfg))
+    result = run_trial(trial.cfg, trial.seed, thresholds=table)
     row = make_row(trial.cfg, trial.seed, trial.config_hash, result.summary)
     return Outcome(trial.key, row, time.perf_counter() - t0, f"{os.uname().nodename}:{os.getpid()}")
 
@@ -261,7 +251,8 @@ class ProcessExecutor:
     def describe(self) -> str:
         return f"processes:{self.workers}"
 
-    def run(self, trials: Sequence[Trial], done: Done, note: Callable[[str], None]) -> None:
+    def run(self, trials: Sequence[Trial], thresholds: object | None, done: Done,
+            note: Callable[[str], None]) -> None:
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_worker_init)
         pending: dict[Future, Trial] = {}
@@ -274,7 +265,8 @@ class ProcessExecutor:
                         t = next(todo, None)
                         if t is None:
                             break
-                        pending[pool.submit(run_one, t)] = t
+                        table = thresholds if uses_thresholds(t.cfg.selector) else None
+                        pending[pool.submit(run_one, t, table)] = t
                     if not pending:
                         break
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -376,12 +368,16 @@ class DaskExecutor:
             raise SpecError(f"bad Dask scheduler address {self.address!r}: expected "
                             "tcp://host:port (or 'local' for a local cluster)")
 
-    def run(self, trials: Sequence[Trial], done: Done, note: Callable[[str], None]) -> None:
+    def run(self, trials: Sequence[Trial], thresholds: object | None, done: Done,
+            note: Callable[[str], None]) -> None:
         from distributed import as_completed
 
         assert self.client is not None, "connect() first"
+        # The thresholds travel once to every worker, not with every task.
+        shared = self.client.scatter(thresholds, broadcast=True) if thresholds is not None else None
         # Largest groups get the highest priority: the longest trials start first.
-        futures = {self.client.submit(run_one, t, pure=False, priority=t.cfg.robots): t for t in trials}
+        futures = {self.client.submit(run_one, t, shared if uses_thresholds(t.cfg.selector) else None,
+                                      pure=False, priority=t.cfg.robots): t for t in trials}
         try:
             for f in as_completed(list(futures), loop=self.client.loop):
                 try:
@@ -433,21 +429,6 @@ class SweepRun:
         return self.ran / self.wall_s if self.wall_s > 0 else float("nan")
 
 
-def check_runnable(spec: SweepSpec) -> None:
-    """Load what the trials need beyond their config (ACIM's thresholds) once, here,
-    so that a missing or malformed thresholds file stops the sweep before any trial."""
-    if any(p.selector.startswith("acim") for p in spec.points):
-        path = spec.base.acim.thresholds_file
-        try:
-            from ei_coordination.acim import load_thresholds
-        except ImportError as e:
-            raise SpecError(f"selector acim needs the ACIM module, which this build lacks ({e})") from None
-        try:
-            _THRESHOLDS[path] = load_thresholds(path)
-        except ConfigError as e:
-            raise SpecError(str(e)) from None
-
-
 def default_workers() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -475,12 +456,13 @@ def plan(spec: SweepSpec, out: Path, resume: bool) -> tuple[list[Trial], int, in
         raise SpecError(f"{path} has other columns than this sweep writes (another version of the "
                         "project or another checkpoint list); choose another --out")
     keys = {row_key(table.header, r) for r in table.rows}
-    hashes = {k[4] for k in keys}
-    if hashes - {spec.config_hash}:
-        other = ", ".join(sorted(hashes - {spec.config_hash}))
-        raise SpecError(f"{path} holds trials made with other settings (config hash {other}, this "
-                        f"sweep {spec.config_hash}): the overrides, trial length, checkpoints or the "
-                        "project's defaults differ; choose another --out")
+    ours = {spec.config_hash, spec.acim_hash}
+    other = {k[4] for k in keys} - ours
+    if other:
+        raise SpecError(f"{path} holds trials made with other settings (config hash "
+                        f"{', '.join(sorted(other))}; this sweep {', '.join(sorted(ours))}): the "
+                        "overrides, trial length, checkpoints, ACIM thresholds or the project's "
+                        "defaults differ; choose another --out")
     wanted = {t.key for t in trials}
     todo = [t for t in trials if t.key not in keys]
     return _by_size(todo), len(trials) - len(todo), len(keys - wanted)
@@ -534,7 +516,6 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
     workers = workers or default_workers()
     if workers < 1:
         raise SpecError(f"--workers must be >= 1, got {workers}")
-    check_runnable(spec)
     todo, done_before, extra = plan(spec, out, resume)
     run = SweepRun(planned=len(spec), already_done=done_before, extra_rows=extra)
     if extra:
@@ -573,7 +554,8 @@ def _execute(spec: SweepSpec, out: Path, executor: "ProcessExecutor | DaskExecut
               "to_run": len(todo), "ran": 0, "failed": 0, "wall_s": 0.0, "interrupted": False}
     meta.update({"format": META_FORMAT, "name": spec.name, "description": spec.description,
                  "source": spec.source, "spec_file": f"spec.{spec.fmt}",
-                 "config_hash": spec.config_hash, "planned_trials": len(spec),
+                 "config_hash": spec.config_hash, "acim_config_hash": spec.acim_hash,
+                 "acim_thresholds_digest": spec.thresholds_digest, "planned_trials": len(spec),
                  "points": [p.label for p in spec.points],
                  "seeds": list(spec.seeds), "duration_s": spec.duration_s,
                  "checkpoints_s": list(spec.checkpoints_s)})
@@ -607,7 +589,7 @@ def _execute(spec: SweepSpec, out: Path, executor: "ProcessExecutor | DaskExecut
             bar.update(1)
 
         try:
-            executor.run(todo, done, say)
+            executor.run(todo, spec.thresholds, done, say)
         except KeyboardInterrupt:
             run.interrupted = True
             raise
@@ -674,7 +656,6 @@ def run(args: argparse.Namespace) -> int:
         return fail("--connect-timeout must be a positive number of seconds")
     if args.dry_run:
         try:
-            check_runnable(spec)
             todo, done_before, extra = plan(spec, out, args.resume)
         except ConfigError as e:
             return fail(str(e))
