@@ -89,6 +89,15 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.seeds} seed(s)), {args.duration:g} s each; cores available: {default_workers()}; "
           f"load average before: {loadavg()}")
 
+    # Warm-up in this process: compiles (or loads) the numba kernels into their on-disk
+    # cache, so that no measured worker pays a first-time compilation after a code change.
+    from ei_coordination.config import TrialConfig
+    from ei_sim.runner import run_trial
+
+    t0 = time.perf_counter()
+    run_trial(TrialConfig(robots=3, selector="ei", duration_s=5.0, checkpoints_s=(5.0,)), 0)
+    print(f"warm-up (kernel cache) in this process: {time.perf_counter() - t0:.1f} s, not counted")
+
     results: dict[int, dict] = {}
     rows: dict[int, list] = {}
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
@@ -107,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
             table = read_table(out / RESULTS)
             header, rows[w] = table.header, sorted(table.rows)
             print(f"  {w} worker(s): {run.ran} trials in {wall:.1f} s wall = {run.ran / wall:.3f} trials/s"
-                  f" (sum of per-trial times {busy:.1f} s; failed {run.failed})")
+                  f" (sum of per-trial times {busy:.1f} s; wall - sum/{w} = {wall - busy / w:.1f} s of "
+                  f"start-up, tail and I/O; failed {run.failed})")
     print(f"load average after: {loadavg()}")
 
     base = results[counts[0]]

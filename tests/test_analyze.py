@@ -149,3 +149,21 @@ def test_bad_input_exits_2(tmp_path: Path, capsys):
     assert cli.main(["analyze", str(d), "--alpha", "2"]) == 2
     errs = capsys.readouterr().err.strip().splitlines()
     assert len(errs) == 4 and all(e.startswith("ei-forage: error: ") for e in errs)
+
+
+def test_tables_with_other_checkpoints_merge(tmp_path: Path):
+    a = write_table(tmp_path / "a", {("unknown", "ei", 3): EI_C, ("unknown", "acim", 3): ACIM_C})
+    # a second table whose trials only have a 600 s checkpoint column
+    b = tmp_path / "b"
+    b.mkdir()
+    base = replace(BASE, duration_s=600.0, checkpoints_s=(600.0,))
+    with ResultsWriter(b / RESULTS, columns(base), write_header=True) as w:
+        cfg = replace(base, robots=5, selector="ei", cost=replace(base.cost, scenario="unknown"))
+        s = summary(cfg, 0, 20, 20)
+        s["delivered_at"] = {"600": 20}
+        w.append(make_row(cfg, 0, config_hash(base), s))
+    res = analyze_dirs([a, b], tmp_path / "out", command="x")
+    text = res.report.read_text()
+    assert "| EI | 21.2 ± 1.6 (5) | 20.0 ± - (1) |" in text  # 10 min: both tables
+    assert "| EI | 32.0 ± 2.0 (5) |  |" in text  # 20 min: only the first has it
+    assert (tmp_path / "out" / "figures" / "fig2c_unknown.png").exists()

@@ -137,6 +137,8 @@ def describe(values: Sequence[float]) -> Stat:
     from scipy import stats
 
     n = len(values)
+    if n == 0:  # e.g. a checkpoint that one of several merged tables does not have
+        return Stat(0, float("nan"), float("nan"), float("nan"))
     mean = sum(values) / n
     if n < 2:
         return Stat(n, mean, float("nan"), float("nan"))
@@ -222,6 +224,7 @@ def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Te
             pooled_a: list[float] = []
             pooled_b: list[float] = []
             pooled_bsel: set[str] = set()
+            pooled_sizes = 0
             for r in sizes:
                 cands = [s for s in claim.b if (claim.cost, s, r) in groups]
                 if not cands:
@@ -234,7 +237,8 @@ def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Te
                 pooled_a += a
                 pooled_b += b
                 pooled_bsel.add(bsel)
-            if claim.pooled and len(pooled_bsel) == 1 and len(sizes) > 1 and pooled_a:
+                pooled_sizes += 1
+            if claim.pooled and len(pooled_bsel) == 1 and pooled_sizes > 1:
                 out.append(_test(claim, cp, "all", pooled_bsel.pop(), pooled_a, pooled_b, alpha))
     return out
 
@@ -296,6 +300,8 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
                 if not rows:
                     continue
                 st = describe(_values(rows, cp))
+                if st.n == 0:
+                    continue
                 # a small offset per selector keeps overlapping error bars readable
                 xs.append(r + (i - (len(selectors) - 1) / 2) * span * 0.006)
                 ys.append(st.mean)
@@ -399,11 +405,10 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
             for s in sels:
                 cells = []
                 for r in sizes:
-                    rows = groups.get((cost, s, r))
-                    if not rows:
+                    st = describe(_values(groups.get((cost, s, r), []), cp))
+                    if st.n == 0:
                         cells.append("")
                         continue
-                    st = describe(_values(rows, cp))
                     cells.append(f"{_f(st.mean, 1)} ± {_f(st.half, 1)} ({st.n})")
                 lines.append(f"| {SELECTOR_NAMES.get(s, s)} | " + " | ".join(cells) + " |")
             lines.append("")
@@ -477,6 +482,11 @@ def analyze_dirs(dirs: Sequence[Path], out: Path, *, command: str, alpha: float 
         raise SpecError(f"--alpha must be in (0, 1), got {alpha}")
     data = load([Path(d) for d in dirs])
     groups = group(data.rows)
+    for (c, sel, r), rows in sorted(groups.items()):
+        hashes = sorted({x["config_hash"] for x in rows})
+        if len(hashes) > 1:
+            data.notes.append(f"point {c}/{sel}/{r} mixes trials of {len(hashes)} configurations "
+                              f"(config hash {', '.join(hashes)}); they are averaged together")
     out.mkdir(parents=True, exist_ok=True)
     figures: dict[str, Path] = {}
     if plots:
