@@ -1,0 +1,685 @@
+"""Codecs between the core's records and the CDR bytes of standard ROS 2 messages.
+
+Why hand-written CDR instead of rclpy message objects: every byte that crosses the
+graph in a trial goes through here (39 observations and 39 commands per tick, plus
+poses), and building rclpy message objects costs tens of microseconds each (the
+generated Python setters validate every element of a float64[] in a Python loop).
+The nodes publish these bytes with ``Publisher.publish(bytes)`` and subscribe with
+``raw=True``; the recorder writes the bytes it receives straight into the bag.  So
+nothing is ever serialized twice, and this module needs neither rclpy nor any message
+package: the report and replay tools decode bags with it too.
+
+The wire format is XCDR1 little endian (encapsulation ``00 01 00 00``), as
+rmw_fastrtps writes it; alignment is relative to the byte after the encapsulation
+header, padding bytes are zero.  ``tests/test_codecs.py`` checks every encoder against
+rclpy's own (de)serialization and against ``mcap_ros2``'s decoder.
+
+Float64 values cross bit-exactly (they are copied as IEEE-754 bytes, never formatted),
+which is what makes a lockstep ROS run reproduce the headless run exactly.
+
+Message layouts (also in docs/ros.md)
+-------------------------------------
+
+**Observation** (``/robot_<i>/observation``, ``std_msgs/msg/Float64MultiArray``).
+``layout.dim`` = one dimension, label ``ei_observation.v1``, size = stride = number of
+values; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact)::
+
+    [0] tick       [1] flags (bit 0: final observation, the trial has ended)
+    [2] robot id   [3] K = pucks seen   [4] L = robots seen
+    [5:8]   pose x, y, theta          [8:11] velocity vx, vy, omega
+    [11]    fuel gauge                [12]   carrying (0/1)
+    [13:15] offset to the home centre dx, dy
+    then K x (dx, dy)   offsets of the pucks seen, in puck index order
+    then L x (dx, dy)   offsets of the robots seen, in robot index order
+    then L x (vx, vy)   their velocities
+    then L             their displayed signals
+    then L             their robot ids
+
+That is :meth:`Observation.row` of the simulator's batch, padding dropped, column
+order kept; :func:`decode_observation` rebuilds exactly that batch of one.
+
+**Command** (``/robot_<i>/command``, ``geometry_msgs/msg/TwistStamped``).
+``header.stamp`` = the sim time of the observation it answers (tick x dt: the
+simulator matches replies by it); ``header.frame_id`` = ``robot_<i>/base_link``.
+A unicycle uses ``twist.linear.x`` (forward speed, m/s) and ``twist.angular.z`` (turn
+rate, rad/s), with the usual meaning, so any Twist consumer reads the motion
+correctly.  The axes a planar unicycle cannot use carry the rest of the command:
+``linear.y`` = 0, ``linear.z`` = gripper (bit 0: grasp, bit 1: drop), ``angular.x`` =
+displayed signal (the aggression level, 0 = none), ``angular.y`` = coordination method
+(-1 none, 0 noise, 1 aggression, 2 repel).  One message per robot per tick.
+
+**Telemetry** (``/robot_<i>/telemetry``, ``std_msgs/msg/Float64MultiArray``): the
+conflict events the robot closed at one tick.  ``layout.dim[0]``: label
+``ei_telemetry.v1/<selector>``, size = number of events E, stride = E x C;
+``layout.dim[1]``: label = the C column names joined by commas, size = stride = C;
+``layout.data_offset`` = 5, the preamble ``[tick, flags (bit 0: final), robot id, E,
+events published so far including these]``; then E rows of C values.  The columns are
+``robot, index, method, other, start_tick, active_end_tick, next_start_tick, fuel, c,
+dt, ei, reward`` and one ``q.<name>`` per Q-value (NaN where an event has none).
+
+**Poses** (``geometry_msgs/msg/PoseArray``, frame ``world``): robots in index order,
+yaw as a quaternion about z.  Pucks in index order with ``position.z`` = puck state
+(0 free, 1 carried, 2 delivered; a delivered puck lies where the world parks it).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .records import NO_METHOD, Command, ConflictEvent, Method, Observation
+
+__all__ = [
+    "CodecError", "Cdr", "CdrReader", "OBSERVATION_LABEL", "TELEMETRY_LABEL",
+    "Telemetry", "TwistCommand", "decode_clock", "decode_command", "decode_float64_array",
+    "decode_observation", "decode_pose_array", "decode_string", "decode_telemetry",
+    "encode_clock", "encode_command", "encode_float64_array", "encode_marker_array",
+    "encode_observations", "encode_pose_array", "encode_string", "encode_telemetry",
+    "header_stamp_ns", "observation_tick", "stamp_to_tick", "tick_to_ns", "telemetry_tick",
+    "dt_ns", "robot_markers",
+]
+
+ENCAPSULATION = b"\x00\x01\x00\x00"  # XCDR1 (PLAIN_CDR), little endian
+OBSERVATION_LABEL = "ei_observation.v1"
+TELEMETRY_LABEL = "ei_telemetry.v1"
+OBS_HEAD = 15  # fixed fields before the variable blocks
+TELEMETRY_PREAMBLE = 5
+EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
+                 "next_start_tick", "fuel", "c", "dt", "ei", "reward")
+GRASP_BIT, DROP_BIT = 1, 2
+FINAL_FLAG = 1
+
+
+class CodecError(ValueError):
+    """Bytes that are not the message layout they claim to be."""
+
+
+# --------------------------------------------------------------------- time
+
+
+def dt_ns(dt: float) -> int:
+    """The control period in integer nanoseconds (stamps are exact multiples of it)."""
+    return int(round(dt * 1e9))
+
+
+def tick_to_ns(tick: int, period_ns: int) -> int:
+    return int(tick) * period_ns
+
+
+def stamp_to_tick(stamp_ns: int, period_ns: int) -> int:
+    return int(round(stamp_ns / period_ns))
+
+
+def _split_ns(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+# ---------------------------------------------------------------- CDR basics
+
+
+class Cdr:
+    """A minimal XCDR1 little-endian writer (what the encoders below are made of)."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(ENCAPSULATION)
+
+    def align(self, n: int) -> None:
+        pad = (-(len(self.buf) - 4)) % n
+        if pad:
+            self.buf += b"\x00" * pad
+
+    def u8(self, v: int) -> None:
+        self.buf.append(v & 0xFF)
+
+    def boolean(self, v: bool) -> None:
+        self.buf.append(1 if v else 0)
+
+    def i32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<i", v)
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<I", v)
+
+    def f32(self, *vs: float) -> None:
+        self.align(4)
+        self.buf += struct.pack(f"<{len(vs)}f", *vs)
+
+    def f64(self, *vs: float) -> None:
+        self.align(8)
+        self.buf += struct.pack(f"<{len(vs)}d", *vs)
+
+    def f64_array(self, a: np.ndarray) -> None:
+        """Contiguous float64 values (the caller wrote any sequence length first)."""
+        self.align(8)
+        self.buf += np.ascontiguousarray(a, dtype="<f8").tobytes()
+
+    def string(self, s: str) -> None:
+        b = s.encode("utf-8")
+        self.u32(len(b) + 1)
+        self.buf += b + b"\x00"
+
+    def time(self, ns: int) -> None:
+        sec, nsec = _split_ns(ns)
+        self.i32(sec)
+        self.u32(nsec)
+
+    def header(self, stamp_ns: int, frame_id: str) -> None:
+        self.time(stamp_ns)
+        self.string(frame_id)
+
+    def bytes(self) -> bytes:
+        return bytes(self.buf)
+
+
+class CdrReader:
+    """The matching reader (offsets relative to the encapsulation header)."""
+
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes):
+        if len(data) < 4 or data[1] != 0x01:
+            raise CodecError("not little-endian XCDR1 data (encapsulation header "
+                             f"{bytes(data[:4])!r})")
+        self.data = data
+        self.pos = 4
+
+    def align(self, n: int) -> None:
+        self.pos += (-(self.pos - 4)) % n
+
+    def _unpack(self, fmt: str, size: int, align: int):
+        self.align(align)
+        if self.pos + size > len(self.data):
+            raise CodecError("message ends early")
+        v = struct.unpack_from(fmt, self.data, self.pos)
+        self.pos += size
+        return v
+
+    def u8(self) -> int:
+        return self._unpack("<B", 1, 1)[0]
+
+    def i32(self) -> int:
+        return self._unpack("<i", 4, 4)[0]
+
+    def u32(self) -> int:
+        return self._unpack("<I", 4, 4)[0]
+
+    def f32(self, n: int = 1):
+        v = self._unpack(f"<{n}f", 4 * n, 4)
+        return v[0] if n == 1 else v
+
+    def f64(self, n: int = 1):
+        v = self._unpack(f"<{n}d", 8 * n, 8)
+        return v[0] if n == 1 else v
+
+    def f64_array(self, n: int) -> np.ndarray:
+        self.align(8)
+        end = self.pos + 8 * n
+        if end > len(self.data):
+            raise CodecError("float64 sequence ends early")
+        a = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.pos)
+        self.pos = end
+        return a
+
+    def string(self) -> str:
+        n = self.u32()
+        if n == 0 or self.pos + n > len(self.data):
+            raise CodecError("bad string length")
+        s = bytes(self.data[self.pos:self.pos + n - 1]).decode("utf-8")
+        self.pos += n
+        return s
+
+    def time_ns(self) -> int:
+        sec = self.i32()
+        nsec = self.u32()
+        return sec * 1_000_000_000 + nsec
+
+
+def header_stamp_ns(data: bytes) -> int:
+    """The stamp of a message whose first field is a Header or a Time (Clock too)."""
+    if len(data) < 12:
+        raise CodecError("message too short for a stamp")
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+# ------------------------------------------------------- std_msgs & friends
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """``rosgraph_msgs/msg/Clock``."""
+    sec, nsec = _split_ns(stamp_ns)
+    return ENCAPSULATION + struct.pack("<iI", sec, nsec)
+
+
+def decode_clock(data: bytes) -> int:
+    return header_stamp_ns(data)
+
+
+def encode_string(text: str) -> bytes:
+    """``std_msgs/msg/String``."""
+    c = Cdr()
+    c.string(text)
+    return c.bytes()
+
+
+def decode_string(data: bytes) -> str:
+    return CdrReader(data).string()
+
+
+def _label_block(label: str) -> bytes:
+    """The CDR of one MultiArrayDimension's label (alignment-neutral from offset 4k)."""
+    c = Cdr()
+    c.string(label)
+    c.align(4)
+    return bytes(c.buf[4:])
+
+
+def encode_float64_array(values: np.ndarray, dims: Sequence[tuple[str, int, int]] = (),
+                         data_offset: int = 0) -> bytes:
+    """``std_msgs/msg/Float64MultiArray`` with the given (label, size, stride) dims."""
+    c = Cdr()
+    c.u32(len(dims))
+    for label, size, stride in dims:
+        c.string(label)
+        c.u32(size)
+        c.u32(stride)
+    c.u32(data_offset)
+    values = np.asarray(values, dtype=np.float64)
+    c.u32(values.size)
+    c.f64_array(values)
+    return c.bytes()
+
+
+def decode_float64_array(data: bytes) -> tuple[list[tuple[str, int, int]], int, np.ndarray]:
+    """(dims, data_offset, data) of a ``Float64MultiArray``; data is a read-only view."""
+    r = CdrReader(data)
+    dims = []
+    for _ in range(r.u32()):
+        label = r.string()
+        dims.append((label, r.u32(), r.u32()))
+    offset = r.u32()
+    n = r.u32()
+    return dims, offset, r.f64_array(n)
+
+
+class _ObsPrefix:
+    """Cached byte prefix of an observation message of n values (everything before data)."""
+
+    def __init__(self) -> None:
+        self._label = _label_block(OBSERVATION_LABEL)
+        # after the encapsulation: dim count (4) + label block + size, stride (8)
+        # + data_offset (4) + data length (4), then padding to 8.
+        head = 4 + len(self._label) + 8 + 4 + 4
+        self._pad = b"\x00" * ((-head) % 8)
+        self._cache: dict[int, bytes] = {}
+
+    def __call__(self, n: int) -> bytes:
+        p = self._cache.get(n)
+        if p is None:
+            p = (ENCAPSULATION + struct.pack("<I", 1) + self._label
+                 + struct.pack("<IIII", n, n, 0, n) + self._pad)
+            self._cache[n] = p
+        return p
+
+
+_obs_prefix = _ObsPrefix()
+
+
+def encode_observations(obs: Observation, final: bool = False,
+                        rows: Iterable[int] | None = None) -> list[bytes]:
+    """One observation message per robot of the batch (or of ``rows``), in batch order.
+
+    Row i carries exactly :meth:`Observation.row(i) <Observation.row>`: the masked
+    columns, in column (= simulator index) order.
+    """
+    n = obs.size
+    idx = range(n) if rows is None else rows
+    pk_n = obs.puck_mask.sum(axis=1)
+    rk_n = obs.robot_mask.sum(axis=1)
+    head = np.empty((n, OBS_HEAD))
+    head[:, 0] = obs.tick
+    head[:, 1] = FINAL_FLAG if final else 0
+    head[:, 2] = obs.robot_id
+    head[:, 3] = pk_n
+    head[:, 4] = rk_n
+    head[:, 5:8] = obs.pose
+    head[:, 8:11] = obs.velocity
+    head[:, 11] = obs.fuel
+    head[:, 12] = obs.carrying
+    head[:, 13:15] = obs.home
+    out = []
+    for i in idx:
+        pk = obs.puck_mask[i]
+        rk = obs.robot_mask[i]
+        parts = np.concatenate((
+            head[i],
+            obs.puck_offset[i][pk].ravel(),
+            obs.robot_offset[i][rk].ravel(),
+            obs.robot_velocity[i][rk].ravel(),
+            obs.robot_signal[i][rk],
+            obs.robot_ids[i][rk],
+        ), dtype=np.float64)
+        out.append(_obs_prefix(parts.size) + parts.tobytes())
+    return out
+
+
+def _obs_values(data: bytes) -> np.ndarray:
+    dims, _, values = decode_float64_array(data)
+    if not dims or dims[0][0] != OBSERVATION_LABEL:
+        raise CodecError(f"not an {OBSERVATION_LABEL} message (dims {dims!r})")
+    return values
+
+
+def observation_tick(data: bytes) -> int:
+    """The tick of an observation message (cheap: reads one value)."""
+    return int(_obs_values(data)[0])
+
+
+def decode_observation(data: bytes) -> tuple[Observation, bool]:
+    """A robot's observation message -> (its batch of one, final flag).
+
+    The arrays have the dtypes :meth:`Observation.row` gives (int64 ids, bool masks
+    and carrying, float64 values), so the controller sees the identical batch.
+    """
+    d = _obs_values(data).copy()  # writable, and independent of the message buffer
+    if d.size < OBS_HEAD:
+        raise CodecError("observation too short")
+    k, l = int(d[3]), int(d[4])
+    if d.size != OBS_HEAD + 2 * k + 6 * l:
+        raise CodecError(f"observation of {d.size} values does not match K={k}, L={l}")
+    a = OBS_HEAD
+    puck = d[a:a + 2 * k].reshape(1, k, 2)
+    a += 2 * k
+    roff = d[a:a + 2 * l].reshape(1, l, 2)
+    a += 2 * l
+    rvel = d[a:a + 2 * l].reshape(1, l, 2)
+    a += 2 * l
+    rsig = d[a:a + l].reshape(1, l)
+    a += l
+    rids = d[a:a + l].astype(np.int64).reshape(1, l)
+    obs = Observation(
+        tick=int(d[0]),
+        robot_id=np.array([int(d[2])], dtype=np.int64),
+        pose=d[5:8].reshape(1, 3),
+        velocity=d[8:11].reshape(1, 3),
+        fuel=d[11:12],
+        carrying=np.array([d[12] != 0.0]),
+        home=d[13:15].reshape(1, 2),
+        puck_offset=puck,
+        puck_mask=np.ones((1, k), dtype=bool),
+        robot_offset=roff,
+        robot_velocity=rvel,
+        robot_signal=rsig,
+        robot_ids=rids,
+        robot_mask=np.ones((1, l), dtype=bool),
+    )
+    return obs, bool(int(d[1]) & FINAL_FLAG)
+
+
+# ------------------------------------------------------------------ command
+
+_TWIST = struct.Struct("<6d")
+
+
+@dataclass(frozen=True)
+class TwistCommand:
+    """One robot's decoded command message."""
+
+    stamp_ns: int
+    v: float
+    w: float
+    grasp: bool
+    drop: bool
+    signal: float
+    method: int
+
+
+def encode_command(cmd: Command, row: int, stamp_ns: int, frame_id: str) -> bytes:
+    """Row ``row`` of a Command batch as a ``geometry_msgs/msg/TwistStamped``."""
+    grip = (GRASP_BIT if cmd.grasp[row] else 0) | (DROP_BIT if cmd.drop[row] else 0)
+    sec, nsec = _split_ns(stamp_ns)
+    fid = frame_id.encode("utf-8") + b"\x00"
+    rel = 12 + len(fid)  # stamp (8) + length (4) + chars, relative to the payload
+    pad = b"\x00" * ((-rel) % 8)
+    return (ENCAPSULATION + struct.pack("<iII", sec, nsec, len(fid)) + fid + pad
+            + _TWIST.pack(float(cmd.v[row]), 0.0, float(grip), float(cmd.signal[row]),
+                          float(cmd.method[row]), float(cmd.w[row])))
+
+
+def decode_command(data: bytes) -> TwistCommand:
+    if len(data) < 16:
+        raise CodecError("TwistStamped ends early")
+    sec, nsec, n = struct.unpack_from("<iII", data, 4)
+    rel = 12 + n
+    rel += (-rel) % 8
+    if 4 + rel + 48 > len(data):
+        raise CodecError("TwistStamped ends early")
+    vx, _vy, grip, signal, method, wz = _TWIST.unpack_from(data, 4 + rel)
+    g = int(grip)
+    return TwistCommand(sec * 1_000_000_000 + nsec, vx, wz, bool(g & GRASP_BIT),
+                        bool(g & DROP_BIT), signal, int(method))
+
+
+# ---------------------------------------------------------------- telemetry
+
+
+@dataclass
+class Telemetry:
+    """One decoded telemetry message."""
+
+    robot: int
+    tick: int
+    final: bool
+    total: int  # events this robot has published so far, these included
+    selector: str
+    events: list[ConflictEvent]
+
+
+def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, total: int,
+                     selector: str, final: bool = False) -> bytes:
+    qkeys: list[str] = []
+    for e in events:
+        for k in e.q:
+            if k not in qkeys:
+                qkeys.append(k)
+    columns = list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys]
+    c = len(columns)
+    rows = np.full((len(events), c), np.nan)
+    for j, e in enumerate(events):
+        rows[j, :12] = (e.robot, e.index, int(e.method), e.other, e.start_tick,
+                        e.active_end_tick, e.next_start_tick, e.fuel, e.c, e.dt, e.ei,
+                        e.reward)
+        for m, k in enumerate(qkeys):
+            if k in e.q:
+                rows[j, 12 + m] = e.q[k]
+    pre = np.array([tick, FINAL_FLAG if final else 0, robot, len(events), total], dtype=float)
+    dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
+            (",".join(columns), c, c)]
+    return encode_float64_array(np.concatenate([pre, rows.ravel()]), dims,
+                                data_offset=TELEMETRY_PREAMBLE)
+
+
+def _telemetry_parts(data: bytes):
+    dims, offset, values = decode_float64_array(data)
+    if len(dims) != 2 or not dims[0][0].startswith(TELEMETRY_LABEL + "/"):
+        raise CodecError(f"not an {TELEMETRY_LABEL} message (dims {dims!r})")
+    if offset != TELEMETRY_PREAMBLE or values.size < offset:
+        raise CodecError("telemetry preamble missing")
+    return dims, values
+
+
+def telemetry_tick(data: bytes) -> int:
+    return int(_telemetry_parts(data)[1][0])
+
+
+def decode_telemetry(data: bytes) -> Telemetry:
+    dims, values = _telemetry_parts(data)
+    selector = dims[0][0][len(TELEMETRY_LABEL) + 1:]
+    columns = dims[1][0].split(",")
+    c = len(columns)
+    n = int(values[3])
+    if values.size != TELEMETRY_PREAMBLE + n * c or columns[:12] != list(EVENT_COLUMNS):
+        raise CodecError("telemetry table does not match its layout")
+    rows = values[TELEMETRY_PREAMBLE:].reshape(n, c)
+    qcols = [(j, name[2:]) for j, name in enumerate(columns) if name.startswith("q.")]
+    events = []
+    for r in rows:
+        q = {k: float(r[j]) for j, k in qcols if not math.isnan(r[j])}
+        events.append(ConflictEvent(
+            robot=int(r[0]), index=int(r[1]), method=Method(int(r[2])), other=int(r[3]),
+            start_tick=int(r[4]), active_end_tick=int(r[5]), next_start_tick=int(r[6]),
+            fuel=float(r[7]), c=float(r[8]), dt=float(r[9]), ei=float(r[10]),
+            reward=float(r[11]), q=q, selector=selector))
+    return Telemetry(robot=int(values[2]), tick=int(values[0]),
+                     final=bool(int(values[1]) & FINAL_FLAG), total=int(values[4]),
+                     selector=selector, events=events)
+
+
+# ----------------------------------------------------------- poses, markers
+
+
+def encode_pose_array(stamp_ns: int, frame_id: str, xy: np.ndarray, yaw: np.ndarray | None = None,
+                      z: np.ndarray | None = None) -> bytes:
+    """``geometry_msgs/msg/PoseArray``: positions (x, y, z), yaw about z."""
+    n = xy.shape[0]
+    poses = np.zeros((n, 7))
+    poses[:, 0:2] = xy
+    if z is not None:
+        poses[:, 2] = z
+    if yaw is None:
+        poses[:, 6] = 1.0
+    else:
+        poses[:, 5] = np.sin(yaw / 2)
+        poses[:, 6] = np.cos(yaw / 2)
+    c = Cdr()
+    c.header(stamp_ns, frame_id)
+    c.u32(n)
+    c.f64_array(poses)
+    return c.bytes()
+
+
+def decode_pose_array(data: bytes) -> tuple[int, str, np.ndarray]:
+    """(stamp ns, frame id, (n, 7) array of x, y, z, qx, qy, qz, qw)."""
+    r = CdrReader(data)
+    stamp = r.time_ns()
+    frame = r.string()
+    n = r.u32()
+    return stamp, frame, r.f64_array(7 * n).reshape(n, 7)
+
+
+# Marker type / action constants (visualization_msgs/msg/Marker)
+LINE_STRIP, LINE_LIST, SPHERE_LIST, CYLINDER = 4, 5, 7, 3
+ADD = 0
+
+# method -> RGBA, used for robots in the MarkerArray (documented in docs/ros.md)
+METHOD_COLORS = {
+    NO_METHOD: (0.20, 0.45, 0.90, 1.0),  # foraging: blue
+    int(Method.NOISE): (0.95, 0.80, 0.10, 1.0),  # yellow
+    int(Method.AGGRESSION): (0.90, 0.15, 0.15, 1.0),  # red
+    int(Method.REPEL): (0.60, 0.25, 0.85, 1.0),  # purple
+}
+DEAD_COLOR = (0.15, 0.15, 0.15, 1.0)
+
+
+@dataclass
+class Marker:
+    """The subset of ``visualization_msgs/msg/Marker`` the arena display uses."""
+
+    ns: str
+    id: int
+    type: int
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    points: np.ndarray | None = None  # (n, 3)
+    colors: np.ndarray | None = None  # (n, 4)
+    text: str = ""
+
+
+def _encode_marker(c: Cdr, m: Marker, stamp_ns: int, frame_id: str) -> None:
+    c.header(stamp_ns, frame_id)
+    c.string(m.ns)
+    c.i32(m.id)
+    c.i32(m.type)
+    c.i32(ADD)
+    c.f64(*m.position, 0.0, 0.0, 0.0, 1.0)  # pose: position, identity orientation
+    c.f64(*m.scale)
+    c.f32(*m.color)
+    c.i32(0)  # lifetime: 0 = forever (replaced by the next array with the same ns/id)
+    c.u32(0)
+    c.boolean(False)  # frame_locked
+    pts = np.zeros((0, 3)) if m.points is None else m.points
+    c.u32(len(pts))
+    if len(pts):
+        c.f64_array(pts)
+    cols = np.zeros((0, 4)) if m.colors is None else m.colors
+    c.u32(len(cols))
+    if len(cols):
+        c.align(4)
+        c.buf += np.ascontiguousarray(cols, dtype="<f4").tobytes()
+    c.string("")  # texture_resource
+    c.header(0, "")  # texture: sensor_msgs/CompressedImage header, format, data
+    c.string("")
+    c.u32(0)
+    c.u32(0)  # uv_coordinates
+    c.string(m.text)
+    c.string("")  # mesh_resource
+    c.string("")  # mesh_file.filename
+    c.u32(0)  # mesh_file.data
+    c.boolean(False)  # mesh_use_embedded_materials
+
+
+def encode_marker_array(markers: Sequence[Marker], stamp_ns: int, frame_id: str) -> bytes:
+    """``visualization_msgs/msg/MarkerArray``."""
+    c = Cdr()
+    c.u32(len(markers))
+    for m in markers:
+        _encode_marker(c, m, stamp_ns, frame_id)
+    return c.bytes()
+
+
+def arena_markers(arena_size: float, home: np.ndarray, home_radius: float) -> list[Marker]:
+    """The static part of the display: the walls and the home region."""
+    s = arena_size
+    walls = np.array([[0, 0, 0], [s, 0, 0], [s, s, 0], [0, s, 0], [0, 0, 0]], dtype=float)
+    return [
+        Marker("arena", 0, LINE_STRIP, scale=(0.05, 0.0, 0.0), color=(0.5, 0.5, 0.5, 1.0),
+               points=walls),
+        Marker("home", 0, CYLINDER, position=(float(home[0]), float(home[1]), 0.0),
+               scale=(2 * home_radius, 2 * home_radius, 0.01), color=(0.2, 0.8, 0.3, 0.35)),
+    ]
+
+
+def robot_markers(pos: np.ndarray, theta: np.ndarray, method: np.ndarray, alive: np.ndarray,
+                  radius: float, puck_pos: np.ndarray, puck_visible: np.ndarray,
+                  puck_radius: float) -> list[Marker]:
+    """Robots (spheres coloured by their current method, dead ones dark grey), their
+    headings (a line from the centre to the front), and the pucks not yet delivered."""
+    n = pos.shape[0]
+    pts = np.zeros((n, 3))
+    pts[:, :2] = pos
+    cols = np.array([METHOD_COLORS.get(int(m), METHOD_COLORS[NO_METHOD]) for m in method])
+    if n:
+        cols[~alive] = DEAD_COLOR
+    nose = np.zeros((2 * n, 3))
+    nose[0::2, :2] = pos
+    nose[1::2, 0] = pos[:, 0] + radius * np.cos(theta)
+    nose[1::2, 1] = pos[:, 1] + radius * np.sin(theta)
+    pp = np.zeros((int(puck_visible.sum()), 3))
+    pp[:, :2] = puck_pos[puck_visible]
+    return [
+        Marker("robots", 0, SPHERE_LIST, scale=(2 * radius,) * 3, points=pts,
+               colors=cols.reshape(n, 4)),
+        Marker("headings", 0, LINE_LIST, scale=(0.03, 0.0, 0.0), color=(0.0, 0.0, 0.0, 1.0),
+               points=nose),
+        Marker("pucks", 0, SPHERE_LIST, scale=(2 * puck_radius,) * 3,
+               color=(1.0, 0.55, 0.0, 1.0), points=pp),
+    ]
