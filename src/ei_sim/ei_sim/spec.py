@@ -34,7 +34,7 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from ei_coordination.config import (
     SELECTORS,
@@ -457,8 +457,3 @@ def _points(data: dict, where: str) -> list[Point]:
                     seen[p] = bwhere
                     points.append(p)
     return points
-
-
-def iter_labels(spec: SweepSpec) -> Iterator[str]:
-    """Checkpoint labels as the summary names them ("600", "1200")."""
-    yield from spec.base.checkpoint_ticks().keys()
