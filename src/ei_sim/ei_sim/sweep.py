@@ -683,9 +683,10 @@ def run(args: argparse.Namespace) -> int:
         from . import analyze
 
         try:
-            analyze.analyze_dirs([out], out, command=shlex.join(["ei-forage", "analyze", str(out)]))
+            res = analyze.analyze_dirs([out], out, command=shlex.join(["ei-forage", "analyze", str(out)]))
         except ConfigError as e:
             return fail(str(e))
+        print(f"ei-forage sweep: analysis in {res.report}", file=sys.stderr)
     return 1 if result.failed else 0
 
 
