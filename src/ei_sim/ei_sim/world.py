@@ -78,7 +78,8 @@ class World:
         m_s, m_m = cfg.stationary_pucks, cfg.moving_pucks
         self.m = m_s + m_m
         self.puck_moving = np.array([False] * m_s + [True] * m_m)
-        self.puck_bodies = [self._add_puck(p) for p in self._random_puck_positions(self.m)]
+        self.puck_bodies = [self._add_puck(p, bool(mv)) for p, mv in
+                            zip(self._random_puck_positions(self.m), self.puck_moving)]
         self.puck_heading = rng.uniform(-math.pi, math.pi, self.m)
         self.puck_state = np.full(self.m, PuckState.FREE, dtype=np.int8)
 
@@ -138,8 +139,10 @@ class World:
         self.space.add(body, shape, control, drive)
         return body, control
 
-    def _add_puck(self, pos: np.ndarray) -> pymunk.Body:
-        body = pymunk.Body(0.1, math.inf)
+    def _add_puck(self, pos: np.ndarray, moving: bool) -> pymunk.Body:
+        """A puck disc.  Moving pucks are dynamic (they bounce off the walls); the
+        stationary ones are kinematic bodies at rest, which cost the solver nothing."""
+        body = pymunk.Body(0.1, math.inf) if moving else pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         body.position = (float(pos[0]), float(pos[1]))
         shape = pymunk.Circle(body, self.cfg.puck_radius)
         shape.friction = 0.0
