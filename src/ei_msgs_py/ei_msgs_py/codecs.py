@@ -79,7 +79,7 @@ __all__ = [
     "decode_observation", "decode_pose_array", "decode_string", "decode_telemetry",
     "encode_clock", "encode_command", "encode_float64_array", "encode_marker_array",
     "encode_observations", "encode_pose_array", "encode_string", "encode_telemetry",
-    "header_stamp_ns", "observation_tick", "stamp_to_tick", "tick_to_ns", "telemetry_tick",
+    "header_stamp_ns", "marker_array_stamp_ns", "observation_tick", "stamp_to_tick", "tick_to_ns", "telemetry_tick",
     "dt_ns", "robot_markers",
 ]
 
@@ -247,6 +247,14 @@ def header_stamp_ns(data: bytes) -> int:
     if len(data) < 12:
         raise CodecError("message too short for a stamp")
     sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def marker_array_stamp_ns(data: bytes) -> int | None:
+    """The stamp of a MarkerArray's first marker (None for an empty array)."""
+    if len(data) < 16 or struct.unpack_from("<I", data, 4)[0] == 0:
+        return None
+    sec, nsec = struct.unpack_from("<iI", data, 8)
     return sec * 1_000_000_000 + nsec
 
 
