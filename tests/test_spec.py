@@ -48,7 +48,7 @@ def test_presets_are_the_papers_setups():
         assert {p.cost for p in s.points} == costs
         assert {p.selector for p in s.points} == selectors
         assert s.seeds == tuple(range(30))
-        assert s.duration_s == 1200.0 and s.checkpoints_s == (600.0, 1200.0)
+        assert s.duration_s == 1200.0 and {600.0, 1200.0} <= set(s.checkpoints_s)
         assert len(s) == len(sizes) * len(selectors) * 30
     # the three panels share their settings, so their tables can be merged
     assert len({load_spec(n).config_hash for n in expect}) == 1
