@@ -1,0 +1,136 @@
+"""Test bags without ROS: a headless trial encoded with the project's codecs.
+
+Why this exists: the replay/report tests need bags whose content is known exactly
+(the summary of the very trial that produced them), cheaply and without a ROS graph.
+This runs the headless runner's loop (``ei_sim.runner.build`` + the controller) and
+writes, tick by tick, the messages the ROS graph publishes on the same topics, with the
+same types, QoS metadata and codecs, in the order the simulator and robots emit them:
+
+* tick k (k = 0 .. ticks-1): ``/clock`` (k x dt), ``/world/robots`` and ``/world/pucks``
+  (the state the observations of tick k see), ``/world/markers`` every
+  ``marker_every`` ticks, each robot's observation, its command stamped k x dt, and
+  a telemetry message for the events it closed at tick k;
+* tick ``ticks`` (the end): ``/clock``, poses, the final observations (final flag),
+  each robot's final telemetry (the events ``Controller.finish`` closes), then the
+  latched ``/trial/summary`` JSON (the summary fields plus ``config``).
+
+Log times are the sim time of the tick (messages of one tick share it; file order is
+the order above).  Bags recorded by the project's own recorder are tested separately
+(``tests/test_report.py``, ``tests/test_replay.py``); this module only stands in for
+the recorder where a test needs a bag it controls (damage, size, speed).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ei_coordination.config import TrialConfig, to_mapping
+from ei_msgs_py import codecs, topics
+from ei_msgs_py.bag import BagWriter
+from ei_msgs_py.qos import to_bag_yaml
+
+__all__ = ["make_bag", "small_config", "cut_bag"]
+
+
+def small_config(robots: int = 3, duration_s: float = 20.0, selector: str = "ei",
+                 cost: str = "known") -> TrialConfig:
+    """A short trial whose bag has deliveries, conflicts and fuel use in a few seconds."""
+    cfg = TrialConfig()
+    cfg = replace(cfg, robots=robots, duration_s=duration_s, selector=selector,
+                  checkpoints_s=(duration_s / 2, duration_s),
+                  cost=replace(cfg.cost, scenario=cost))
+    return cfg.validate()
+
+
+def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
+             marker_every: int = 5, chunk_size: int = 64 * 1024,
+             summary_message: bool = True) -> dict:
+    """Write the bag of the headless trial (cfg, seed) to ``path``; return its summary.
+
+    The returned summary is the headless runner's own (``summarize`` over the world's
+    deliveries and the controller's events), i.e. what ``ei-forage sim --json`` prints.
+    """
+    from ei_sim.runner import build
+    from ei_sim.summary import summarize
+
+    cfg.validate()
+    world, sensors, ctrl, batch = build(cfg, seed)
+    n = cfg.robots
+    period = codecs.dt_ns(cfg.world.dt)
+    specs = topics.run_topics(n, marker_every)
+    frames = [topics.robot_frame(i) for i in range(n)]
+    events_all = []
+    sent = [0] * n
+    static = codecs.arena_markers(cfg.world.arena_size, world.home, cfg.world.home_radius)
+
+    with BagWriter(path, chunk_size=chunk_size, flush_every_s=1.0,
+                   flush_every_wall_s=None) as bag:
+        for s in specs:
+            bag.add_topic(s.name, s.type_name, to_bag_yaml(s.qos))
+
+        def world_state(t_ns: int, tick: int) -> None:
+            bag.write(topics.CLOCK, codecs.encode_clock(t_ns), t_ns)
+            bag.write(topics.ROBOT_POSES, codecs.encode_pose_array(
+                t_ns, topics.FRAME, world.robot_pos, world.robot_theta), t_ns)
+            bag.write(topics.PUCK_POSES, codecs.encode_pose_array(
+                t_ns, topics.FRAME, world.puck_pos, z=world.puck_state.astype(float)), t_ns)
+            if tick % marker_every == 0:
+                markers = static + codecs.robot_markers(
+                    world.robot_pos, world.robot_theta, world.method, world.alive,
+                    cfg.world.robot_radius, world.puck_pos,
+                    world.puck_state == 0, cfg.world.puck_radius)
+                bag.write(topics.MARKERS, codecs.encode_marker_array(markers, t_ns, topics.FRAME),
+                          t_ns)
+
+        def telemetry(i: int, tick: int, t_ns: int, evs: list, final: bool) -> None:
+            sent[i] += len(evs)
+            bag.write(topics.telemetry(i), codecs.encode_telemetry(
+                i, tick, evs, total=sent[i], selector=cfg.selector, final=final), t_ns)
+
+        for k in range(cfg.ticks):
+            t = k * period
+            world_state(t, k)
+            obs = sensors.observe(world)
+            for i, data in enumerate(codecs.encode_observations(obs)):
+                bag.write(topics.observation(i), data, t)
+            cmd, closed = ctrl.step(obs, batch)
+            for i in range(n):
+                bag.write(topics.command(i), codecs.encode_command(cmd, i, t, frames[i]), t)
+            by_robot: dict[int, list] = {}
+            for e in closed:
+                by_robot.setdefault(e.robot, []).append(e)
+            for i in sorted(by_robot):
+                telemetry(i, k, t, by_robot[i], final=False)
+            events_all.extend(closed)
+            world.step(cmd)
+        t = cfg.ticks * period
+        world_state(t, cfg.ticks)
+        obs = sensors.observe(world)
+        for i, data in enumerate(codecs.encode_observations(obs, final=True)):
+            bag.write(topics.observation(i), data, t)
+        last = ctrl.finish(obs, batch)
+        events_all.extend(last)
+        for i in range(n):
+            telemetry(i, cfg.ticks, t, [e for e in last if e.robot == i], final=True)
+        summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events_all,
+                            float(world.fuel_spent.sum()), int((~world.alive).sum()))
+        if summary_message:
+            text = json.dumps({**summary, "config": to_mapping(cfg)}, sort_keys=True)
+            bag.write(topics.SUMMARY, codecs.encode_string(text), t)
+    return summary
+
+
+def cut_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str],
+            fraction: float = 0.5) -> int:
+    """Copy the first ``fraction`` of ``src``'s bytes to ``dst``, as a killed recorder
+    leaves a file: the footer and summary are gone and the cut falls inside a chunk
+    (the cut is moved off any record boundary by one byte).  Returns the cut offset."""
+    data = Path(src).read_bytes()
+    cut = int(len(data) * fraction) | 1
+    Path(dst).write_bytes(data[:cut])
+    return cut
