@@ -6,16 +6,18 @@ This runs the headless runner's loop (``ei_sim.runner.build`` + the controller) 
 writes, tick by tick, the messages the ROS graph publishes on the same topics, with the
 same types, QoS metadata and codecs, in the order the simulator and robots emit them:
 
-* tick k (k = 0 .. ticks-1): ``/clock`` (k x dt), ``/world/robots`` and ``/world/pucks``
-  (the state the observations of tick k see), ``/world/markers`` every
-  ``marker_every`` ticks, each robot's observation, its command stamped k x dt, and
-  a telemetry message for the events it closed at tick k;
-* tick ``ticks`` (the end): ``/clock``, poses, the final observations (final flag),
-  each robot's final telemetry (the events ``Controller.finish`` closes), then the
-  latched ``/trial/summary`` JSON (the summary fields plus ``config``).
+* tick k (k = 0 .. ticks-1): each robot's observation, ``/clock`` (k x dt),
+  ``/world/robots`` and ``/world/pucks`` (the state the observations of tick k see,
+  i.e. after the step of tick k-1), ``/world/markers`` every ``marker_every`` ticks,
+  then each robot's command stamped k x dt and a telemetry message for the events it
+  closed at tick k;
+* tick ``ticks`` (the end): the final observations (final flag), clock, poses and
+  markers, each robot's final telemetry (the events ``Controller.finish`` closes),
+  then the latched ``/trial/summary`` (the summary JSON, as ``sim_node`` publishes it).
 
-Log times are the sim time of the tick (messages of one tick share it; file order is
-the order above).  Bags recorded by the project's own recorder are tested separately
+As the project's recorder does, log times are the sim time of each message's tick
+(messages of one tick share it; file order is the order above) and the run's config
+and seed go into the rosbag2 ``custom_data`` (``ei.config``, ``ei.seed``).  Bags recorded by the project's own recorder are tested separately
 (``tests/test_report.py``, ``tests/test_replay.py``); this module only stands in for
 the recorder where a test needs a bag it controls (damage, size, speed).
 """
@@ -68,24 +70,29 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
     sent = [0] * n
     static = codecs.arena_markers(cfg.world.arena_size, world.home, cfg.world.home_radius)
 
-    with BagWriter(path, chunk_size=chunk_size, flush_every_s=1.0,
-                   flush_every_wall_s=None) as bag:
+    custom = {"ei.config": json.dumps(to_mapping(cfg), sort_keys=True), "ei.seed": str(seed)}
+    with BagWriter(path, chunk_size=chunk_size, flush_every_s=1.0, flush_every_wall_s=None,
+                   custom_data=custom) as bag:
         for s in specs:
             bag.add_topic(s.name, s.type_name, to_bag_yaml(s.qos))
 
-        def world_state(t_ns: int, tick: int) -> None:
+        def world_state(t_ns: int, tick: int, final: bool = False) -> None:
+            obs = sensors.observe(world)
+            for i, data in enumerate(codecs.encode_observations(obs, final=final)):
+                bag.write(topics.observation(i), data, t_ns)
             bag.write(topics.CLOCK, codecs.encode_clock(t_ns), t_ns)
             bag.write(topics.ROBOT_POSES, codecs.encode_pose_array(
                 t_ns, topics.FRAME, world.robot_pos, world.robot_theta), t_ns)
             bag.write(topics.PUCK_POSES, codecs.encode_pose_array(
                 t_ns, topics.FRAME, world.puck_pos, z=world.puck_state.astype(float)), t_ns)
-            if tick % marker_every == 0:
+            if final or tick % marker_every == 0:
                 markers = static + codecs.robot_markers(
                     world.robot_pos, world.robot_theta, world.method, world.alive,
                     cfg.world.robot_radius, world.puck_pos,
-                    world.puck_state == 0, cfg.world.puck_radius)
+                    world.puck_state != 2, cfg.world.puck_radius)
                 bag.write(topics.MARKERS, codecs.encode_marker_array(markers, t_ns, topics.FRAME),
                           t_ns)
+            return obs
 
         def telemetry(i: int, tick: int, t_ns: int, evs: list, final: bool) -> None:
             sent[i] += len(evs)
@@ -94,10 +101,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
 
         for k in range(cfg.ticks):
             t = k * period
-            world_state(t, k)
-            obs = sensors.observe(world)
-            for i, data in enumerate(codecs.encode_observations(obs)):
-                bag.write(topics.observation(i), data, t)
+            obs = world_state(t, k)
             cmd, closed = ctrl.step(obs, batch)
             for i in range(n):
                 bag.write(topics.command(i), codecs.encode_command(cmd, i, t, frames[i]), t)
@@ -109,10 +113,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
             events_all.extend(closed)
             world.step(cmd)
         t = cfg.ticks * period
-        world_state(t, cfg.ticks)
-        obs = sensors.observe(world)
-        for i, data in enumerate(codecs.encode_observations(obs, final=True)):
-            bag.write(topics.observation(i), data, t)
+        obs = world_state(t, cfg.ticks, final=True)
         last = ctrl.finish(obs, batch)
         events_all.extend(last)
         for i in range(n):
@@ -120,8 +121,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
         summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events_all,
                             float(world.fuel_spent.sum()), int((~world.alive).sum()))
         if summary_message:
-            text = json.dumps({**summary, "config": to_mapping(cfg)}, sort_keys=True)
-            bag.write(topics.SUMMARY, codecs.encode_string(text), t)
+            bag.write(topics.SUMMARY, codecs.encode_string(json.dumps(summary, sort_keys=True)), t)
     return summary
 
 

@@ -172,27 +172,34 @@ def _summary_record(data: bytes) -> dict | None:
     return value if isinstance(value, dict) else None
 
 
-def _config_from(record: dict | None, reader: BagReader) -> tuple[dict | None, str]:
-    """The run's config mapping: from the summary message, else the bag's metadata."""
-    if record is not None:
-        for key in ("config", "trial_config"):
-            if isinstance(record.get(key), dict):
-                return record[key], "/trial/summary"
+def _config_from(record: dict | None, reader: BagReader
+                 ) -> tuple[dict | None, int | None, str]:
+    """The run's config mapping and seed, and where they were found.
+
+    The project's recorder puts them in the rosbag2 metadata's ``custom_data``
+    (``ei.config``, ``ei.seed``), written when the bag is closed; a summary message
+    that carries a ``config`` object is accepted too.  A bag cut short has neither.
+    """
+    if record is not None and isinstance(record.get("config"), dict):
+        return record["config"], _int_or_none(record.get("seed")), "/trial/summary"
     try:
-        meta = reader.metadata()
-    except BagError:
+        meta = reader.rosbag2_metadata() or {}
+    except Exception:  # noqa: BLE001 - bad metadata YAML must not stop a report
         meta = {}
-    for name, entries in meta.items():
-        for key in ("config", "ei_config", "trial_config"):
-            text = entries.get(key)
-            if text:
-                try:
-                    value = json.loads(text)
-                except ValueError:
-                    continue
-                if isinstance(value, dict):
-                    return value, f"bag metadata record {name!r}"
-    return None, ""
+    custom = meta.get("custom_data") if isinstance(meta, dict) else None
+    if isinstance(custom, dict) and custom.get("ei.config"):
+        try:
+            value = json.loads(str(custom["ei.config"]))
+        except ValueError:
+            value = None
+        if isinstance(value, dict):
+            seed = custom.get("ei.seed")
+            try:
+                seed = int(str(seed)) if seed is not None else None
+            except ValueError:
+                seed = None
+            return value, seed, "the bag's rosbag2 custom_data"
+    return None, None, ""
 
 
 def _stack_poses(raw: list[bytes], what: str, notes: list[str]) -> PoseSeries:
@@ -278,7 +285,7 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     record = _summary_record(summary_raw) if summary_raw is not None else None
     if summary_raw is not None and record is None:
         notes.append("/trial/summary is not a JSON object; ignored")
-    mapping, source = _config_from(record, reader)
+    mapping, meta_seed, source = _config_from(record, reader)
     cfg = TrialConfig(robots=max(n_robots, 1))
     config_known = False
     if mapping is not None:
@@ -291,7 +298,9 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     if record is not None:
         inner = record.get("summary") if isinstance(record.get("summary"), dict) else record
         recorded = {k: inner[k] for k in SUMMARY_FIELDS if k in inner}
-    seed = _int_or_none(recorded.get("seed")) if recorded else None
+    seed = meta_seed
+    if seed is None and recorded:
+        seed = _int_or_none(recorded.get("seed"))
 
     # -- clock, poses
     clock = np.array([codecs.decode_clock(c) for c in clock_raw], dtype=np.int64) \
@@ -328,9 +337,9 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     fuel = [np.frombuffer(bytes(b), dtype="<f8").copy() for b in obs_fuel]
     cost = cfg.cost.scenario if config_known else None
     if not config_known:
-        notes.append("the bag holds no trial config (no /trial/summary with a config): seed, "
-                     "cost and duration are unknown; dt from /clock, selector from telemetry, "
-                     "checkpoints and world geometry are the defaults")
+        notes.append("the bag holds no trial config (it is in the rosbag2 metadata a "
+                     "recorder writes at close): cost and duration unknown; dt from /clock, "
+                     "selector from telemetry, checkpoints and arena geometry are defaults")
     return BagRun(path=reader.path, config=cfg, config_known=config_known, seed=seed,
                   cost=cost, recorded_summary=recorded, n_robots=n_robots,
                   period_ns=period_ns, clock_ns=clock, robots=robots, pucks=pucks,
