@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from ei_coordination.params import as_record
+
 from ei_coordination.config import RobotConfig
 from ei_coordination.detector import DetectParams, detect_one
 
@@ -12,7 +14,7 @@ P = DetectParams.from_config(RobotConfig())  # 0.75 m, within 180 deg ahead
 
 def detect(robots, theta=0.0):
     obs = observation(pose=(2.0, 2.0, theta), robots=robots)
-    return detect_one(0, obs.pose, obs.robot_offset, obs.robot_mask, obs.robot_ids, P)
+    return detect_one(0, obs.pose, obs.robot_offset, obs.robot_mask, obs.robot_ids, as_record(P)[0])
 
 
 def test_robot_ahead_within_range_is_a_conflict():

@@ -3,6 +3,8 @@
 import math
 
 import numpy as np
+
+from ei_coordination.params import as_record
 import pytest
 
 from ei_coordination.config import RobotConfig, WorldConfig
@@ -15,7 +17,7 @@ P = TaskParams.from_config(WorldConfig(), RobotConfig())
 
 def state_of(obs, wander=0.3):
     s, target, v, w = task_one(0, obs.pose, obs.carrying, obs.home, obs.puck_offset, obs.puck_mask,
-                               np.array([wander]), P)
+                               np.array([wander]), as_record(P)[0])
     return Task(s), target, v, w
 
 

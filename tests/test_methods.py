@@ -7,6 +7,7 @@ import pytest
 
 from ei_coordination.config import RobotConfig, WorldConfig
 from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
+from ei_coordination.params import as_record
 from ei_msgs_py.records import Method
 
 from helpers import observation, polar
@@ -31,14 +32,14 @@ class Run:
         st = self.st
         return advance_one(0, obs.tick, obs.pose, obs.fuel, obs.robot_mask, obs.robot_ids,
                            obs.robot_signal, pending, st.method, st.start_tick, st.other, st.clear,
-                           st.level, st.backoff, st.repel_origin, st.repel_target, P)
+                           st.level, st.backoff, st.repel_origin, st.repel_target, as_record(P)[0])
 
     def command(self, pose=(1.0, 1.0, 0.0)):
         st = self.st
         buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
         return command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
                               np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
-                              st.repel_dir, buf, ptr, P)
+                              st.repel_dir, buf, ptr, as_record(P))
 
 
 def test_noise_ends_after_clear_ticks_without_a_pending_collision():

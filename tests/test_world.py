@@ -135,3 +135,11 @@ def test_no_costs_no_fuel_use():
     w = empty_world(1, cost="none")
     drive(w, v=0.5, method=int(Method.REPEL), ticks=10)
     assert w.fuel[0] == w.cost.fuel_capacity and w.fuel_spent.sum() == 0.0
+
+
+def test_moving_pucks_stay_inside_the_walls():
+    w = empty_world(1, pucks=(0, 20), seed=5, puck_speed=0.5)
+    lo, hi = w.cfg.puck_radius, w.cfg.arena_size - w.cfg.puck_radius
+    for _ in range(400):
+        drive(w)
+        assert np.all((w.puck_pos >= lo - 1e-9) & (w.puck_pos <= hi + 1e-9))

@@ -31,6 +31,7 @@ from .detector import DetectParams, detect_one
 from .ei import Timeline
 from .fsm import Task, TaskParams, task_one, wander_one
 from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
+from .params import as_record
 from .rng import UniformStreams
 from .selectors import Selector, make_selector
 
@@ -68,7 +69,8 @@ class RobotBatch:
 def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset, robot_mask,
               robot_ids, robot_signal, wander_heading, wander_left, rand_buf, rand_ptr,
               method, start_tick, other, clear, level, backoff, repel_origin, repel_target,
-              tp, dp, mp):
+              task_params, detect_params, method_params):
+    tp, dp, mp = task_params[0], detect_params[0], method_params[0]
     b = pose.shape[0]
     state = np.empty(b, dtype=np.int64)
     target = np.empty(b)
@@ -95,9 +97,9 @@ def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_of
 class Controller:
     def __init__(self, cfg: TrialConfig):
         self.cfg = cfg
-        self.tp = TaskParams.from_config(cfg.world, cfg.robot)
-        self.dp = DetectParams.from_config(cfg.robot)
-        self.mp = MethodParams.from_config(cfg.world, cfg.robot)
+        self.tp = as_record(TaskParams.from_config(cfg.world, cfg.robot))
+        self.dp = as_record(DetectParams.from_config(cfg.robot))
+        self.mp = as_record(MethodParams.from_config(cfg.world, cfg.robot))
 
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""

@@ -129,9 +129,11 @@ def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pendin
 
 @njit(cache=True)
 def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backoff, level,
-                   repel_dir, rand_buf, rand_ptr, p):
+                   repel_dir, rand_buf, rand_ptr, params):
     """The batch's command (v, w, grasp, drop, signal): the method's where coordinating,
-    the task's elsewhere.  Noise robots read one number each from their own stream."""
+    the task's elsewhere.  Noise robots read one number each from their own stream.
+    ``params``: ``MethodParams`` as a record (``params.as_record``)."""
+    p = params[0]
     b = pose.shape[0]
     v = task_v.copy()
     w = task_w.copy()

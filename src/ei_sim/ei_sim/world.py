@@ -105,7 +105,7 @@ class World:
         self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
         # random walk: P(new heading) per tick, speed
         self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
-                               cfg.max_turn_rate, cfg.dt])
+                               cfg.max_turn_rate, cfg.dt, cfg.puck_radius, cfg.arena_size])
         self._read_state()
 
     # -- construction -------------------------------------------------------------
@@ -140,9 +140,10 @@ class World:
         return body, control
 
     def _add_puck(self, pos: np.ndarray, moving: bool) -> pymunk.Body:
-        """A puck disc.  Moving pucks are dynamic (they bounce off the walls); the
-        stationary ones are kinematic bodies at rest, which cost the solver nothing."""
-        body = pymunk.Body(0.1, math.inf) if moving else pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        """A puck: a kinematic disc.  Nothing pushes a puck (robots drive over them, as
+        in TeamBots), so the solver has no work with them; a moving puck's random walk
+        sets its velocity each tick and reflects its heading at the walls."""
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         body.position = (float(pos[0]), float(pos[1]))
         shape = pymunk.Circle(body, self.cfg.puck_radius)
         shape.friction = 0.0
@@ -243,7 +244,7 @@ class World:
                  self.fuel_spent, self.signal, self.method, self._coord_rates, self._motion_rate,
                  self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
                  self.rng.random(2 * self.m), self._walk, self.robot_vel, self._robot_rows,
-                 self._control_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG)
+                 self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
         self._set.set_float_buf(self._set_buf.tobytes())
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         h = c.dt / c.physics_substeps
@@ -297,11 +298,12 @@ def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
 @njit(cache=True)
 def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, signal, method,
              coord_rates, motion_rate, limited, puck_moving, puck_state, puck_heading, u, walk,
-             robot_vel, robot_rows, control_rows, puck_rows, set_buf, vel, omg):
+             robot_vel, robot_rows, control_rows, puck_rows, puck_pos, set_buf, vel, omg):
     """Commands -> body velocities (unicycle, limits; robots out of fuel stop), fuel
     burn, displayed signals; and the moving free pucks' random walk (a new heading with
     probability walk[0] a tick, drawn from ``u``)."""
     turn_p, puck_speed, max_speed, max_turn, dt = walk[0], walk[1], walk[2], walk[3], walk[4]
+    lo, hi = walk[5], walk[6] - walk[5]  # a puck's centre stays this far from the walls
     n, m = v_cmd.shape[0], puck_heading.shape[0]
     for i in range(n):
         v = w = 0.0
@@ -328,6 +330,14 @@ def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, sign
         if u[k] < turn_p:
             puck_heading[k] = (2.0 * u[m + k] - 1.0) * math.pi
         speed = puck_speed if puck_moving[k] and puck_state[k] == 0 else 0.0
+        if speed > 0.0:  # reflect off the walls
+            cx, cy = math.cos(puck_heading[k]), math.sin(puck_heading[k])
+            nx, ny = puck_pos[k, 0] + speed * cx * dt, puck_pos[k, 1] + speed * cy * dt
+            if nx < lo or nx > hi:
+                cx = -cx
+            if ny < lo or ny > hi:
+                cy = -cy
+            puck_heading[k] = math.atan2(cy, cx)
         p = puck_rows[k]
         set_buf[p, vel] = speed * math.cos(puck_heading[k])
         set_buf[p, vel + 1] = speed * math.sin(puck_heading[k])
