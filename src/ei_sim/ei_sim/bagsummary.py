@@ -515,9 +515,11 @@ def q_timeline(run: BagRun) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     current: dict[str, dict[int, float]] = {k: {} for k in names}
     out_t: list[float] = []
     out_v: dict[str, list[float]] = {k: [] for k in names}
-    for tick, robot, q in updates:
+    for j, (tick, robot, q) in enumerate(updates):
         for k, v in q.items():
             current[k][robot] = v
+        if j + 1 < len(updates) and updates[j + 1][0] == tick:
+            continue  # one point per tick: after every update of that tick
         out_t.append(tick * run.dt)
         for k in names:
             vals = list(current[k].values())
