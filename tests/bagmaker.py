@@ -134,3 +134,52 @@ def cut_bag(src: str | os.PathLike[str], dst: str | os.PathLike[str],
     cut = int(len(data) * fraction) | 1
     Path(dst).write_bytes(data[:cut])
     return cut
+
+
+# ------------------------------------------------- bags from the project's recorder
+
+_RECORDED: dict[tuple, tuple[Path, dict]] = {}
+
+
+def free_domain() -> int:
+    """A ROS domain id in 160-170 that no participant on this machine uses (this
+    project's test range for the replay/report tests; the launcher's default range is
+    wider)."""
+    from ei_sim.graph import pick_domain_id
+
+    return pick_domain_id(160, 170)
+
+
+def recorded_bag(robots: int = 3, duration_s: float = 20.0, seed: int = 1,
+                 selector: str = "ei", cost: str = "known") -> tuple[Path, dict]:
+    """A bag recorded by the project's own recorder through ``ei-forage launch
+    --record``, and the summary that run printed with ``--json``.
+
+    Recorded once per process and parameter set (the replay and report tests share
+    it: a launch costs several seconds), in a temporary directory removed at exit.
+    Checkpoints at half and all of the duration, so ``delivered_at`` is not null.
+    """
+    import atexit
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    key = (robots, duration_s, seed, selector, cost)
+    if key in _RECORDED:
+        return _RECORDED[key]
+    tmp = Path(tempfile.mkdtemp(prefix="ei_recorded_"))
+    atexit.register(shutil.rmtree, tmp, True)
+    bag = tmp / "run.mcap"
+    domain = free_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cmd = [sys.executable, "-m", "ei_sim.cli", "launch", "--robots", str(robots),
+           "--duration", str(duration_s), "--seed", str(seed), "--selector", selector,
+           "--cost", cost, "--set", f"checkpoints_s=[{duration_s / 2}, {duration_s}]",
+           "--record", str(bag), "--json", "--no-progress", "--domain-id", str(domain)]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=180)
+    if proc.returncode != 0:
+        raise RuntimeError(f"ei-forage launch failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    _RECORDED[key] = (bag, summary)
+    return bag, summary
