@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Benchmark: a lockstep ROS 2 run against the headless run of the same trial.
+
+For each P (robot processes) it runs ``ei-forage launch`` in lockstep (via
+:func:`ei_sim.launch.launch_trial`, the same code path), checks that the summary equals
+the headless one, and reports the wall time of the trial (tick 0 to the summary; start-up
+and shutdown separately), the real-time factor (simulated seconds per wall second) and
+the CPU seconds each process spent during the trial (read from /proc between tick 1 and
+the last tick), which is what the wall time would be bounded by on an idle machine.
+
+The machine is shared: every configuration runs ``--repeat`` times and the best wall
+time is reported beside the median.
+
+    python scripts/bench_ros.py                       # 39 robots, 120 s, P = 1 2 3
+    python scripts/bench_ros.py --robots 39 --duration 120 --processes 2 --record /tmp/b.mcap
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ei_coordination.config import TrialConfig
+from ei_sim.launch import launch_trial
+from ei_sim.runner import run_trial
+
+TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_s(pid: int) -> float:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
+    except (OSError, IndexError):
+        return float("nan")
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path("/proc").iterdir():
+        if not task.name.isdigit():
+            continue
+        try:
+            ppid = int((task / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == pid:
+            out.append(int(task.name))
+    return out
+
+
+class CpuMeter:
+    """CPU seconds of this process and its children between two ticks of the run."""
+
+    def __init__(self, first: int, last: int):
+        self.first, self.last = first, last
+        self.start: dict[int, float] = {}
+        self.end: dict[int, float] = {}
+        self.names: dict[int, str] = {}
+
+    def __call__(self, k: int) -> None:
+        if k == self.first:
+            me = os.getpid()
+            for pid in [me] + _children(me):
+                self.start[pid] = _cpu_s(pid)
+                try:
+                    cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+                except OSError:
+                    cmd = []
+                text = b" ".join(cmd).decode(errors="replace")
+                self.names[pid] = ("launcher+sim" if pid == me else
+                                   "recorder" if "recorder_node" in text else
+                                   "robots " + text.split("--ids ")[1].split()[0]
+                                   if "--ids " in text else text[:40])
+        elif k == self.last:
+            for pid in self.start:
+                self.end[pid] = _cpu_s(pid)
+
+    def report(self) -> dict[str, float]:
+        return {self.names[p]: self.end.get(p, float("nan")) - self.start[p] for p in self.start}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", type=int, default=39)
+    ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--selector", default="ei")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--processes", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--executor", default="events", choices=("events", "single"))
+    ap.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--record", action="store_true", help="also record a bag (to a temp dir)")
+    args = ap.parse_args()
+
+    cfg = TrialConfig(robots=args.robots, selector=args.selector,
+                      duration_s=args.duration).validate()
+    print(f"trial: {cfg.robots} robots, selector {cfg.selector}, {cfg.duration_s:g} s "
+          f"({cfg.ticks} ticks), seed {args.seed}; machine: {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.2f} at start")
+    t = time.perf_counter()
+    ref = run_trial(cfg, args.seed).summary
+    head_s = time.perf_counter() - t
+    print(f"headless: {head_s:.2f} s wall, real-time factor {cfg.duration_s / head_s:.0f}")
+    ok = True
+    with tempfile.TemporaryDirectory() as tmp:
+        for p in args.processes:
+            walls, totals, cpus = [], [], []
+            for r in range(args.repeat):
+                meter = CpuMeter(1, cfg.ticks)
+                bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
+                res = launch_trial(cfg, args.seed, processes=p, record=bag,
+                                   executor=args.executor, sim_time=args.robot_clock,
+                                   on_progress=meter)
+                same = res.summary == ref
+                ok &= same
+                walls.append(res.wall_s)
+                totals.append(res.total_wall_s)
+                cpus.append(meter.report())
+                size = f", bag {Path(bag).stat().st_size / 1e6:.1f} MB" if bag else ""
+                print(f"  P={p} run {r + 1}: {res.wall_s:.2f} s trial wall "
+                      f"({res.total_wall_s:.2f} s with start-up and shutdown), "
+                      f"{res.ticks_per_s:.0f} ticks/s, real-time factor "
+                      f"{res.real_time_factor:.1f}, same summary as headless: {same}{size}")
+            best = min(walls)
+            cpu = cpus[walls.index(best)]
+            cpu_text = ", ".join(f"{k} {v:.2f}" for k, v in cpu.items())
+            print(f"P={p}: best {best:.2f} s (median {statistics.median(walls):.2f}), "
+                  f"real-time factor {cfg.duration_s / best:.1f} (median "
+                  f"{cfg.duration_s / statistics.median(walls):.1f}), "
+                  f"{best / head_s:.1f}x the headless wall; CPU s during the trial: {cpu_text} "
+                  f"(sum {sum(cpu.values()):.2f})")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    if not ok:
+        print("MISMATCH: a ROS run's summary differs from the headless one", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
