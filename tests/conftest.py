@@ -1,0 +1,22 @@
+"""Shared fixtures.  ROS isolation: a test that starts ROS 2 participants takes
+``ros_domain``, which puts it in a free ROS domain of its own with localhost-only
+discovery and, afterwards, removes the Fast DDS shared-memory files that appeared
+during the test and that no live process uses (what its killed participants left)."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture
+def ros_domain(monkeypatch):
+    from ei_sim.graph import fastdds_segments, pick_domain_id, remove_segments
+
+    domain = pick_domain_id()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    before = fastdds_segments()
+    yield domain
+    remove_segments(before)

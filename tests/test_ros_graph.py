@@ -1,0 +1,184 @@
+"""The ROS 2 node graph in one process: simulator, robots and recorder on one executor.
+
+Equivalence with the headless runner, the recorded bag (counts, sim-time stamps,
+telemetry; read back with our reader and with the mcap package's own reader and
+mcap_ros2's decoder), the no-communication graph check, the dead-robot timeout and
+the real-time mode.  Short trials with few robots: the whole module takes ~20 s.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ei_coordination.config import TrialConfig  # noqa: E402
+from ei_msgs_py import codecs, topics  # noqa: E402
+from ei_msgs_py.bag import open_bag  # noqa: E402
+from ei_sim.graph import InProcessRun, fastdds_segments, pick_domain_id, remove_segments, spin_until  # noqa: E402
+from ei_sim.runner import run_trial  # noqa: E402
+from ei_sim.summary import events_digest  # noqa: E402
+
+N, DURATION, SEED = 4, 30.0, 11
+CFG = TrialConfig(robots=N, selector="ei", duration_s=DURATION).validate()
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One recorded lockstep run (module-wide; isolated in its own ROS domain)."""
+    bag = tmp_path_factory.mktemp("graph") / "run.mcap"
+    with pytest.MonkeyPatch.context() as mp:
+        domain = pick_domain_id()
+        mp.setenv("ROS_DOMAIN_ID", str(domain))
+        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        before = fastdds_segments()
+        graph = {}
+        with InProcessRun(CFG, SEED, record=str(bag), domain_id=domain) as run:
+            # the graph while the trial runs: which node subscribes / publishes what
+            assert spin_until(run.executor, lambda: run.sim.tick >= 5 or run.sim.finished,
+                              timeout=60, context=run.context)
+            for i in range(N):
+                name = topics.robot_node_name(i)
+                graph[i] = (
+                    {t for t, _ in run.sim.get_subscriber_names_and_types_by_node(name, "/")},
+                    {t for t, _ in run.sim.get_publisher_names_and_types_by_node(name, "/")})
+            assert run.run(timeout=120), run.sim.error
+            result = dict(summary=run.sim.summary, dead=set(run.sim.dead),
+                          lost=dict(run.sim.telemetry_lost), counts=dict(run.recorder.counts),
+                          events=list(run.sim.events))
+        remove_segments(before)
+    return bag, result, graph
+
+
+def test_lockstep_in_process_equals_headless(recorded):
+    _, result, _ = recorded
+    ref = run_trial(CFG, SEED).summary
+    assert result["summary"] == ref
+    assert result["dead"] == set() and result["lost"] == {}
+    assert ref["conflicts"] > 0 and ref["pucks_delivered"] > 0
+
+
+def test_no_robot_subscribes_to_another_robots_topics(recorded):
+    _, _, graph = recorded
+    for i, (subs, pubs) in graph.items():
+        assert topics.observation(i) in subs
+        assert subs <= {topics.observation(i), topics.CLOCK}, subs
+        assert {topics.command(i), topics.telemetry(i)} <= pubs
+        others = {t for t in pubs | subs if t.startswith("/robot_") and not t.startswith(f"/robot_{i}/")}
+        assert not others, others
+        assert pubs <= {topics.command(i), topics.telemetry(i), "/parameter_events", "/rosout"}
+
+
+def test_bag_counts_stamps_and_telemetry(recorded):
+    bag_path, result, _ = recorded
+    ticks = CFG.ticks
+    bag = open_bag(bag_path)
+    assert bag.indexed and not bag.truncated
+    counts = {t: c for t, (_, c) in bag.topics().items()}
+    assert counts == result["counts"]
+    assert counts[topics.CLOCK] == ticks + 1
+    assert counts[topics.ROBOT_POSES] == counts[topics.PUCK_POSES] == ticks + 1
+    assert counts[topics.MARKERS] == len({k for k in range(ticks) if k % 5 == 0} | {ticks})
+    assert counts[topics.SUMMARY] == 1
+    for i in range(N):
+        assert counts[topics.observation(i)] == ticks + 1  # every tick, and the final one
+        assert counts[topics.command(i)] == ticks
+        assert counts[topics.telemetry(i)] >= 1
+    # sim-time log times: strictly increasing per per-tick topic, never decreasing elsewhere
+    last: dict[str, int] = {}
+    period = codecs.dt_ns(CFG.world.dt)
+    events = []
+    finals = set()
+    for m in bag.iter_messages():
+        prev = last.get(m.topic)
+        if prev is not None:
+            if m.topic.endswith(("/observation", "/command")) or m.topic == topics.CLOCK:
+                assert m.log_time_ns > prev, m.topic
+            else:
+                assert m.log_time_ns >= prev, m.topic
+        last[m.topic] = m.log_time_ns
+        assert 0 <= m.log_time_ns <= ticks * period
+        if m.topic.endswith("/telemetry"):
+            t = codecs.decode_telemetry(m.data)
+            events += t.events
+            if t.final:
+                finals.add(t.robot)
+                assert t.total == sum(1 for e in events if e.robot == t.robot)
+        if m.topic.endswith("/command"):
+            assert m.log_time_ns == codecs.header_stamp_ns(m.data)
+    assert finals == set(range(N))  # every robot's telemetry, to its final message
+    summary = json.loads(codecs.decode_string(next(bag.iter_messages(topics.SUMMARY)).data))
+    assert summary == result["summary"]
+    assert events_digest(events) == summary["events_digest"] and len(events) == summary["conflicts"]
+    meta = bag.rosbag2_metadata()
+    assert meta["message_count"] == sum(counts.values())
+    assert json.loads(meta["custom_data"]["ei.config"])["robots"] == N
+
+
+def test_bag_opens_with_the_mcap_reader_and_mcap_ros2_decoder(recorded):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag_path, result, _ = recorded
+    with open(bag_path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        assert header.profile == "ros2"
+        summary = reader.get_summary()
+        for ch in summary.channels.values():
+            schema = summary.schemas[ch.schema_id]
+            assert schema.encoding == "ros2msg" and ch.message_encoding == "cdr"
+            assert "MSG: " in schema.data.decode() or schema.name == "std_msgs/msg/String"
+            assert "reliability: reliable" in ch.metadata["offered_qos_profiles"]
+        n = 0
+        kinds = set()
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            n += 1
+            kinds.add(schema.name)
+            if channel.topic == topics.ROBOT_POSES:
+                assert len(decoded.poses) == N
+            elif channel.topic.endswith("/command"):
+                assert decoded.header.frame_id.endswith("/base_link")
+            elif channel.topic == topics.MARKERS:
+                assert [m.ns for m in decoded.markers][:2] == ["arena", "home"]
+        assert n == sum(result["counts"].values())
+        assert kinds == {"rosgraph_msgs/msg/Clock", "geometry_msgs/msg/PoseArray",
+                         "visualization_msgs/msg/MarkerArray", "std_msgs/msg/String",
+                         "std_msgs/msg/Float64MultiArray", "geometry_msgs/msg/TwistStamped"}
+        assert any(r.name == "rosbag2" for r in reader.iter_metadata())
+
+
+def test_single_threaded_executor_is_equivalent_too(ros_domain):
+    cfg = TrialConfig(robots=2, selector="rnd", duration_s=10.0).validate()
+    with InProcessRun(cfg, 3, executor="single", domain_id=ros_domain, sim_time=False) as run:
+        assert run.run(timeout=60), run.sim.error
+        assert run.sim.summary == run_trial(cfg, 3).summary
+
+
+def test_a_silent_robot_is_declared_dead_and_the_run_goes_on(ros_domain):
+    cfg = TrialConfig(robots=3, selector="repel", duration_s=8.0).validate()
+    with InProcessRun(cfg, 2, domain_id=ros_domain, dead_timeout_s=0.5) as run:
+        assert spin_until(run.executor, lambda: run.sim.tick >= 20, timeout=60, context=run.context)
+        victim = run.robots[1]
+        run.executor.remove_node(victim)  # robot 1 stops answering at once
+        t = time.monotonic()
+        assert run.run(timeout=60), run.sim.error
+        assert run.sim.dead == {1}
+        assert time.monotonic() - t >= 0.5
+        assert run.sim.summary["robots"] == 3 and run.sim.state == "done"
+        # from its death on robot 1 gets zero commands
+        assert run.sim.v[1] == 0.0 and run.sim.w[1] == 0.0 and run.sim.method[1] == -1
+        # and it is not waited for at the end
+        assert 1 not in run.sim.missing_final
+
+
+def test_realtime_mode_runs_at_the_control_rate(ros_domain):
+    cfg = TrialConfig(robots=2, selector="ei", duration_s=2.0).validate()
+    with InProcessRun(cfg, 1, mode="realtime", domain_id=ros_domain) as run:
+        assert run.run(timeout=60), run.sim.error
+        assert run.sim.state == "done"
+        assert 0.9 * cfg.duration_s <= run.sim.wall_s <= 3 * cfg.duration_s
+        assert set(run.sim.summary) == set(run_trial(cfg, 1).summary)
