@@ -236,11 +236,13 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  mode: str = "lockstep", record: str | None = None, executor: str = "events",
                  domain_id: int | None = None, dead_timeout_s: float = 10.0,
                  graph_timeout_s: float = 60.0, sim_time: bool = True,
-                 on_progress: Callable[[int], None] | None = None) -> LaunchResult:
+                 on_progress: Callable[[int], None] | None = None,
+                 verbose: bool = False) -> LaunchResult:
     """Run one trial as a graph of processes; raises LaunchError / LaunchInterrupted.
 
     Validation of the arguments is the caller's job (see :func:`run`); this function
-    assumes a valid config and a writable ``record`` path.
+    assumes a valid config and a writable ``record`` path.  ``verbose`` prints the
+    stages (children started, graph up, trial done) on stderr.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -284,9 +286,18 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             ex.add_node(sim)
             reported: set[str] = set()
             last_poll = [0.0]
+            say = (lambda text: print(f"ei-forage: {text}", file=sys.stderr, flush=True)) \
+                if verbose else (lambda text: None)
+            say(f"domain {domain}: started {len(children.all)} processes "
+                f"({', '.join(str(p.pid) for p in children.all)}); waiting for the graph")
+            announced = [False]
 
             def watch() -> None:
                 nonlocal failure
+                if not announced[0] and sim.state != "waiting":
+                    announced[0] = True
+                    say(f"graph up after {time.monotonic() - t_start:.1f} s; running "
+                        f"{cfg.ticks} ticks ({mode})")
                 now = time.monotonic()
                 if now - last_poll[0] < 0.5:
                     return
@@ -309,6 +320,7 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 raise LaunchError(failure)
             if sim.state != DONE:
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
+            say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s")
             if not children.wait_recorder(RECORDER_FINISH_S):
                 print("ei-forage: warning: the recorder did not finish in time; stopping it",
                       file=sys.stderr)
@@ -358,6 +370,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="robot nodes follow /clock (use_sim_time; default true)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr (default: when stderr is a terminal)")
+    p.add_argument("--verbose", "-v", action="store_true",
+                   help="say on stderr when the processes started, the graph is up, the trial ended")
 
 
 def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
@@ -408,7 +422,7 @@ def run(args: argparse.Namespace) -> int:
                                   executor=args.executor, domain_id=args.domain_id,
                                   dead_timeout_s=args.dead_timeout,
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
-                                  on_progress=progress)
+                                  on_progress=progress, verbose=args.verbose)
     except LaunchInterrupted:
         print("ei-forage: interrupted; the run was stopped" +
               (f" and {record} closed" if record else ""), file=sys.stderr)

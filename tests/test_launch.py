@@ -1,0 +1,228 @@
+"""``ei-forage launch`` across processes: equivalence with ``ei-forage sim``, bad input,
+Ctrl-C, a killed launcher, a killed robot process, and no orphan processes ever.
+
+Every launch gets a token in EI_LAUNCH_ID, which the launcher passes to its children:
+scanning /proc for it finds any process a run left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ei_msgs_py import topics  # noqa: E402
+from ei_msgs_py.bag import open_bag  # noqa: E402
+
+CLI = [sys.executable, "-m", "ei_sim.cli"]
+
+
+def _env(token: str) -> dict[str, str]:
+    env = dict(os.environ, EI_LAUNCH_ID=token, PYTHONUNBUFFERED="1")
+    env.pop("ROS_DOMAIN_ID", None)  # the launcher picks its own
+    return env
+
+
+def _pids_with(token: str) -> list[int]:
+    """Live processes whose environment carries the token (the launcher's children)."""
+    needle = f"EI_LAUNCH_ID={token}".encode()
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit() or int(d.name) == os.getpid():
+            continue
+        try:
+            if needle in (d / "environ").read_bytes().split(b"\0"):
+                state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+                if state != "Z":
+                    out.append(int(d.name))
+        except OSError:
+            pass
+    return out
+
+
+def _wait_gone(token: str, timeout: float = 10.0) -> list[int]:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        left = _pids_with(token)
+        if not left:
+            return []
+        time.sleep(0.2)
+    return _pids_with(token)
+
+
+def _launch(args: list[str], token: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(CLI + ["launch"] + args, env=_env(token), capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.fixture
+def token(ros_domain):
+    t = secrets.token_hex(6)
+    yield t
+    for pid in _pids_with(t):  # never leave anything behind, even when a test failed
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+TRIAL = ["--robots", "3", "--selector", "ei", "--duration", "30", "--seed", "5"]
+
+
+def test_launch_across_processes_equals_sim_and_records(token, tmp_path):
+    bag = tmp_path / "run.mcap"
+    out = _launch(TRIAL + ["--processes", "2", "--json", "--record", str(bag)], token)
+    assert out.returncode == 0, out.stderr
+    sim = subprocess.run(CLI + ["sim"] + TRIAL + ["--json"], capture_output=True, text=True,
+                         timeout=120)
+    assert sim.returncode == 0, sim.stderr
+    assert out.stdout == sim.stdout  # the same JSON text, byte for byte
+    assert _wait_gone(token) == []
+    reader = open_bag(bag)
+    assert reader.indexed and not reader.truncated
+    counts = {t: c for t, (_, c) in reader.topics().items()}
+    assert counts[topics.CLOCK] == 301 and counts[topics.SUMMARY] == 1
+    assert all(counts[topics.command(i)] == 300 for i in range(3))
+
+
+def test_launch_text_summary_and_one_process(token):
+    out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
+                   "--no-robot-clock", "--executor", "single"], token)
+    assert out.returncode == 0, out.stderr
+    assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 1 robot processes" in out.stdout
+    assert _wait_gone(token) == []
+
+
+def _bad(args: list[str], token: str) -> str:
+    out = _launch(args, token, timeout=60)
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "Traceback" not in out.stderr and out.stdout == ""
+    assert _pids_with(token) == []
+    return lines[0]
+
+
+def test_bad_input_one_line_exit_2_nothing_left(token, tmp_path):
+    assert "unknown selector 'bogus'" in _bad(["--robots", "3", "--selector", "bogus"], token)
+    assert "--processes" in _bad(["--robots", "3", "--processes", "4"], token)
+    assert "--processes" in _bad(["--robots", "3", "--processes", "0"], token)
+    line = _bad(["--robots", "3", "--record", str(tmp_path / "nope" / "x.mcap")], token)
+    assert "does not exist" in line
+    (tmp_path / "file").write_text("")
+    assert "not a directory" in _bad(["--record", str(tmp_path / "file" / "x.mcap")], token)
+    assert "is a directory" in _bad(["--record", str(tmp_path)], token)
+    if os.geteuid() == 0:  # root writes anywhere but in sysfs
+        unwritable = "/sys/ei_forage_test.mcap"
+    else:
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o555)
+        unwritable = str(ro / "x.mcap")
+    assert "cannot record" in _bad(["--record", unwritable], token)
+    assert not Path(unwritable).exists()
+    assert "robots" in _bad(["--robots", "0"], token)
+    assert "unrecognized arguments" in _bad(["--robots", "3", "--bogus-flag"], token)
+
+
+class _Run:
+    """A launcher running in the background, its stderr collected by a thread."""
+
+    def __init__(self, args: list[str], token: str):
+        self.p = subprocess.Popen(CLI + ["launch", "--verbose"] + args, env=_env(token),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.err: list[str] = []
+        self._t = threading.Thread(target=lambda: self.err.extend(self.p.stderr), daemon=True)
+        self._t.start()
+
+    def running(self) -> bool:
+        return any("graph up" in line for line in self.err)
+
+    def finish(self, timeout: float) -> tuple[str, str]:
+        out = self.p.stdout.read() if self.p.stdout else ""
+        self.p.wait(timeout)
+        self._t.join(5)
+        return out, "".join(self.err)
+
+    def kill(self) -> None:
+        if self.p.poll() is None:
+            self.p.kill()
+            self.p.wait(10)
+
+
+def _wait_for(pred, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
+    bag = tmp_path / "int.mcap"
+    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(1.5)  # a second of data at least
+        assert len(_pids_with(token)) >= 3  # recorder + 2 robot processes
+        run.p.send_signal(signal.SIGINT)
+        out, err = run.finish(30)
+    finally:
+        run.kill()
+    assert run.p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert _wait_gone(token) == []
+    reader = open_bag(bag)
+    assert reader.indexed and not reader.truncated  # closed properly, not cut
+    assert reader.topics()[topics.CLOCK][1] > 0
+
+
+def test_killed_launcher_leaves_no_orphans(token, tmp_path):
+    bag = tmp_path / "kill.mcap"
+    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(1.5)
+        run.kill()  # SIGKILL: no handler runs; the children get SIGTERM from the kernel
+    finally:
+        run.kill()
+    assert _wait_gone(token, 15) == []
+    reader = open_bag(bag)  # the recorder closed it on its SIGTERM
+    assert reader.indexed
+
+
+def test_a_killed_robot_process_is_declared_dead(token):
+    # lockstep, long enough (~10 s at this size) to kill one of three robot processes mid-run
+    run = _Run(["--robots", "3", "--duration", "600", "--processes", "3", "--dead-timeout", "1",
+                "--json"], token)
+    try:
+        def containers():
+            out = []
+            for pid in _pids_with(token):
+                try:
+                    if b"ei_sim.container" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                        out.append(pid)
+                except OSError:
+                    pass
+            return out
+
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(0.5)
+        os.kill(min(containers()), signal.SIGKILL)
+        out, err = run.finish(90)
+    finally:
+        run.kill()
+    assert run.p.returncode == 0, err
+    assert '"robots": 3' in out
+    assert "exited" in err and "declared dead" in err
+    assert _wait_gone(token) == []
