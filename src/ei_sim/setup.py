@@ -22,6 +22,7 @@ setup(
         'console_scripts': [
             'sim_node = ei_sim.sim_node:main',
             'recorder_node = ei_sim.recorder_node:main',
+            'robot_container = ei_sim.container:main',
             'ei-forage = ei_sim.cli:main',
         ],
     },
