@@ -51,11 +51,13 @@ def small_config(robots: int = 3, duration_s: float = 20.0, selector: str = "ei"
 
 def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
              marker_every: int = 5, chunk_size: int = 64 * 1024,
-             summary_message: bool = True) -> dict:
+             summary_message: bool = True, summary_override: dict | None = None) -> dict:
     """Write the bag of the headless trial (cfg, seed) to ``path``; return its summary.
 
     The returned summary is the headless runner's own (``summarize`` over the world's
     deliveries and the controller's events), i.e. what ``ei-forage sim --json`` prints.
+    ``summary_override`` alters the published ``/trial/summary`` only (a bag whose
+    summary message disagrees with its per-tick messages).
     """
     from ei_sim.runner import build
     from ei_sim.summary import summarize
@@ -121,7 +123,9 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
         summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events_all,
                             float(world.fuel_spent.sum()), int((~world.alive).sum()))
         if summary_message:
-            bag.write(topics.SUMMARY, codecs.encode_string(json.dumps(summary, sort_keys=True)), t)
+            published = {**summary, **(summary_override or {})}
+            bag.write(topics.SUMMARY, codecs.encode_string(json.dumps(published, sort_keys=True)),
+                      t)
     return summary
 
 

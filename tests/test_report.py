@@ -198,3 +198,31 @@ def test_errors_in_a_real_process_have_no_traceback(tmp_path):
 def test_bad_animation_name_is_a_usage_error(recorded, tmp_path, capsys):
     code, _, err = report(capsys, recorded[0], "--animate", tmp_path / "x.avi")
     assert code == 2 and "give a .gif" in err
+
+
+def test_a_summary_message_that_disagrees_is_flagged(tmp_path, capsys):
+    cfg = bagmaker.small_config(robots=3, duration_s=8.0)
+    bag = tmp_path / "odd.mcap"
+    summary = bagmaker.make_bag(bag, cfg, seed=2, summary_override={"pucks_delivered": 99})
+    code, out, err = report(capsys, bag, "--out", tmp_path / "r", "--json", "--no-plots")
+    assert code == 0 and json.loads(out) == summary  # the bag's numbers, not the message's
+    assert f"pucks_delivered: bag {summary['pucks_delivered']} vs run 99" in err
+    code, _, _ = report(capsys, bag, "--out", tmp_path / "r", "--no-plots", "--check")
+    assert code == 1
+
+
+def test_report_needs_no_ros_runtime(recorded, tmp_path):
+    """rclpy and every message package blocked: the report still runs, pictures too."""
+    bag, run_summary = recorded
+    code = ("import sys\n"
+            "for name in ('rclpy', 'std_msgs', 'geometry_msgs', 'rosgraph_msgs',\n"
+            "             'visualization_msgs', 'builtin_interfaces', 'mcap_ros2'):\n"
+            "    sys.modules[name] = None\n"
+            "from ei_sim.cli import main\n"
+            f"sys.exit(main(['report', {str(bag)!r}, '--out', {str(tmp_path)!r}, '--json']))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout) == run_summary
+    for name in PICTURES:
+        assert_png(tmp_path / name)

@@ -354,6 +354,7 @@ def animate(run: BagRun, path: Path, *, fps: int = 10, every: int | None = None,
     fig, ax = plt.subplots(figsize=(6.6, 4.8))
     arena = _Arena(ax, run)
     _arena_legend(ax)
+    arena.draw(ticks[-1])  # lay out with a real title (the longest one: most deliveries)
     fig.tight_layout()
     try:
         with writer.saving(fig, str(path), dpi):
