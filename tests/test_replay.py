@@ -145,6 +145,7 @@ def test_replay_of_truncated_bag_publishes_everything_before_the_cut(recorded, d
         assert proc.returncode == 0, err
         warnings = [line for line in err.splitlines() if "warning" in line]
         assert len(warnings) == 1 and warnings[0].startswith("ei-forage: warning: bag truncated")
+        assert all(line.startswith(("ei-forage: ", "replay: ")) for line in err.splitlines()), err
         for t in names:  # --topics filter, plus /clock (replayed unless --no-clock)
             assert listener.received[t] == want[t], t
     finally:

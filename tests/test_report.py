@@ -128,6 +128,7 @@ def test_truncated_bag_is_reported_and_summarized_up_to_the_cut(recorded, tmp_pa
     warnings = [line for line in err.splitlines() if "warning" in line]
     assert len(warnings) == 1 and warnings[0].startswith("ei-forage: warning: bag truncated at")
     assert f"{read} messages read" in warnings[0]
+    assert all(line.startswith(("ei-forage: ", "report: ")) for line in err.splitlines()), err
     partial = json.loads(out)
     full = read_run(bag)
     part = read_run(cut)

@@ -238,7 +238,9 @@ def _obs_offsets(sample: bytes) -> int:
 def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     """Read a run's bag once.  Raises :class:`BagError` subclasses for unusable input
     (:class:`MissingTopicsError` for a bag that is not a foraging run; with ``strict``,
-    :class:`TruncatedBagError` for a cut one)."""
+    :class:`TruncatedBagError` for a cut one).  A truncation is not logged here: it is in
+    :attr:`BagRun.truncation`, for the caller to report once."""
+    quiet_bag_log()
     reader = open_bag(path, strict=strict)
     names = list(reader.topics())
     kinds, n_robots = _classify(names)
@@ -279,7 +281,8 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
         else:
             summary_raw = data
     truncation = reader.truncation()
-    notes = list(reader.notes)
+    # the truncation is reported by the caller, with the counts; drop the reader's note
+    notes = [n for n in reader.notes if "ends before its footer" not in n]
 
     # -- config and recorded summary
     record = _summary_record(summary_raw) if summary_raw is not None else None
@@ -338,13 +341,22 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     cost = cfg.cost.scenario if config_known else None
     if not config_known:
         notes.append("the bag holds no trial config (it is in the rosbag2 metadata a "
-                     "recorder writes at close): cost and duration unknown; dt from /clock, "
+                     "recorder writes at close): seed, cost and duration unknown; dt from /clock, "
                      "selector from telemetry, checkpoints and arena geometry are defaults")
     return BagRun(path=reader.path, config=cfg, config_known=config_known, seed=seed,
                   cost=cost, recorded_summary=recorded, n_robots=n_robots,
                   period_ns=period_ns, clock_ns=clock, robots=robots, pucks=pucks,
                   delivery_ticks=delivery_ticks, events=events, fuel_ticks=fuel_ticks,
                   fuel=fuel, message_count=count, truncation=truncation, notes=notes)
+
+
+def quiet_bag_log() -> None:
+    """Silence the bag reader's own truncation warning (logged through :mod:`logging`,
+    which without a handler prints a bare line on stderr): the commands report the
+    truncation themselves, on one line with the counts."""
+    import logging
+
+    logging.getLogger("ei_msgs_py.bag").setLevel(logging.ERROR)
 
 
 def _int_or_none(v: Any) -> int | None:

@@ -171,8 +171,10 @@ def run(args: argparse.Namespace) -> int:
     from ei_msgs_py.bag import open_bag
     from ei_msgs_py.errors import BagError, TruncatedBagError
 
+    from .bagsummary import quiet_bag_log
     from .cli import fail
 
+    quiet_bag_log()  # the truncation gets our one warning line, not the reader's too
     try:
         reader = open_bag(args.bag, strict=args.strict)
         info = reader.topic_info()
