@@ -29,14 +29,12 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from ei_coordination.config import TrialConfig, to_mapping
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import BagWriter
 from ei_msgs_py.qos import to_bag_yaml
 
-__all__ = ["make_bag", "small_config", "cut_bag"]
+__all__ = ["make_bag", "small_config", "cut_bag", "recorded_bag", "free_domain"]
 
 
 def small_config(robots: int = 3, duration_s: float = 20.0, selector: str = "ei",

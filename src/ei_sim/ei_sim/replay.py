@@ -26,12 +26,9 @@ import signal
 import sys
 import time
 from dataclasses import dataclass
-from typing import Iterable, Iterator
+from typing import Iterator
 
 __all__ = ["add_arguments", "run", "qos_from_offered", "ReplayStats"]
-
-_UNSET = object()
-
 
 def _positive_float(text: str) -> float:
     try:

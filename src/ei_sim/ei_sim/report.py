@@ -16,7 +16,6 @@ recording of a foraging run gets one error line and exit 2.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
