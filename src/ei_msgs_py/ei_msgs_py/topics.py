@@ -76,14 +76,16 @@ class TopicSpec:
 
 def run_topics(n_robots: int, marker_every: int = 5) -> list[TopicSpec]:
     """Every recorded topic of a run of ``n_robots`` robots, in a stable order."""
-    per_marker = f"every {marker_every} ticks" if marker_every != 1 else "every tick"
+    per_marker = (f"every {marker_every} ticks ({marker_every * 0.1:g} s sim at dt 0.1), and the "
+                  "final tick" if marker_every != 1 else "every tick")
     out = [
         TopicSpec(CLOCK, CLOCK_TYPE, CLOCK_QOS, SIM_NODE, "robots (use_sim_time), recorder",
                   "every tick"),
         TopicSpec(ROBOT_POSES, POSES_TYPE, STREAM, SIM_NODE, "recorder, Foxglove", "every tick"),
         TopicSpec(PUCK_POSES, POSES_TYPE, STREAM, SIM_NODE, "recorder, Foxglove", "every tick"),
         TopicSpec(MARKERS, MARKERS_TYPE, STREAM, SIM_NODE, "recorder, Foxglove", per_marker),
-        TopicSpec(SUMMARY, STRING_TYPE, LATCHED, SIM_NODE, "recorder, launcher", "once, at the end"),
+        TopicSpec(SUMMARY, STRING_TYPE, LATCHED, SIM_NODE, "recorder (latched: late joiners get it)",
+                  "once, at the end"),
     ]
     for i in range(n_robots):
         out += [

@@ -171,14 +171,18 @@ class _Children:
             out.append(("recorder", self.recorder.returncode))
         return out
 
-    def wait_recorder(self, timeout: float) -> bool:
+    def wait_recorder(self, timeout: float, stop: Callable[[], bool] = lambda: False) -> bool:
+        """Let the recorder finish by itself (it exits once the summary is recorded)."""
         if self.recorder is None:
             return True
-        try:
-            self.recorder.wait(timeout)
-            return True
-        except subprocess.TimeoutExpired:
-            return False
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not stop():
+            try:
+                self.recorder.wait(0.1)
+                return True
+            except subprocess.TimeoutExpired:
+                pass
+        return self.recorder.poll() is not None
 
     def stop(self) -> None:
         """SIGINT to the recorder (closes the bag), SIGTERM to the robots; then wait,
@@ -321,7 +325,9 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             if sim.state != DONE:
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
             say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s")
-            if not children.wait_recorder(RECORDER_FINISH_S):
+            if not children.wait_recorder(RECORDER_FINISH_S, lambda: bool(stop)):
+                if stop:
+                    raise LaunchInterrupted()
                 print("ei-forage: warning: the recorder did not finish in time; stopping it",
                       file=sys.stderr)
             result = LaunchResult(
