@@ -180,10 +180,10 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     finally:
         run.kill()
     assert run.p.returncode == 130, err
-    assert "interrupted" in err and "Traceback" not in err
-    assert _wait_gone(token) == []
+    assert "interrupted" in err and "Traceback" not in err, err
+    assert _wait_gone(token) == [], err
     reader = open_bag(bag)
-    assert reader.indexed and not reader.truncated  # closed properly, not cut
+    assert reader.indexed and not reader.truncated, err  # closed properly, not cut
     assert reader.topics()[topics.CLOCK][1] > 0
 
 
