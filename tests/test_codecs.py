@@ -78,6 +78,10 @@ def test_observation_is_a_standard_float64multiarray():
     assert dims[0][0] == codecs.OBSERVATION_LABEL and off == 0
     assert values.tobytes() == np.asarray(msg.data).tobytes()
     assert codecs.decode_observation(data)[1] is True
+    # rclpy's bytes of the same message (garbage in its padding) take the generic path
+    theirs, final = codecs.decode_observation(serialize_message(msg))
+    ours, _ = codecs.decode_observation(data)
+    assert final and all(_same(getattr(theirs, f), getattr(ours, f)) for f in FIELDS)
     decoded = _mcap_decode("std_msgs/msg/Float64MultiArray", data)
     assert list(decoded.data) == list(msg.data)
 

@@ -363,24 +363,47 @@ def encode_observations(obs: Observation, final: bool = False,
     head[:, 11] = obs.fuel
     head[:, 12] = obs.carrying
     head[:, 13:15] = obs.home
+    # every robot's visible columns at once, row-major (= per robot, in column order)
+    pr, pc = np.nonzero(obs.puck_mask)
+    rr, rc = np.nonzero(obs.robot_mask)
+    pucks = obs.puck_offset[pr, pc]  # (sum K, 2)
+    roff = obs.robot_offset[rr, rc]
+    rvel = obs.robot_velocity[rr, rc]
+    rsig = obs.robot_signal[rr, rc]
+    rids = obs.robot_ids[rr, rc]
+    p_end = np.cumsum(pk_n)
+    r_end = np.cumsum(rk_n)
     out = []
     for i in idx:
-        pk = obs.puck_mask[i]
-        rk = obs.robot_mask[i]
-        parts = np.concatenate((
-            head[i],
-            obs.puck_offset[i][pk].ravel(),
-            obs.robot_offset[i][rk].ravel(),
-            obs.robot_velocity[i][rk].ravel(),
-            obs.robot_signal[i][rk],
-            obs.robot_ids[i][rk],
-        ), dtype=np.float64)
+        p1, r1 = int(p_end[i]), int(r_end[i])
+        p0, r0 = p1 - int(pk_n[i]), r1 - int(rk_n[i])
+        parts = np.concatenate((head[i], pucks[p0:p1].ravel(), roff[r0:r1].ravel(),
+                                rvel[r0:r1].ravel(), rsig[r0:r1], rids[r0:r1]),
+                               dtype=np.float64)
         out.append(_obs_prefix(parts.size) + parts.tobytes())
     return out
 
 
+_OBS_MAGIC = ENCAPSULATION + struct.pack("<I", 1) + _label_block(OBSERVATION_LABEL)
+_OBS_DATA = len(_OBS_MAGIC) + 16  # size, stride, data_offset, length
+_OBS_DATA += (-(_OBS_DATA - 4)) % 8
+_TRUE_ROWS: dict[int, np.ndarray] = {}
+
+
+def _ones(k: int) -> np.ndarray:
+    """A (1, k) all-true mask (a fresh copy of a cached one: callers may write to it)."""
+    m = _TRUE_ROWS.get(k)
+    if m is None:
+        m = _TRUE_ROWS[k] = np.ones((1, k), dtype=bool)
+    return m.copy()
+
+
 def _obs_values(data: bytes) -> np.ndarray:
-    dims, _, values = decode_float64_array(data)
+    if data.startswith(_OBS_MAGIC) and len(data) >= _OBS_DATA:  # our own encoder's layout
+        size, _, offset, n = struct.unpack_from("<IIII", data, len(_OBS_MAGIC))
+        if offset == 0 and size == n and len(data) == _OBS_DATA + 8 * n:
+            return np.frombuffer(data, dtype="<f8", count=n, offset=_OBS_DATA)
+    dims, _, values = decode_float64_array(data)  # any other valid encoding of it
     if not dims or dims[0][0] != OBSERVATION_LABEL:
         raise CodecError(f"not an {OBSERVATION_LABEL} message (dims {dims!r})")
     return values
@@ -422,12 +445,12 @@ def decode_observation(data: bytes) -> tuple[Observation, bool]:
         carrying=np.array([d[12] != 0.0]),
         home=d[13:15].reshape(1, 2),
         puck_offset=puck,
-        puck_mask=np.ones((1, k), dtype=bool),
+        puck_mask=_ones(k),
         robot_offset=roff,
         robot_velocity=rvel,
         robot_signal=rsig,
         robot_ids=rids,
-        robot_mask=np.ones((1, l), dtype=bool),
+        robot_mask=_ones(l),
     )
     return obs, bool(int(d[1]) & FINAL_FLAG)
 
