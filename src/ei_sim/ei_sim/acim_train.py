@@ -50,6 +50,8 @@ from ei_coordination.acim import Thresholds, decision_costs, table_to_json
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_msgs_py.records import ConflictEvent, Method
 
+from .cliutil import positive_int
+
 DEFAULT_SIZES = (3, 15, 39)
 DEFAULT_TRIALS = 4
 DEFAULT_SEED_BASE = 7000  # training seeds, kept away from the evaluation sweeps' 0, 1, ...
@@ -76,16 +78,6 @@ RULE = ("best method per size = most mean deliveries (ties: larger time-averaged
 
 
 # ------------------------------------------------------------------- arguments
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
 
 
 def _int_list(text: str, positive: bool) -> tuple[int, ...]:
@@ -124,7 +116,7 @@ def _duration(text: str) -> float:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sizes", type=_sizes, default=DEFAULT_SIZES, metavar="N,N,...",
                    help="group sizes to train at (default 3,15,39)")
-    p.add_argument("--trials", type=_positive_int, default=None, metavar="K",
+    p.add_argument("--trials", type=positive_int, default=None, metavar="K",
                    help=f"trials per (size, method, cost): seeds {DEFAULT_SEED_BASE}.. "
                         f"{DEFAULT_SEED_BASE}+K-1 (default {DEFAULT_TRIALS})")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="S,S,...",
@@ -133,7 +125,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulated length of each trial (default 1200)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE",
                    help=f"thresholds file to write (default {DEFAULT_OUT})")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="W",
+    p.add_argument("--workers", type=positive_int, default=None, metavar="W",
                    help="worker processes (default: the number of CPUs)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="base trial config (world, robot, cost rates, acim.window_s, ...)")

@@ -57,6 +57,17 @@ def config_from_args(args: argparse.Namespace) -> TrialConfig:
     return cfg.validate()
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
 def progress_bar(total: int, desc: str, enabled: bool | None = None):
     """A tqdm bar on stderr (shown when stderr is a terminal, unless forced)."""
     from tqdm import tqdm

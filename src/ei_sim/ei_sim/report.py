@@ -19,6 +19,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .cliutil import positive_int
+
 __all__ = ["add_arguments", "run", "format_summary", "default_out_dir"]
 
 
@@ -33,16 +35,6 @@ def _times(text: str) -> list[float]:
     return values
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="FILE.mcap", help="a bag recorded by ei-forage launch --record")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -55,11 +47,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write summary.json only")
     p.add_argument("--animate", metavar="OUT.gif", default=None,
                    help="also render the arena as an animation (.gif; .mp4 needs ffmpeg)")
-    p.add_argument("--fps", type=_positive_int, default=10,
+    p.add_argument("--fps", type=positive_int, default=10,
                    help="animation frames per second (default 10)")
-    p.add_argument("--every", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--every", type=positive_int, default=None, metavar="N",
                    help="one animation frame every N ticks (default: at most --max-frames)")
-    p.add_argument("--max-frames", type=_positive_int, default=200, metavar="N",
+    p.add_argument("--max-frames", type=positive_int, default=200, metavar="N",
                    help="frame budget when --every is not given (default 200)")
     p.add_argument("--strict", action="store_true",
                    help="a truncated bag is an error (exit 2) instead of a warning")
