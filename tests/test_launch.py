@@ -226,3 +226,27 @@ def test_a_killed_robot_process_is_declared_dead(token):
     assert '"robots": 3' in out
     assert "exited" in err and "declared dead" in err
     assert _wait_gone(token) == []
+
+
+def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
+    bag = tmp_path / "cut.mcap"
+    run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        t_up = time.monotonic()
+        time.sleep(4.0)
+        recorder = [pid for pid in _pids_with(token)
+                    if b"recorder_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        assert len(recorder) == 1
+        os.kill(recorder[0], signal.SIGKILL)
+        sim_s_at_kill = time.monotonic() - t_up  # realtime: sim time runs with the wall clock
+        out, err = run.finish(60)
+    finally:
+        run.kill()
+    assert run.p.returncode == 1 and "recorder exited" in err, err
+    assert _wait_gone(token) == []
+    reader = open_bag(bag)
+    assert reader.truncated  # no footer: it was killed
+    first, last = reader.time_range_ns
+    assert last / 1e9 >= sim_s_at_kill - 1.6, (last / 1e9, sim_s_at_kill)
+    assert reader.topics()[topics.CLOCK][1] >= 10 * (sim_s_at_kill - 1.6)

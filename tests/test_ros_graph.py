@@ -160,14 +160,14 @@ def test_single_threaded_executor_is_equivalent_too(ros_domain):
 
 def test_a_silent_robot_is_declared_dead_and_the_run_goes_on(ros_domain):
     cfg = TrialConfig(robots=3, selector="repel", duration_s=8.0).validate()
-    with InProcessRun(cfg, 2, domain_id=ros_domain, dead_timeout_s=0.5) as run:
+    with InProcessRun(cfg, 2, domain_id=ros_domain, dead_timeout_s=1.0) as run:
         assert spin_until(run.executor, lambda: run.sim.tick >= 20, timeout=60, context=run.context)
         victim = run.robots[1]
         run.executor.remove_node(victim)  # robot 1 stops answering at once
         t = time.monotonic()
         assert run.run(timeout=60), run.sim.error
         assert run.sim.dead == {1}
-        assert time.monotonic() - t >= 0.5
+        assert time.monotonic() - t >= 1.0
         assert run.sim.summary["robots"] == 3 and run.sim.state == "done"
         # from its death on robot 1 gets zero commands
         assert run.sim.v[1] == 0.0 and run.sim.w[1] == 0.0 and run.sim.method[1] == -1
