@@ -19,6 +19,7 @@ from .qos import COMMAND as COMMAND_QOS
 from .qos import LATCHED, STREAM, TELEMETRY as TELEMETRY_QOS, Qos
 
 __all__ = ["CLOCK", "ROBOT_POSES", "PUCK_POSES", "MARKERS", "SUMMARY", "RECORDER_READY",
+           "RECORDER_PROGRESS",
            "FRAME", "TopicSpec", "observation", "command", "telemetry", "robot_frame",
            "run_topics", "message_class", "table_markdown"]
 
@@ -37,6 +38,8 @@ PUCK_POSES = "/world/pucks"
 MARKERS = "/world/markers"
 SUMMARY = "/trial/summary"
 RECORDER_READY = "/recorder/ready"  # the recorder's own handshake; not recorded
+RECORDER_PROGRESS = "/recorder/progress"  # sim time recorded so far (lockstep back-pressure)
+PROGRESS_EVERY = 10  # ticks between two progress messages
 FRAME = "world"
 
 # node names

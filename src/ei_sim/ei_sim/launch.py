@@ -74,6 +74,7 @@ class LaunchResult:
     missing_final: list[int] = field(default_factory=list)
     record: str | None = None
     child_pids: list[int] = field(default_factory=list)
+    throttled_s: float = 0.0  # lockstep: wall time spent waiting for the recorder
 
     @property
     def real_time_factor(self) -> float:
@@ -324,7 +325,8 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 raise LaunchError(failure)
             if sim.state != DONE:
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
-            say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s")
+            say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
+                + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))
             if not children.wait_recorder(RECORDER_FINISH_S, lambda: bool(stop)):
                 if stop:
                     raise LaunchInterrupted()
@@ -335,7 +337,7 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
                 dead=sorted(sim.dead), late_commands=sim.late_commands,
                 missing_final=sorted(sim.missing_final), record=record,
-                child_pids=[p.pid for p in children.all])
+                child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s)
         finally:
             children.stop()
             if sim is not None:

@@ -20,7 +20,12 @@ The run's config and seed go into the bag's rosbag2 ``custom_data`` (``ei.config
 ``ei.seed``), so a bag says which trial it holds.
 
 Handshake: once each of its subscriptions has matched a publisher, the node publishes
-a latched ``/recorder/ready`` (the simulator waits for it before tick 0).  With
+a latched ``/recorder/ready`` (the simulator waits for it before tick 0).  Every 10
+ticks of ``/clock`` it has written it publishes that sim time on
+``/recorder/progress``: in lockstep the simulator does not run more than
+``record_window`` ticks ahead of it (back-pressure; without it a recorder starved of CPU
+would fall more than the QoS depth behind and lose messages, which a 39-robot run on a
+busy 2-core machine did).  With
 ``exit_when_done`` it closes the bag by itself after the trial summary arrived and the
 topics have been quiet for ``quiet_s``; on shutdown (SIGINT/SIGTERM) it closes the bag
 too (:meth:`close` is idempotent).
@@ -84,6 +89,9 @@ class RecorderNode(Node):
                 to_rclpy(spec.qos), raw=True))
         self.ready_pub = self.create_publisher(topics.message_class(topics.STRING_TYPE),
                                                topics.RECORDER_READY, to_rclpy(LATCHED))
+        self.progress_pub = self.create_publisher(topics.message_class(topics.CLOCK_TYPE),
+                                                  topics.RECORDER_PROGRESS, to_rclpy(LATCHED))
+        self._progress_tick = -topics.PROGRESS_EVERY
         self._timer = self.create_timer(0.1, self._on_timer, clock=steady_clock())
 
     def _stamp_function(self, spec: topics.TopicSpec):
@@ -119,6 +127,11 @@ class RecorderNode(Node):
         self._last_wall = time.monotonic()
         if topic == topics.SUMMARY:
             self.summary_seen = True
+        elif topic == topics.CLOCK:
+            tick = t // self.period_ns
+            if tick - self._progress_tick >= topics.PROGRESS_EVERY:
+                self._progress_tick = tick
+                self.progress_pub.publish(codecs.encode_clock(t))
 
     def _on_timer(self) -> None:
         if self.bag.closed:

@@ -26,6 +26,12 @@ the summary with :func:`ei_sim.summary.summarize` from the world's deliveries an
 events received over telemetry, publishes it on ``/trial/summary`` (latched) and is
 done.  The launcher reads :attr:`SimNode.summary`.
 
+Recording in lockstep: the node never runs more than ``record_window`` (50) ticks ahead
+of the sim time the recorder reports written (``/recorder/progress``), so that a
+recorder short of CPU slows the run down instead of losing messages (the per-tick
+streams have a QoS depth of 100).  A recorder silent for ``dead_timeout_s`` is no longer
+waited for.
+
 Start: the node waits until the graph is up (every observation publisher matched its
 robot, and the recorder when ``wait_for_recorder``; every command and telemetry
 subscription matched its robot's publisher; the recorder's latched ready flag) before
@@ -62,7 +68,8 @@ LOCKSTEP, REALTIME = "lockstep", "realtime"
 WAITING, RUNNING, FINISHING, DONE, FAILED = "waiting", "running", "finishing", "done", "failed"
 
 _SIM_PARAMETERS = (("mode", LOCKSTEP), ("dead_timeout_s", 10.0), ("final_timeout_s", 10.0),
-                   ("marker_every", 5), ("wait_for_recorder", False), ("graph_timeout_s", 60.0))
+                   ("marker_every", 5), ("wait_for_recorder", False), ("graph_timeout_s", 60.0),
+                   ("record_window", 50))
 
 
 class SimNode(Node):
@@ -83,6 +90,8 @@ class SimNode(Node):
         self.marker_every = max(1, int(get("marker_every")))
         self.wait_for_recorder = bool(get("wait_for_recorder"))
         self.graph_timeout_s = float(get("graph_timeout_s"))
+        # lockstep with a recorder: never more than this many ticks ahead of what it wrote
+        self.record_window = int(get("record_window")) if self.wait_for_recorder else 0
         self.on_progress = on_progress
 
         cfg = self.cfg
@@ -112,6 +121,9 @@ class SimNode(Node):
         self.missing_final: set[int] = set()
         self.telemetry_lost: dict[int, int] = {}
         self.recorder_ready = False
+        self.recorder_tick = -1  # last tick the recorder reported written
+        self.throttled_s = 0.0  # wall time spent waiting for the recorder
+        self._throttled_since: float | None = None
         self.wall_s = 0.0
         self._pending: set[int] = set()
         self._final_pending: set[int] = set()
@@ -143,6 +155,9 @@ class SimNode(Node):
         self.ready_sub = self.create_subscription(string_t, topics.RECORDER_READY,
                                                   self._on_recorder_ready, to_rclpy(LATCHED),
                                                   raw=True)
+        self.progress_sub = self.create_subscription(
+            topics.message_class(topics.CLOCK_TYPE), topics.RECORDER_PROGRESS,
+            self._on_recorder_progress, to_rclpy(LATCHED), raw=True)
         self._clock = steady_clock()
         self._watch = self.create_timer(0.05, self._on_watch, clock=self._clock)
         self._rt_timer = None
@@ -185,13 +200,21 @@ class SimNode(Node):
             elif now - self._created > self.graph_timeout_s:
                 self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
                            f"({self.graph_status()})")
+        elif self.state == RUNNING and self._throttled_since is not None:
+            if now - self._throttled_since > self.dead_timeout_s:
+                self.get_logger().warning(
+                    f"the recorder reported nothing for {self.dead_timeout_s:g} s; "
+                    "running on without waiting for it (the bag may miss messages)")
+                self.record_window = 0
+                self._resume()
         elif self.state == RUNNING and self.mode == LOCKSTEP:
             if self._pending and now - self._tick_wall > self.dead_timeout_s:
                 for i in sorted(self._pending):
                     self._declare_dead(i)
                 self._pending.clear()
                 self._advance()
-            while self.state == RUNNING and not self._pending:  # every robot is dead
+            while (self.state == RUNNING and not self._pending
+                   and self._throttled_since is None):  # every robot is dead
                 self._advance()
         elif self.state == FINISHING:
             if now - self._tick_wall > self.final_timeout_s:
@@ -273,7 +296,22 @@ class SimNode(Node):
             self._publish_tick(final=True)
             if not self._final_pending:
                 self._complete()
+        elif (self.record_window and self.mode == LOCKSTEP
+              and self.recorder_tick < k - self.record_window):
+            self._throttled_since = time.monotonic()  # resumed by the recorder's progress
         else:
+            self._publish_tick()
+
+    def _on_recorder_progress(self, data: bytes) -> None:
+        self.recorder_tick = codecs.stamp_to_tick(codecs.decode_clock(data), self.period_ns)
+        if (self._throttled_since is not None
+                and self.recorder_tick >= self.world.tick - self.record_window):
+            self._resume()
+
+    def _resume(self) -> None:
+        self.throttled_s += time.monotonic() - self._throttled_since
+        self._throttled_since = None
+        if self.state == RUNNING:
             self._publish_tick()
 
     def _declare_dead(self, i: int) -> None:
