@@ -197,3 +197,14 @@ def test_bad_bytes_raise_codec_error():
         codecs.decode_command(b"\x00\x01\x00\x00\x00")
     with pytest.raises(codecs.CodecError):
         codecs.CdrReader(b"\x00\x00\x00\x00")
+
+
+def test_the_topic_table_in_docs_is_the_one_topics_py_prints():
+    from pathlib import Path
+
+    from ei_msgs_py import topics
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "ros.md").read_text()
+    assert topics.table_markdown() in doc
+    names = {t.name for t in topics.run_topics(3)}
+    assert topics.observation(2) in names and topics.RECORDER_READY not in names

@@ -119,6 +119,9 @@ def table_markdown(n_robots_label: str = "i") -> str:
         rows.append(f"| `{name}` | `{t.type_name}` | {t.qos.describe()} | {pub} | {sub} | {t.rate} |")
     rows.append(f"| `{RECORDER_READY}` | `{STRING_TYPE}` | {LATCHED.describe()} | {RECORDER_NODE} "
                 "| ei_sim | once, when all its subscriptions matched (not recorded) |")
+    rows.append(f"| `{RECORDER_PROGRESS}` | `{CLOCK_TYPE}` | {LATCHED.describe()} | {RECORDER_NODE} "
+                f"| ei_sim | every {PROGRESS_EVERY} ticks recorded: the sim time written so far "
+                "(not recorded) |")
     return "\n".join(rows)
 
 
