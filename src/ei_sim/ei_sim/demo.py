@@ -19,7 +19,9 @@ DEFAULT_BAG = "out/demo.mcap"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     launch.add_arguments(p)
-    p.set_defaults(selector="ei", record=DEFAULT_BAG, _default_duration=120.0)
+    # a 2-minute demo reports deliveries at 1 and 2 minutes
+    p.set_defaults(selector="ei", record=DEFAULT_BAG, _default_duration=120.0,
+                   set=["checkpoints_s=[60.0, 120.0]"])
 
 
 def run(args: argparse.Namespace) -> int:

@@ -52,11 +52,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def format_summary(s: dict) -> str:
-    at = ", ".join(f"{k} s: {v}" for k, v in s["delivered_at"].items())
+    at = ", ".join(f"{k} s: {v}" for k, v in s["delivered_at"].items() if v is not None)
     uses = ", ".join(f"{k} {v}" for k, v in s["method_uses"].items())
     return (f"{s['robots']} robots, selector {s['selector']}, cost {s['cost']}, "
             f"{s['duration_s']:g} s, seed {s['seed']}\n"
-            f"  pucks delivered: {s['pucks_delivered']} ({at})\n"
+            f"  pucks delivered: {s['pucks_delivered']}" + (f" ({at})" if at else "") + "\n"
             f"  conflicts: {s['conflicts']} ({uses})\n"
             f"  fuel spent: {s['fuel_spent']:.1f}, robots out of fuel: {s['dead_robots']}\n"
             f"  events digest: {s['events_digest'][:16]}...")
