@@ -73,10 +73,16 @@ class CpuMeter:
                 except OSError:
                     cmd = []
                 text = b" ".join(cmd).decode(errors="replace")
-                self.names[pid] = ("launcher+sim" if pid == me else
-                                   "recorder" if "recorder_node" in text else
-                                   "robots " + text.split("--ids ")[1].split()[0]
-                                   if "--ids " in text else text[:40])
+                if pid == me:
+                    name = "launcher+sim"
+                elif "recorder_node" in text:
+                    name = "recorder"
+                elif "--ids " in text:
+                    ids = text.split("--ids ")[1].split()[0].split(",")
+                    name = f"robots {ids[0]}-{ids[-1]}"
+                else:
+                    name = text[:40]
+                self.names[pid] = name
         elif k == self.last:
             for pid in self.start:
                 self.end[pid] = _cpu_s(pid)
