@@ -202,8 +202,8 @@ def test_killed_launcher_leaves_no_orphans(token, tmp_path):
 
 
 def test_a_killed_robot_process_is_declared_dead(token):
-    # lockstep, long enough (~10 s at this size) to kill one of three robot processes mid-run
-    run = _Run(["--robots", "3", "--duration", "600", "--processes", "3", "--dead-timeout", "1",
+    # lockstep, long enough (~5 s at this size) to kill one of three robot processes mid-run
+    run = _Run(["--robots", "3", "--duration", "300", "--processes", "3", "--dead-timeout", "1",
                 "--json"], token)
     try:
         def containers():
