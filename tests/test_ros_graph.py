@@ -182,3 +182,30 @@ def test_realtime_mode_runs_at_the_control_rate(ros_domain):
         assert run.sim.state == "done"
         assert 0.9 * cfg.duration_s <= run.sim.wall_s <= 3 * cfg.duration_s
         assert set(run.sim.summary) == set(run_trial(cfg, 1).summary)
+
+
+def test_config_fields_are_ros_parameters_under_their_dotted_names(ros_domain):
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from ei_coordination.config import ConfigError
+    from ei_coordination.robot_node import RobotNode, trial_parameters
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    try:
+        base = trial_parameters(CFG, 3)
+        node = RobotNode(1, context=context, parameter_overrides=base + [
+            Parameter("learning.rho", value=0.5), Parameter("checkpoints_s", value=[5.0, 10.0]),
+            Parameter("selector", value="rnd")])
+        assert node.cfg.learning.rho == 0.5 and node.cfg.checkpoints_s == (5.0, 10.0)
+        assert node.cfg.selector == "rnd" and node.cfg.robots == N
+        assert node.get_parameter("world.arena_size").value == CFG.world.arena_size
+        node.destroy_node()
+        with pytest.raises(ConfigError, match="learning.rho"):
+            RobotNode(2, context=context, parameter_overrides=base + [
+                Parameter("learning.rho", value=1)])  # an int where a float belongs
+        with pytest.raises(ConfigError, match="robot_id"):
+            RobotNode(N, context=context, parameter_overrides=base)
+    finally:
+        context.try_shutdown()

@@ -19,7 +19,8 @@ while it spins).
 
 Parameters: ``robot_id``, ``seed``, ``robots`` (group size), ``selector``, ``config``
 (the whole trial config as a JSON string, :func:`config_json`) or ``config_file`` (a
-TOML/YAML/JSON file); ``robots`` and ``selector``, when set, override the config.
+TOML/YAML/JSON file), and every config field under its dotted name
+(``learning.rho``, ``world.dt``, ...); see :func:`trial_config_from_parameters`.
 ``use_sim_time`` should be true (the launcher sets it); the node's own logic never
 reads the clock, the tick comes with each observation.
 
@@ -43,7 +44,7 @@ from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import Observation
 
-from .config import ConfigError, TrialConfig, from_mapping, load_file, to_mapping
+from .config import ConfigError, TrialConfig, flatten, from_mapping, load_file, to_mapping
 from .controller import Controller, RobotBatch
 from .rng import robot_generator
 
@@ -76,7 +77,13 @@ def declare_trial_parameters(node: Node) -> None:
 
 
 def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
-    """(config, seed) from the node's parameters; raises ConfigError when unusable."""
+    """(config, seed) from the node's parameters; raises ConfigError when unusable.
+
+    Precedence: defaults, ``config_file``, ``config`` (JSON), then any config field given
+    as a dotted parameter (``-p learning.rho:=0.5``, the names of
+    :func:`~ei_coordination.config.flatten`, DESIGN.md: config fields are ROS
+    parameters), then ``robots`` and ``selector``.
+    """
     p = {name: node.get_parameter(name).value for name, _ in _TRIAL_PARAMETERS}
     cfg = TrialConfig()
     if p["config_file"]:
@@ -87,11 +94,36 @@ def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
         except json.JSONDecodeError as e:
             raise ConfigError(f"parameter config is not JSON: {e.msg}") from None
         cfg = from_mapping(data, cfg, where="parameter config")
+    cfg = _apply_dotted_parameters(node, cfg)
     if p["robots"]:
         cfg = replace(cfg, robots=int(p["robots"]))
     if p["selector"]:
         cfg = replace(cfg, selector=str(p["selector"]))
     return cfg.validate(), int(p["seed"])
+
+
+def _apply_dotted_parameters(node: Node, cfg: TrialConfig) -> TrialConfig:
+    """Declare every config field as a parameter (default: its value so far) and apply
+    the ones the node was given a different value for."""
+    from rclpy.exceptions import InvalidParameterTypeException
+
+    flat = flatten(cfg)
+    changed: dict = {}
+    for name, value in flat.items():
+        if name in ("robots", "selector") or value == []:
+            continue  # separate parameters / no type to declare an empty list with
+        default = [float(v) for v in value] if isinstance(value, list) else value
+        try:
+            got = (node.get_parameter(name).value if node.has_parameter(name)
+                   else node.declare_parameter(name, default).value)
+        except InvalidParameterTypeException as e:
+            raise ConfigError(f"parameter {name}: expected {type(default).__name__}: {e}") from None
+        if not isinstance(got, (str, int, float, bool)):
+            got = [float(v) for v in got]
+        if got != default:
+            section, _, key = name.rpartition(".")
+            (changed.setdefault(section, {}) if section else changed)[key] = got
+    return from_mapping(changed, cfg, where="parameters") if changed else cfg
 
 
 def load_selector_thresholds(cfg: TrialConfig):
