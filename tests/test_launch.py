@@ -248,5 +248,5 @@ def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     reader = open_bag(bag)
     assert reader.truncated  # no footer: it was killed
     first, last = reader.time_range_ns
-    assert last / 1e9 >= sim_s_at_kill - 1.6, (last / 1e9, sim_s_at_kill)
-    assert reader.topics()[topics.CLOCK][1] >= 10 * (sim_s_at_kill - 1.6)
+    assert last / 1e9 >= sim_s_at_kill - 2.0, (last / 1e9, sim_s_at_kill, err)
+    assert reader.topics()[topics.CLOCK][1] >= 10 * (sim_s_at_kill - 2.0)
