@@ -237,18 +237,40 @@ class _StopFlag:
         return self.signum is not None
 
 
-def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
+class _DomainCollision(LaunchError):
+    """Another run picked the same domain id at the same moment."""
+
+
+def launch_trial(cfg: TrialConfig, seed: int, *, domain_id: int | None = None,
+                 **kwargs) -> LaunchResult:
+    """Run one trial as a graph of processes; raises LaunchError / LaunchInterrupted.
+
+    Validation of the arguments is the caller's job (see :func:`run`); this function
+    assumes a valid config and a writable ``record`` path.  Keyword arguments: see
+    :func:`_launch_once`.  When the domain was picked at random and another run turns
+    out to share it (both picked it at the same moment), the run starts over once in a
+    new domain.
+    """
+    try:
+        return _launch_once(cfg, seed, domain_id=domain_id, **kwargs)
+    except _DomainCollision as e:
+        if domain_id is not None:
+            raise LaunchError(str(e)) from None
+        print(f"ei-forage: warning: {e}; starting over in another domain", file=sys.stderr)
+        try:
+            return _launch_once(cfg, seed, domain_id=None, **kwargs)
+        except _DomainCollision as e2:
+            raise LaunchError(str(e2)) from None
+
+
+def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  mode: str = "lockstep", record: str | None = None, executor: str = "events",
                  domain_id: int | None = None, dead_timeout_s: float = 10.0,
                  graph_timeout_s: float = 60.0, sim_time: bool = True,
                  on_progress: Callable[[int], None] | None = None,
                  verbose: bool = False) -> LaunchResult:
-    """Run one trial as a graph of processes; raises LaunchError / LaunchInterrupted.
-
-    Validation of the arguments is the caller's job (see :func:`run`); this function
-    assumes a valid config and a writable ``record`` path.  ``verbose`` prints the
-    stages (children started, graph up, trial done) on stderr.
-    """
+    """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
+    started, graph up, trial done) on stderr."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -324,6 +346,8 @@ def launch_trial(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             if failure is not None:
                 raise LaunchError(failure)
             if sim.state != DONE:
+                if sim.collision:
+                    raise _DomainCollision(f"ROS domain {domain}: {sim.error}")
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
             say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
                 + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))

@@ -114,6 +114,7 @@ class SimNode(Node):
 
         self.state = WAITING
         self.error: str | None = None
+        self.collision = False  # another graph in our domain (see _other_graph)
         self.summary: dict | None = None
         self.events: list[ConflictEvent] = []
         self.dead: set[int] = set()  # declared unresponsive (lockstep)
@@ -182,6 +183,16 @@ class SimNode(Node):
         return (f"observation topics matched {obs}/{self.n}, command {cmd}/{self.n}, "
                 f"telemetry {tel}/{self.n}{rec}")
 
+    def _other_graph(self) -> str:
+        """Non-empty if a second simulator or a second robot i is in our domain (two
+        launchers that picked the same free domain id at the same moment)."""
+        if self.count_publishers(topics.observation(0)) > 1:
+            return f"{self.count_publishers(topics.observation(0))} publishers of {topics.observation(0)}"
+        extra = self.count_publishers(topics.command(0))
+        if extra > 1:
+            return f"{extra} publishers of {topics.command(0)}"
+        return ""
+
     def _graph_up(self) -> bool:
         if self.wait_for_recorder and not self.recorder_ready:
             return False
@@ -195,7 +206,12 @@ class SimNode(Node):
     def _on_watch(self) -> None:
         now = time.monotonic()
         if self.state == WAITING:
-            if self._graph_up():
+            others = self._other_graph()
+            if others:
+                self.collision = True
+                self._fail(f"another run shares this ROS domain ({others}); "
+                           "each run needs a domain of its own")
+            elif self._graph_up():
                 self._start()
             elif now - self._created > self.graph_timeout_s:
                 self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
