@@ -36,8 +36,9 @@ from .rng import UniformStreams
 from .selectors import Selector, make_selector
 
 _DEAD, _COORDINATE = int(Task.DEAD), int(Task.COORDINATE)
-# at most this many numbers a robot reads inside _perceive (wander heading and timer)
-_KERNEL_DRAWS = 2
+# numbers a robot may read inside the compiled kernels in one tick: two in _perceive
+# (wander heading and timer), one in command_kernel (Noise)
+_KERNEL_DRAWS = 3
 
 
 @dataclass
@@ -120,7 +121,7 @@ class Controller:
             closed.extend(self._begin_conflict(obs, rb, int(i), int(conflict_with[i]),
                                                conflict_offset[i]))
 
-        streams.ensure(1)  # the selectors may have read numbers since the first check
+        # the selectors' draws (UniformStreams.one) always leave a number for this kernel
         v, w, grasp, drop, signal = command_kernel(
             obs.pose, obs.fuel, state, v, w, target, st.method, st.backoff, st.level,
             st.repel_dir, streams.buf, streams.ptr, self.mp)

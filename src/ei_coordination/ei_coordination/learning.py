@@ -25,8 +25,10 @@ class StatelessQ:
     def choose(self, u_explore: float, u_pick: float) -> int:
         """Epsilon-greedy: with probability beta a uniform action, else a greedy one
         (ties broken uniformly with the same second number)."""
-        n = self.q.size
+        q = self.q.tolist()  # three floats: plain Python beats numpy calls here
+        n = len(q)
         if u_explore < self.beta:
             return min(int(u_pick * n), n - 1)
-        best = np.flatnonzero(self.q == self.q.max())
-        return int(best[min(int(u_pick * best.size), best.size - 1)])
+        top = max(q)
+        best = [a for a, v in enumerate(q) if v == top]
+        return best[min(int(u_pick * len(best)), len(best) - 1)]

@@ -22,23 +22,14 @@ class UniformStreams:
         self.buf = np.stack([g.random(block) for g in generators]) if generators else np.zeros((0, block))
         self.ptr = np.zeros(len(generators), dtype=np.int64)
 
-    def take(self, idx: np.ndarray) -> np.ndarray:
-        """One number for each robot in ``idx`` (distinct batch indices)."""
-        if idx.size == 0:
-            return np.zeros(0)
-        for i in idx[self.ptr[idx] >= self.block]:
-            self.refill(int(i))
-        p = self.ptr[idx]
-        out = self.buf[idx, p]
-        self.ptr[idx] = p + 1
-        return out
-
     def one(self, i: int) -> float:
-        """One number for robot ``i``."""
-        if self.ptr[i] >= self.block:
+        """One number for robot ``i``; leaves at least one unread (the command kernel
+        reads one after the selectors have drawn theirs)."""
+        p = int(self.ptr[i])
+        u = float(self.buf[i, p])
+        self.ptr[i] = p + 1
+        if p + 1 >= self.block:
             self.refill(i)
-        u = float(self.buf[i, self.ptr[i]])
-        self.ptr[i] += 1
         return u
 
     def ensure(self, k: int) -> None:

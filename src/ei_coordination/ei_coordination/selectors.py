@@ -22,6 +22,7 @@ from .learning import StatelessQ
 
 Draw = Callable[[], float]
 METHODS = tuple(Method)
+LABELS = tuple(m.label for m in METHODS)
 
 
 class Selector(Protocol):
@@ -72,7 +73,7 @@ class EISelector:
         event.q = self.q_values()
 
     def q_values(self) -> dict[str, float]:
-        return {m.label: float(self.learner.q[int(m)]) for m in METHODS}
+        return dict(zip(LABELS, self.learner.q.tolist()))
 
 
 def make_selector(cfg: TrialConfig, thresholds: "object | None" = None) -> Selector:
