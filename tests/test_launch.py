@@ -250,3 +250,24 @@ def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     first, last = reader.time_range_ns
     assert last / 1e9 >= sim_s_at_kill - 2.0, (last / 1e9, sim_s_at_kill, err)
     assert reader.topics()[topics.CLOCK][1] >= 10 * (sim_s_at_kill - 2.0)
+
+
+def test_two_runs_in_one_domain_are_refused(token):
+    from ei_sim.graph import pick_domain_id
+
+    domain = str(pick_domain_id())
+    args = CLI + ["launch", "--robots", "2", "--duration", "30", "--domain-id", domain]
+    runs = [subprocess.Popen(args, env=_env(token), stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    try:
+        results = [r.communicate(timeout=90) for r in runs]
+    finally:
+        for r in runs:
+            if r.poll() is None:
+                r.kill()
+    for r, (out, err) in zip(runs, results):
+        # at least one of the two must notice; a run that finished first is fine too
+        assert r.returncode in (0, 1), err
+    assert any(r.returncode == 1 and "another run shares this ROS domain" in err
+               for r, (_, err) in zip(runs, results)), results
+    assert _wait_gone(token) == []
