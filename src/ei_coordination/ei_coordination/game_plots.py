@@ -27,6 +27,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    """Lay out, write the PNG, free the figure."""
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def _running_mean(x: np.ndarray) -> np.ndarray:
     return np.cumsum(x, axis=0) / np.arange(1, x.shape[0] + 1)[:, None]
 
@@ -64,11 +73,7 @@ def plot_population(result: MatchingResult, eq: Equilibrium | None, labels_row: 
     fig.suptitle(title or f"{result.mode} matching: M={p.population}, rho={p.rho}, "
                  f"gamma={p.gamma}, beta={p.beta}\ndashed = equilibrium, thick = running "
                  f"mean over the last {p.average_fraction:.0%}", fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_phase(result: MatchingResult, eq: Equilibrium | None, path: str | Path,
@@ -89,11 +94,7 @@ def plot_phase(result: MatchingResult, eq: Equilibrium | None, path: str | Path,
     ax.set_ylabel("column population share")
     ax.set_title(title or "population state", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_sweep(rows: Sequence[SweepRow], path: str | Path, title: str = "") -> Path:
@@ -109,11 +110,7 @@ def plot_sweep(rows: Sequence[SweepRow], path: str | Path, title: str = "") -> P
     ax.set_ylabel("max-norm distance to equilibrium")
     ax.set_title(title or "where population convergence stops", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "") -> Path:
@@ -136,11 +133,7 @@ def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "")
         ax.set_title(_LABEL[q], fontsize=9)
     axes[0].legend(fontsize=8)
     fig.suptitle(title or "Assumption 1: early vs late half of the trial", fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_group_size(drift: Sequence[GroupSizeDrift], path: str | Path, title: str = "") -> Path:
@@ -157,8 +150,4 @@ def plot_group_size(drift: Sequence[GroupSizeDrift], path: str | Path, title: st
         ax.set_title(_LABEL[q], fontsize=9)
     axes[0].legend(fontsize=8)
     fig.suptitle(title or "Assumption 1 across group sizes", fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
