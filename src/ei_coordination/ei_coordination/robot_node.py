@@ -218,26 +218,38 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
+    import signal
     import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    # SIGINT/SIGTERM only set a flag; the loop stops between callbacks and the node is
+    # torn down before the context (rclpy's own handlers would shut the context down
+    # under a queued callback, whose publish then fails).
+    stop: list[int] = []
+    old = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
+           for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = RobotNode()
-    except ConfigError as e:
-        print(f"robot_node: error: {e}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        try:
+            node = RobotNode()
+        except ConfigError as e:
+            print(f"robot_node: error: {e}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.2)
+        finally:
+            node.destroy_node()
+        return 0
     finally:
-        node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,10 @@ would each pay the interpreter, rclpy, numpy and a DDS participant (memory, disc
 traffic, start-up seconds) on a 2-core machine; why more than one process: the GIL
 caps one process at one core.  Two processes (plus the simulator) use both cores.
 
-Shutdown: SIGINT/SIGTERM shut the context down and the spin loop ends; the process
-also asks the kernel for SIGTERM when its parent dies (no orphans), and checks its
-parent pid every spin.
+Shutdown: SIGINT/SIGTERM set a flag (:class:`ei_sim.graph.StopFlag`), the spin loop
+ends between two callbacks, then the nodes and the context are torn down in that order
+(never a callback against a dead context).  The process also asks the kernel for SIGTERM
+when its parent dies (no orphans), and checks its parent pid every spin.
 
 Usage (the launcher builds this command line)::
 
@@ -68,13 +69,15 @@ def main(argv: list[str] | None = None) -> int:
 
     import rclpy
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
 
     from ei_coordination.config import ConfigError
     from ei_coordination.robot_node import RobotNode
 
-    from .graph import make_executor, spin_until
+    from .graph import StopFlag, make_executor, spin_until
 
-    rclpy.init(args=[])
+    stop = StopFlag().__enter__()  # before init: a signal during start-up is not lost
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
     try:
         try:
@@ -88,18 +91,16 @@ def main(argv: list[str] | None = None) -> int:
         for node in nodes:
             executor.add_node(node)
 
-        def parent_gone() -> bool:
-            return args.parent_pid is not None and os.getppid() != args.parent_pid
+        def done() -> bool:
+            return bool(stop) or (args.parent_pid is not None and os.getppid() != args.parent_pid)
 
-        try:
-            spin_until(executor, parent_gone, step=0.25)
-        except KeyboardInterrupt:
-            pass
+        spin_until(executor, done, step=0.25)
         return 0
     finally:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.__exit__()
 
 
 if __name__ == "__main__":

@@ -36,7 +36,6 @@ import secrets
 import signal
 import subprocess
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -213,30 +212,6 @@ def _signal(p: subprocess.Popen, sig: int) -> None:
         pass
 
 
-class _StopFlag:
-    """SIGINT/SIGTERM handlers that only set a flag (the spin loop checks it)."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._old: dict[int, object] = {}
-
-    def __enter__(self) -> "_StopFlag":
-        if threading.current_thread() is threading.main_thread():
-            for s in (signal.SIGINT, signal.SIGTERM):
-                self._old[s] = signal.signal(s, self._handler)
-        return self
-
-    def _handler(self, signum, frame) -> None:
-        self.signum = signum
-
-    def __exit__(self, *exc) -> None:
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
-
-
 class _DomainCollision(LaunchError):
     """Another run picked the same domain id at the same moment."""
 
@@ -274,8 +249,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .graph import (fastdds_segments, isolated_env, make_executor, pick_domain_id,
-                        remove_segments, sim_parameters, spin_until)
+    from .graph import (StopFlag, fastdds_segments, isolated_env, make_executor,
+                        pick_domain_id, remove_segments, sim_parameters, spin_until)
     from .sim_node import DONE, SimNode
 
     processes = processes or min(2, cfg.robots)
@@ -288,7 +263,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     context = None
     sim = None
     failure: str | None = None
-    with _StopFlag() as stop:
+    with StopFlag() as stop:
         try:
             if record is not None:
                 children.start_recorder(cfg, seed, record)

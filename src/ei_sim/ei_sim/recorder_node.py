@@ -165,31 +165,32 @@ def main(args: list[str] | None = None) -> int:
     import sys
 
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    from .graph import make_executor, set_parent_death_signal, spin_until
+    from .graph import StopFlag, make_executor, set_parent_death_signal, spin_until
 
     set_parent_death_signal()
-    rclpy.init(args=args)
-    try:
-        node = RecorderNode()
-    except ConfigError as e:
-        print(f"recorder_node: error: {e}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    except OSError as e:
-        print(f"recorder_node: error: cannot write bag: {e.strerror}: {e.filename}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = make_executor("events")
-    executor.add_node(node)
-    try:
-        spin_until(executor, lambda: node.done, step=0.2)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with StopFlag() as stop:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = RecorderNode()
+        except ConfigError as e:
+            print(f"recorder_node: error: {e}", file=sys.stderr)
+            rclpy.try_shutdown()
+            return 2
+        except OSError as e:
+            print(f"recorder_node: error: cannot write bag: {e.strerror}: {e.filename}",
+                  file=sys.stderr)
+            rclpy.try_shutdown()
+            return 2
+        executor = make_executor("events")
+        executor.add_node(node)
+        try:
+            spin_until(executor, lambda: node.done or bool(stop), step=0.2)
+        finally:
+            node.close()
+            node.destroy_node()
+            rclpy.try_shutdown()
     return 0
 
 

@@ -391,27 +391,29 @@ def main(args: list[str] | None = None) -> int:
     import sys
 
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    from .graph import make_executor, spin_until
+    from .graph import StopFlag, make_executor, spin_until
 
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except ConfigError as e:
-        print(f"sim_node: error: {e}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = make_executor("events")
-    executor.add_node(node)
-    try:
-        spin_until(executor, lambda: node.finished)
-    except KeyboardInterrupt:
+    with StopFlag() as stop:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = SimNode()
+        except ConfigError as e:
+            print(f"sim_node: error: {e}", file=sys.stderr)
+            rclpy.try_shutdown()
+            return 2
+        executor = make_executor("events")
+        executor.add_node(node)
+        try:
+            spin_until(executor, lambda: node.finished or bool(stop))
+        finally:
+            if node.summary is not None:
+                print(json.dumps(node.summary, sort_keys=True))
+            node.destroy_node()
+            rclpy.try_shutdown()
+    if stop:
         return 130
-    finally:
-        if node.summary is not None:
-            print(json.dumps(node.summary, sort_keys=True))
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0 if node.state == DONE else 1
 
 
