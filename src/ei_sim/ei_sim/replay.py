@@ -28,6 +28,8 @@ import time
 from dataclasses import dataclass
 from typing import Iterator
 
+from ei_msgs_py.qos import Qos, to_rclpy
+
 __all__ = ["add_arguments", "run", "qos_from_offered", "ReplayStats"]
 
 def _positive_float(text: str) -> float:
@@ -73,17 +75,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 # ------------------------------------------------------------------ QoS
 
 
-@dataclass(frozen=True)
-class Offer:
-    """The QoS to publish a topic with, derived from what the recording says was offered."""
-
-    reliability: str = "reliable"
-    durability: str = "volatile"
-    history: str = "keep_last"
-    depth: int = 10
+# rosbag2's default when a bag does not say what was offered
+_DEFAULT_OFFER = Qos(depth=10)
 
 
-def qos_from_offered(text: str) -> Offer:
+def qos_from_offered(text: str) -> Qos:
     """One offer for a replayed topic from its ``offered_qos_profiles`` YAML.
 
     Several recorded publishers may have offered different QoS; the replay offers what
@@ -99,22 +95,15 @@ def qos_from_offered(text: str) -> Offer:
         value = None
     profiles = [v for v in value if isinstance(v, dict)] if isinstance(value, list) else []
     if not profiles:
-        return Offer()
+        return _DEFAULT_OFFER
     reliable = all(p.get("reliability") == "reliable" for p in profiles)
     transient = all(p.get("durability") == "transient_local" for p in profiles)
     keep_all = any(p.get("history") == "keep_all" for p in profiles)
     depths = [p.get("depth") for p in profiles if isinstance(p.get("depth"), int)]
     depth = max([d for d in depths if d > 0] or [10])
-    return Offer("reliable" if reliable else "best_effort",
-                 "transient_local" if transient else "volatile",
-                 "keep_all" if keep_all else "keep_last", depth)
-
-
-def _rclpy_qos(o: Offer):
-    from ei_msgs_py.qos import Qos, to_rclpy
-
-    return to_rclpy(Qos(reliability=o.reliability, durability=o.durability,
-                        history=o.history, depth=o.depth))
+    return Qos("reliable" if reliable else "best_effort",
+               "transient_local" if transient else "volatile",
+               "keep_all" if keep_all else "keep_last", depth)
 
 
 # ------------------------------------------------------------------ playback
@@ -230,12 +219,12 @@ def run(args: argparse.Namespace) -> int:
             previous[sig] = signal.signal(sig, on_signal)
         node = Node("ei_replay", context=context, start_parameter_services=False,
                     enable_rosout=False)
-        pubs = {t: node.create_publisher(types[t], t, _rclpy_qos(
+        pubs = {t: node.create_publisher(types[t], t, to_rclpy(
             qos_from_offered(info[t].offered_qos_profiles))) for t in wanted}
         clock_pub = None
         if synth_clock:
             clock_pub = node.create_publisher(topic_names.message_class(topic_names.CLOCK_TYPE),
-                                              topic_names.CLOCK, _rclpy_qos(Offer(depth=100)))
+                                              topic_names.CLOCK, to_rclpy(Qos(depth=100)))
         if not args.quiet:
             print(f"replay: {reader.path}: {total} messages on {len(wanted)} topics, "
                   f"{span_s:.1f} s recorded, rate {args.rate:g}"
