@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ei_coordination.config import CostConfig, TrialConfig, WorldConfig
+from ei_coordination.config import CostConfig, WorldConfig
 from ei_msgs_py.records import Observation
 from ei_sim.world import World
 
@@ -40,7 +40,3 @@ def observation(*, pose=(1.0, 1.0, 0.0), pucks=(), robots=(), carrying=False, fu
 
 def polar(r: float, deg: float) -> tuple[float, float]:
     return (r * math.cos(math.radians(deg)), r * math.sin(math.radians(deg)))
-
-
-def trial(**kw) -> TrialConfig:
-    return replace(TrialConfig(), **kw)

@@ -29,13 +29,12 @@ from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
 from .config import TrialConfig
 from .detector import DetectParams, detect_one
 from .ei import Timeline
-from .fsm import Task, TaskParams, task_one, wander_one
+from .fsm import TaskParams, task_one, wander_one
 from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from .params import as_record
 from .rng import UniformStreams
 from .selectors import Selector, make_selector
 
-_DEAD, _COORDINATE = int(Task.DEAD), int(Task.COORDINATE)
 # numbers a robot may read inside the compiled kernels in one tick: two in _perceive
 # (wander heading and timer), one in command_kernel (Noise)
 _KERNEL_DRAWS = 3
@@ -52,7 +51,6 @@ class RobotBatch:
     coord: CoordinationState
     wander_heading: np.ndarray
     wander_left: np.ndarray
-    task: np.ndarray  # (B,) the task state of the last tick, for telemetry
 
     @classmethod
     def create(cls, cfg: TrialConfig, ids: list[int], generators: list[np.random.Generator],
@@ -63,7 +61,7 @@ class RobotBatch:
                    selectors=[make_selector(cfg, thresholds) for _ in ids],
                    timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
                    coord=CoordinationState(n), wander_heading=np.zeros(n),
-                   wander_left=np.zeros(n, dtype=np.int64), task=np.zeros(n, dtype=np.int64))
+                   wander_left=np.zeros(n, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -125,7 +123,6 @@ class Controller:
         v, w, grasp, drop, signal = command_kernel(
             obs.pose, obs.fuel, state, v, w, target, st.method, st.backoff, st.level,
             st.repel_dir, streams.buf, streams.ptr, self.mp)
-        rb.task = state
         return Command(v=v, w=w, grasp=grasp, drop=drop, signal=signal, method=st.method.copy()), closed
 
     def _begin_conflict(self, obs: Observation, rb: RobotBatch, i: int, other: int,
@@ -154,7 +151,3 @@ class Controller:
                 sel.observe(ev)
                 closed.append(ev)
         return closed
-
-    def task_states(self, obs: Observation, rb: RobotBatch) -> np.ndarray:
-        """Each robot's FSM state after its last step (telemetry, tests)."""
-        return np.where(obs.fuel <= 0.0, _DEAD, np.where(rb.coord.coordinating, _COORDINATE, rb.task))

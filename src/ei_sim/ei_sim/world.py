@@ -229,9 +229,6 @@ class World:
     def delivered(self) -> int:
         return len(self.deliveries)
 
-    def free_pucks(self) -> np.ndarray:
-        return self.puck_state == PuckState.FREE
-
     # -- dynamics ---------------------------------------------------------------------
     def step(self, cmd: Command) -> None:
         c = self.cfg
