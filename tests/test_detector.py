@@ -14,7 +14,8 @@ P = DetectParams.from_config(RobotConfig())  # 0.75 m, within 180 deg ahead
 
 def detect(robots, theta=0.0):
     obs = observation(pose=(2.0, 2.0, theta), robots=robots)
-    return detect_one(0, obs.pose, obs.robot_offset, obs.robot_mask, obs.robot_ids, as_record(P)[0])
+    return detect_one(obs.pose[0], obs.robot_offset[0], obs.robot_mask[0], obs.robot_ids[0],
+                      as_record(P)[0])
 
 
 def test_robot_ahead_within_range_is_a_conflict():

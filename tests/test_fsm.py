@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 
 from ei_coordination.params import as_record
 import pytest
@@ -16,8 +15,8 @@ P = TaskParams.from_config(WorldConfig(), RobotConfig())
 
 
 def state_of(obs, wander=0.3):
-    s, target, v, w = task_one(0, obs.pose, obs.carrying, obs.home, obs.puck_offset, obs.puck_mask,
-                               np.array([wander]), as_record(P)[0])
+    s, target, v, w = task_one(obs.pose[0], obs.carrying[0], obs.home[0], obs.puck_offset[0],
+                               obs.puck_mask[0], wander, as_record(P)[0])
     return Task(s), target, v, w
 
 

@@ -30,8 +30,8 @@ class Run:
         robots = [(1, *polar(0.6, 0), other_signal)]
         obs = observation(tick=self.tick, pose=pose, robots=robots, fuel=fuel)
         st = self.st
-        return advance_one(0, obs.tick, obs.pose, obs.fuel, obs.robot_mask, obs.robot_ids,
-                           obs.robot_signal, pending, st.method, st.start_tick, st.other, st.clear,
+        return advance_one(0, obs.tick, obs.pose[0], obs.fuel[0], obs.robot_mask[0],
+                           obs.robot_ids[0], obs.robot_signal[0], pending, st.method, st.start_tick, st.other, st.clear,
                            st.level, st.backoff, st.repel_origin, st.repel_target, as_record(P)[0])
 
     def command(self, pose=(1.0, 1.0, 0.0)):

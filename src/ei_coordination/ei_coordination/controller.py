@@ -3,15 +3,19 @@
 This is the single code path of both runners: the headless runner passes all N
 robots at once, the ROS 2 robot node a batch of one.  Per tick:
 
-1. ``_perceive`` (compiled): for every robot, the wander timer (``fsm.wander_one``),
-   the task state and its command (``fsm.task_one``), the nearest pending collision
-   (``detector.detect_one``) and the running method's progress
-   (``methods.advance_one``);
-2. Python, only at events: robots whose method completed end their active interval;
-   robots with a new pending collision close their previous event (its EI is now known
-   and the selector learns from it), choose a method and begin it;
-3. ``methods.command_kernel`` (compiled): the commands, the method's where
-   coordinating, the task's elsewhere.
+1. ``perceive_one`` (compiled), robot by robot from its own observation row: the
+   wander timer (``fsm.wander_one``), the task state and its command
+   (``fsm.task_one``), the nearest pending collision (``detector.detect_one``) and the
+   running method's progress (``methods.advance_one``).  ``Controller.step`` runs it
+   over an :class:`Observation` batch; the headless runner calls it from a kernel that
+   senses each robot's row in place (``ei_sim.fastloop``), the same function on the
+   same numbers;
+2. Python, only at events (``Controller.handle_events``): robots whose method completed
+   end their active interval; robots with a new pending collision close their previous
+   event (its EI is now known and the selector learns from it), choose a method and
+   begin it;
+3. ``methods.command_kernel`` (compiled, ``Controller.command``): the commands, the
+   method's where coordinating, the task's elsewhere.
 
 All randomness is read from each robot's own stream (``rng.UniformStreams``) in a
 fixed order, so a robot's numbers do not depend on which batch it runs in.
@@ -35,9 +39,39 @@ from .params import as_record
 from .rng import UniformStreams
 from .selectors import Selector, make_selector
 
-# numbers a robot may read inside the compiled kernels in one tick: two in _perceive
+# numbers a robot may read inside the compiled kernels in one tick: two in perceive_one
 # (wander heading and timer), one in command_kernel (Noise)
-_KERNEL_DRAWS = 3
+KERNEL_DRAWS = 3
+
+
+@dataclass
+class Perception:
+    """What ``perceive`` found this tick, per robot of the batch: the task's state,
+    target heading and command, the pending collision, and the index lists of robots
+    whose method completed (``done``) or who begin a conflict (``starts``).  Allocated
+    once per batch and overwritten every tick."""
+
+    state: np.ndarray
+    target: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    conflict_with: np.ndarray
+    conflict_offset: np.ndarray
+    done: np.ndarray
+    starts: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> "Perception":
+        return cls(state=np.zeros(n, dtype=np.int64), target=np.zeros(n), v=np.zeros(n),
+                   w=np.zeros(n), conflict_with=np.full(n, -1, dtype=np.int64),
+                   conflict_offset=np.zeros((n, 2)), done=np.zeros(n, dtype=np.int64),
+                   starts=np.zeros(n, dtype=np.int64))
+
+    @property
+    def arrays(self) -> tuple:
+        """The fields as one compiled-code argument."""
+        return (self.state, self.target, self.v, self.w, self.conflict_with, self.conflict_offset,
+                self.done, self.starts)
 
 
 @dataclass
@@ -51,6 +85,7 @@ class RobotBatch:
     coord: CoordinationState
     wander_heading: np.ndarray
     wander_left: np.ndarray
+    perception: Perception
 
     @classmethod
     def create(cls, cfg: TrialConfig, ids: list[int], generators: list[np.random.Generator],
@@ -61,75 +96,106 @@ class RobotBatch:
                    selectors=[make_selector(cfg, thresholds) for _ in ids],
                    timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
                    coord=CoordinationState(n), wander_heading=np.zeros(n),
-                   wander_left=np.zeros(n, dtype=np.int64))
+                   wander_left=np.zeros(n, dtype=np.int64), perception=Perception.empty(n))
+
+    @property
+    def memory(self) -> tuple:
+        """The arrays the compiled per-robot code reads and updates, as one argument."""
+        st = self.coord
+        return (self.wander_heading, self.wander_left, self.streams.buf, self.streams.ptr,
+                st.method, st.start_tick, st.other, st.clear, st.level, st.backoff,
+                st.repel_origin, st.repel_target)
+
+
+@njit(cache=True)
+def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset,
+                 robot_mask, robot_ids, robot_signal, memory, params, out):
+    """Robot i of the batch, from its own observation row (pose (3,), carrying, home
+    offset (2,), fuel, the pucks (K, 2) and robots (L, 2) it senses with their masks,
+    ids and signals): wander timer, task, pending collision, method progress.  Writes
+    ``out[...][i]``; returns (method completed, conflict begins)."""
+    (wander_heading, wander_left, rand_buf, rand_ptr, method, start_tick, other, clear, level,
+     backoff, repel_origin, repel_target) = memory
+    tp, dp, mp = params[0][0], params[1][0], params[2][0]
+    state, target, v, w, conflict_with, conflict_offset = out[0], out[1], out[2], out[3], out[4], out[5]
+    wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, tp)
+    state[i], target[i], v[i], w[i] = task_one(pose, carrying, home, puck_offset, puck_mask,
+                                               wander_heading[i], tp)
+    pending, conflict_with[i], conflict_offset[i, 0], conflict_offset[i, 1] = detect_one(
+        pose, robot_offset, robot_mask, robot_ids, dp)
+    done = advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, method,
+                       start_tick, other, clear, level, backoff, repel_origin, repel_target, mp)
+    return done, pending and (method[i] < 0 or done) and fuel > 0.0
 
 
 @njit(cache=True)
 def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset, robot_mask,
-              robot_ids, robot_signal, wander_heading, wander_left, rand_buf, rand_ptr,
-              method, start_tick, other, clear, level, backoff, repel_origin, repel_target,
-              task_params, detect_params, method_params):
-    tp, dp, mp = task_params[0], detect_params[0], method_params[0]
-    b = pose.shape[0]
-    state = np.empty(b, dtype=np.int64)
-    target = np.empty(b)
-    v = np.empty(b)
-    w = np.empty(b)
-    conflict_with = np.full(b, -1, dtype=np.int64)
-    conflict_offset = np.zeros((b, 2))
-    done = np.zeros(b, dtype=np.bool_)
-    starts = np.zeros(b, dtype=np.bool_)
-    for i in range(b):
-        wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, tp)
-        state[i], target[i], v[i], w[i] = task_one(i, pose, carrying, home, puck_offset,
-                                                   puck_mask, wander_heading, tp)
-        pending, conflict_with[i], conflict_offset[i, 0], conflict_offset[i, 1] = detect_one(
-            i, pose, robot_offset, robot_mask, robot_ids, dp)
-        done[i] = advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
-                              method, start_tick, other, clear, level, backoff, repel_origin,
-                              repel_target, mp)
-        starts[i] = pending and (method[i] < 0 or done[i]) and fuel[i] > 0.0
-    return (state, target, v, w, conflict_with, conflict_offset,
-            np.flatnonzero(done), np.flatnonzero(starts))
+              robot_ids, robot_signal, memory, params, out):
+    """``perceive_one`` for every robot of an observation batch; returns the number of
+    robots done and starting (their indices are in ``out``'s last two arrays)."""
+    done_idx, start_idx = out[6], out[7]
+    n_done = n_starts = 0
+    for i in range(pose.shape[0]):
+        done, starts = perceive_one(i, tick, pose[i], carrying[i], home[i], fuel[i], puck_offset[i],
+                                    puck_mask[i], robot_offset[i], robot_mask[i], robot_ids[i],
+                                    robot_signal[i], memory, params, out)
+        if done:
+            done_idx[n_done] = i
+            n_done += 1
+        if starts:
+            start_idx[n_starts] = i
+            n_starts += 1
+    return n_done, n_starts
 
 
 class Controller:
     def __init__(self, cfg: TrialConfig):
         self.cfg = cfg
-        self.tp = as_record(TaskParams.from_config(cfg.world, cfg.robot))
-        self.dp = as_record(DetectParams.from_config(cfg.robot))
         self.mp = as_record(MethodParams.from_config(cfg.world, cfg.robot))
+        self.params = (as_record(TaskParams.from_config(cfg.world, cfg.robot)),
+                       as_record(DetectParams.from_config(cfg.robot)), self.mp)
 
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""
-        st, streams = rb.coord, rb.streams
-        streams.ensure(_KERNEL_DRAWS)
-        (state, target, v, w, conflict_with, conflict_offset, done, starts) = _perceive(
+        rb.streams.ensure(KERNEL_DRAWS)
+        n_done, n_starts = _perceive(
             obs.tick, obs.pose, obs.carrying, obs.home, obs.fuel, obs.puck_offset, obs.puck_mask,
-            obs.robot_offset, obs.robot_mask, obs.robot_ids, obs.robot_signal,
-            rb.wander_heading, rb.wander_left, streams.buf, streams.ptr, st.method,
-            st.start_tick, st.other, st.clear, st.level, st.backoff, st.repel_origin,
-            st.repel_target, self.tp, self.dp, self.mp)
+            obs.robot_offset, obs.robot_mask, obs.robot_ids, obs.robot_signal, rb.memory,
+            self.params, rb.perception.arrays)
+        closed = self.handle_events(obs.tick, obs.pose, obs.fuel, rb, n_done, n_starts)
+        return self.command(obs.pose, obs.fuel, rb), closed
 
+    def handle_events(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
+                      n_done: int, n_starts: int) -> list[ConflictEvent]:
+        """Python, only at events: robots whose method completed end their active
+        interval; robots with a new pending collision close their previous event (the
+        selector learns from it), choose a method and begin it.  Returns the closed events."""
         closed: list[ConflictEvent] = []
-        for i in done:
-            rb.timelines[i].end_active(obs.tick, float(obs.fuel[i]))
-            st.reset(i)
-        for i in starts:
-            closed.extend(self._begin_conflict(obs, rb, int(i), int(conflict_with[i]),
-                                               conflict_offset[i]))
+        pc = rb.perception
+        for i in pc.done[:n_done].tolist():
+            rb.timelines[i].end_active(tick, float(fuel[i]))
+            rb.coord.reset(i)
+        for i in pc.starts[:n_starts].tolist():
+            ev = self._begin_conflict(tick, pose, fuel, rb, i, int(pc.conflict_with[i]),
+                                      pc.conflict_offset[i])
+            if ev is not None:
+                closed.append(ev)
+        return closed
 
-        # the selectors' draws (UniformStreams.one) always leave a number for this kernel
+    def command(self, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch) -> Command:
+        """The commands: the method's where coordinating, the task's elsewhere.  The
+        selectors' draws (``UniformStreams.one``) always leave a number for this kernel."""
+        st, pc = rb.coord, rb.perception
         v, w, grasp, drop, signal = command_kernel(
-            obs.pose, obs.fuel, state, v, w, target, st.method, st.backoff, st.level,
-            st.repel_dir, streams.buf, streams.ptr, self.mp)
-        return Command(v=v, w=w, grasp=grasp, drop=drop, signal=signal, method=st.method.copy()), closed
+            pose, fuel, pc.state, pc.v, pc.w, pc.target, st.method, st.backoff, st.level,
+            st.repel_dir, rb.streams.buf, rb.streams.ptr, self.mp)
+        return Command(v=v, w=w, grasp=grasp, drop=drop, signal=signal, method=st.method.copy())
 
-    def _begin_conflict(self, obs: Observation, rb: RobotBatch, i: int, other: int,
-                        offset: np.ndarray) -> list[ConflictEvent]:
+    def _begin_conflict(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
+                        i: int, other: int, offset: np.ndarray) -> ConflictEvent | None:
         """Close robot i's previous event (the selector learns from it), choose, begin."""
         tl, sel = rb.timelines[i], rb.selectors[i]
-        ev = tl.start(obs.tick, other, float(obs.fuel[i]))
+        ev = tl.start(tick, other, float(fuel[i]))
         if ev is not None:
             sel.observe(ev)
         streams = rb.streams
@@ -137,10 +203,10 @@ class Controller:
         def draw() -> float:
             return streams.one(i)
 
-        method: Method = sel.choose(draw, obs.tick, tl)
+        method: Method = sel.choose(draw, tick, tl)
         tl.current.method = method
-        begin(rb.coord, i, method, obs.tick, obs.pose, other, offset, self.cfg.robot, draw)
-        return [ev] if ev is not None else []
+        begin(rb.coord, i, method, tick, pose, other, offset, self.cfg.robot, draw)
+        return ev
 
     def finish(self, obs: Observation, rb: RobotBatch) -> list[ConflictEvent]:
         """The trial ends at ``obs.tick``: close every robot's last event."""

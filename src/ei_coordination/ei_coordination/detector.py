@@ -25,15 +25,17 @@ class DetectParams(NamedTuple):
 
 
 @njit(cache=True)
-def detect_one(i, pose, robot_offset, robot_mask, robot_ids, p):
-    """Robot i's nearest pending collision: (pending, other id, offset x, offset y)."""
-    hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+def detect_one(pose, robot_offset, robot_mask, robot_ids, p):
+    """One robot's nearest pending collision, from its own observation row (pose (3,),
+    the robots it senses (L, 2) with mask and ids (L,)): (pending, other id, offset x,
+    offset y)."""
+    hx, hy = math.cos(pose[2]), math.sin(pose[2])
     best2 = p.conflict_range * p.conflict_range
     other, bx, by = -1, 0.0, 0.0
-    for j in range(robot_offset.shape[1]):
-        if robot_mask[i, j]:
-            ox, oy = robot_offset[i, j, 0], robot_offset[i, j, 1]
+    for j in range(robot_offset.shape[0]):
+        if robot_mask[j]:
+            ox, oy = robot_offset[j, 0], robot_offset[j, 1]
             d2 = ox * ox + oy * oy
             if d2 < best2 and ox * hx + oy * hy >= math.sqrt(d2) * p.cos_half:
-                best2, other, bx, by = d2, robot_ids[i, j], ox, oy
+                best2, other, bx, by = d2, robot_ids[j], ox, oy
     return other >= 0, other, bx, by

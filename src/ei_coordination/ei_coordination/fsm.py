@@ -70,9 +70,10 @@ class TaskParams(NamedTuple):
 @njit(cache=True)
 def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
     """Count down robot i's wander timer; when it runs out, or the heading points at a
-    nearby wall, draw a new heading (two numbers from the robot's stream)."""
+    nearby wall, draw a new heading (two numbers from the robot's stream).  ``pose`` is
+    robot i's own row (x, y, theta); the other arrays are the batch's memory."""
     wander_left[i] -= 1
-    x, y = pose[i, 0], pose[i, 1]
+    x, y = pose[0], pose[1]
     cx, cy = math.cos(wander_heading[i]), math.sin(wander_heading[i])
     m, s = p.wall_margin, p.arena
     wall = (x < m and cx < 0) or (x > s - m and cx > 0) or (y < m and cy < 0) or (y > s - m and cy > 0)
@@ -88,20 +89,22 @@ def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
 
 
 @njit(cache=True)
-def task_one(i, pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
-    """Robot i's task state, target heading and task command (state, target, v, w)."""
-    th = pose[i, 2]
-    gx, gy = home[i, 0], home[i, 1]
-    if carrying[i]:
+def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
+    """One robot's task state, target heading and task command (state, target, v, w),
+    from its own observation row: pose (3,), carrying, home offset (2,), the pucks it
+    sees (K, 2) with their mask (K,), and its wander heading."""
+    th = pose[2]
+    gx, gy = home[0], home[1]
+    if carrying:
         state = _DROP if math.sqrt(gx * gx + gy * gy) <= p.drop_radius else _CARRY
         target = math.atan2(gy, gx)
     else:
         # the nearest visible puck that is not already inside the home region
         best2, bx, by = math.inf, 0.0, 0.0
         hr2 = p.home_radius * p.home_radius
-        for k in range(puck_offset.shape[1]):
-            if puck_mask[i, k]:
-                ox, oy = puck_offset[i, k, 0], puck_offset[i, k, 1]
+        for k in range(puck_offset.shape[0]):
+            if puck_mask[k]:
+                ox, oy = puck_offset[k, 0], puck_offset[k, 1]
                 d2 = ox * ox + oy * oy
                 if d2 < best2 and (ox - gx) ** 2 + (oy - gy) ** 2 > hr2:
                     best2, bx, by = d2, ox, oy
@@ -113,6 +116,6 @@ def task_one(i, pose, carrying, home, puck_offset, puck_mask, wander_heading, p)
             target = math.atan2(by, bx)
         else:
             state = _SEARCH
-            target = wander_heading[i]
+            target = wander_heading
     v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
     return state, target, v, w

@@ -96,7 +96,9 @@ class MethodParams(NamedTuple):
 @njit(cache=True)
 def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
                 method, start_tick, other, clear, level, backoff, repel_origin, repel_target, p):
-    """Advance robot i's running method by one observation; True when it completed."""
+    """Advance robot i's running method by one observation; True when it completed.
+    ``pose``, ``fuel`` and the contact rows (L,) are robot i's own observation; the
+    arrays after ``pending`` are the batch's coordination memory."""
     clear[i] = 0 if pending else clear[i] + 1
     m = method[i]
     if m < 0:
@@ -112,17 +114,17 @@ def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pendin
             finished = backoff[i] == 0
         else:
             seen = 0.0  # the level the other robot displays, if it is in view
-            for j in range(robot_ids.shape[1]):
-                if robot_mask[i, j] and robot_ids[i, j] == other[i]:
-                    seen = max(seen, robot_signal[i, j])
+            for j in range(robot_ids.shape[0]):
+                if robot_mask[j] and robot_ids[j] == other[i]:
+                    seen = max(seen, robot_signal[j])
             if seen > level[i]:
                 backoff[i] = p.backoff_ticks
             else:
                 finished = is_clear
     elif m == _REPEL:
-        moved = math.hypot(pose[i, 0] - repel_origin[i, 0], pose[i, 1] - repel_origin[i, 1])
+        moved = math.hypot(pose[0] - repel_origin[i, 0], pose[1] - repel_origin[i, 1])
         finished = moved >= repel_target[i]
-    if elapsed >= p.max_ticks or fuel[i] <= 0.0:
+    if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
     return finished and elapsed >= 1
 
