@@ -8,7 +8,7 @@ import pytest
 from ei_coordination.config import RobotConfig, WorldConfig
 from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from ei_coordination.params import as_record
-from ei_msgs_py.records import Method
+from ei_msgs_py.records import Command, Method
 
 from helpers import observation, polar
 
@@ -37,9 +37,12 @@ class Run:
     def command(self, pose=(1.0, 1.0, 0.0)):
         st = self.st
         buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
-        return command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
-                              np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
-                              st.repel_dir, buf, ptr, as_record(P))
+        out = Command.zeros(1)
+        command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
+                       np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
+                       st.repel_dir, buf, ptr, as_record(P),
+                       (out.v, out.w, out.grasp, out.drop, out.signal, out.method))
+        return out.v, out.w, out.grasp, out.drop, out.signal
 
 
 def test_noise_ends_after_clear_ticks_without_a_pending_collision():

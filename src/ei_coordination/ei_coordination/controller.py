@@ -8,7 +8,7 @@ robots at once, the ROS 2 robot node a batch of one.  Per tick:
    (``fsm.task_one``), the nearest pending collision (``detector.detect_one``) and the
    running method's progress (``methods.advance_one``).  ``Controller.step`` runs it
    over an :class:`Observation` batch; the headless runner calls it from a kernel that
-   senses each robot's row in place (``ei_sim.fastloop``), the same function on the
+   senses each robot's row in place (``ei_sim.runner``), the same function on the
    same numbers;
 2. Python, only at events (``Controller.handle_events``): robots whose method completed
    end their active interval; robots with a new pending collision close their previous
@@ -107,7 +107,7 @@ class RobotBatch:
                 st.repel_origin, st.repel_target)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset,
                  robot_mask, robot_ids, robot_signal, memory, params, out):
     """Robot i of the batch, from its own observation row (pose (3,), carrying, home
@@ -182,14 +182,17 @@ class Controller:
                 closed.append(ev)
         return closed
 
-    def command(self, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch) -> Command:
-        """The commands: the method's where coordinating, the task's elsewhere.  The
-        selectors' draws (``UniformStreams.one``) always leave a number for this kernel."""
+    def command(self, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
+                out: Command | None = None) -> Command:
+        """The commands: the method's where coordinating, the task's elsewhere; written
+        into ``out`` if given (a loop that consumes each command at once reuses one).
+        The selectors' draws (``UniformStreams.one``) always leave a number for this kernel."""
         st, pc = rb.coord, rb.perception
-        v, w, grasp, drop, signal = command_kernel(
-            pose, fuel, pc.state, pc.v, pc.w, pc.target, st.method, st.backoff, st.level,
-            st.repel_dir, rb.streams.buf, rb.streams.ptr, self.mp)
-        return Command(v=v, w=w, grasp=grasp, drop=drop, signal=signal, method=st.method.copy())
+        cmd = Command.zeros(pose.shape[0]) if out is None else out
+        command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.target, st.method, st.backoff,
+                       st.level, st.repel_dir, rb.streams.buf, rb.streams.ptr, self.mp,
+                       (cmd.v, cmd.w, cmd.grasp, cmd.drop, cmd.signal, cmd.method))
+        return cmd
 
     def _begin_conflict(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
                         i: int, other: int, offset: np.ndarray) -> ConflictEvent | None:

@@ -24,7 +24,7 @@ class DetectParams(NamedTuple):
         return cls(cfg.conflict_range, math.cos(math.radians(min(cfg.conflict_fov_deg, 360.0)) / 2))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def detect_one(pose, robot_offset, robot_mask, robot_ids, p):
     """One robot's nearest pending collision, from its own observation row (pose (3,),
     the robots it senses (L, 2) with mask and ids (L,)): (pending, other id, offset x,

@@ -67,7 +67,7 @@ class TaskParams(NamedTuple):
                    wander_ticks=robot.wander_turn_interval_s / world.dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
     """Count down robot i's wander timer; when it runs out, or the heading points at a
     nearby wall, draw a new heading (two numbers from the robot's stream).  ``pose`` is
@@ -88,7 +88,7 @@ def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
         wander_left[i] = 1 + int(-math.log(1.0 - u_time) * p.wander_ticks)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
     """One robot's task state, target heading and task command (state, target, v, w),
     from its own observation row: pose (3,), carrying, home offset (2,), the pucks it

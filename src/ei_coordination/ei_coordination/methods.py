@@ -93,7 +93,7 @@ class MethodParams(NamedTuple):
                    max_speed=world.max_speed, max_turn=world.max_turn_rate)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
                 method, start_tick, other, clear, level, backoff, repel_origin, repel_target, p):
     """Advance robot i's running method by one observation; True when it completed.
@@ -131,20 +131,18 @@ def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pendin
 
 @njit(cache=True)
 def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backoff, level,
-                   repel_dir, rand_buf, rand_ptr, params):
-    """The batch's command (v, w, grasp, drop, signal): the method's where coordinating,
-    the task's elsewhere.  Noise robots read one number each from their own stream.
-    ``params``: ``MethodParams`` as a record (``params.as_record``)."""
+                   repel_dir, rand_buf, rand_ptr, params, out):
+    """The batch's command into ``out`` = (v, w, grasp, drop, signal, method) arrays: the
+    method's where coordinating, the task's elsewhere.  Noise robots read one number
+    each from their own stream.  ``params``: ``MethodParams`` as a record
+    (``params.as_record``)."""
     p = params[0]
-    b = pose.shape[0]
-    v = task_v.copy()
-    w = task_w.copy()
-    grasp = np.zeros(b, dtype=np.bool_)
-    drop = np.zeros(b, dtype=np.bool_)
-    signal = np.zeros(b)
-    for i in range(b):
+    v, w, grasp, drop, signal, method_out = out
+    for i in range(pose.shape[0]):
         th = pose[i, 2]
         m = method[i]
+        v[i], w[i], signal[i], method_out[i] = task_v[i], task_w[i], 0.0, m
+        grasp[i] = drop[i] = False
         if m == _NOISE:
             u = rand_buf[i, rand_ptr[i]]
             rand_ptr[i] += 1
@@ -166,7 +164,6 @@ def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backo
         else:
             grasp[i] = task_state[i] == _GRASP
             drop[i] = task_state[i] == _DROP
-    return v, w, grasp, drop, signal
 
 
 def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,

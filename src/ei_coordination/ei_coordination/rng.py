@@ -16,7 +16,7 @@ import numpy as np
 class UniformStreams:
     """Uniform [0, 1) numbers, one independent stream per robot of the batch."""
 
-    def __init__(self, generators: list[np.random.Generator], block: int = 64):
+    def __init__(self, generators: list[np.random.Generator], block: int = 512):
         self.generators = generators
         self.block = block
         self.buf = np.stack([g.random(block) for g in generators]) if generators else np.zeros((0, block))

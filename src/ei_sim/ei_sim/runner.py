@@ -2,19 +2,31 @@
 
 A trial is a pure function of (config, seed): ``SeedSequence(seed)`` spawns the
 world's generator and one per robot; nothing else is random.
+
+Per tick the runner does what the ROS 2 graph does (sense, decide, act) without
+materialising the dense all-robot :class:`~ei_msgs_py.records.Observation`: one
+compiled loop senses each robot's contacts into a scratch row (``sensing.sense_one``)
+and hands that row to the controller's ``perceive_one``, the very function the robot
+node calls on its decoded message.  The rows are the dense observation's columns with
+the masked ones dropped, in the same order, so both paths compute the same numbers
+(``tests/test_determinism.py`` checks the events are identical).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
-from ei_coordination.config import TrialConfig
-from ei_coordination.controller import Controller, RobotBatch
-from ei_coordination.rng import robot_generators
-from ei_msgs_py.records import ConflictEvent
+import numpy as np
+from numba import njit
 
-from .sensing import Sensors
+from ei_coordination.config import TrialConfig
+from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
+from ei_coordination.rng import robot_generators
+from ei_msgs_py.records import Command, ConflictEvent
+
+from .sensing import Sensors, sense_one
 from .summary import summarize
 from .world import World
 
@@ -36,17 +48,67 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
     return world, sensors, ctrl, batch
 
 
+@njit(cache=True)
+def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
+                        scratch, memory, params, out):
+    """Every robot: its contacts (``sense_one``) into the scratch row, then ``perceive_one``
+    on that row.  Returns the numbers of robots done and starting, as ``_perceive``."""
+    vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
+    puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
+    done_idx, start_idx = out[6], out[7]
+    n_done = n_starts = 0
+    for i in range(pose.shape[0]):
+        k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
+                         sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
+        home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
+        done, starts = perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i],
+                                    puck_offset[:k], ones[:k], robot_offset[:n], ones[:n],
+                                    robot_ids[:n], robot_signal[:n], memory, params, out)
+        if done:
+            done_idx[n_done] = i
+            n_done += 1
+        if starts:
+            start_idx[n_starts] = i
+            n_starts += 1
+    return n_done, n_starts
+
+
+class HeadlessLoop:
+    """A trial's sense-decide-act cycle over all robots, one ``tick()`` a control period."""
+
+    def __init__(self, cfg: TrialConfig, world: World, ctrl: Controller, batch: RobotBatch):
+        self.world, self.ctrl, self.batch = world, ctrl, batch
+        c = cfg.world
+        self.ranges = np.array([c.vision_range ** 2, math.cos(math.radians(c.vision_fov_deg) / 2),
+                                c.robot_sense_range ** 2])
+        n, m = world.n, world.m
+        self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
+                        np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
+        self.command = Command.zeros(n)  # consumed by the world within the tick: reused
+
+    def tick(self) -> list[ConflictEvent]:
+        """One control period; returns the conflict events it closed."""
+        w, ctrl, rb = self.world, self.ctrl, self.batch
+        rb.streams.ensure(KERNEL_DRAWS)
+        n_done, n_starts = _sense_and_perceive(
+            w.tick, w.robot_pose, w.signal, w.puck_pos, w.puck_state, w.fuel, w.carrying, w.home,
+            self.ranges, self.scratch, rb.memory, ctrl.params, rb.perception.arrays)
+        closed = (ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_done, n_starts)
+                  if n_done or n_starts else [])
+        w.step(ctrl.command(w.robot_pose, w.fuel, rb, self.command))
+        return closed
+
+
 def run_trial(cfg: TrialConfig, seed: int, *, thresholds: object | None = None,
               progress: Callable[[int], None] | None = None) -> TrialResult:
     cfg.validate()
     world, sensors, ctrl, batch = build(cfg, seed, thresholds)
+    loop = HeadlessLoop(cfg, world, ctrl, batch)
     events: list[ConflictEvent] = []
     ticks = cfg.ticks
     report_every = max(1, ticks // 100)
     for k in range(ticks):
-        cmd, closed = ctrl.step(sensors.observe(world), batch)
-        events.extend(closed)
-        world.step(cmd)
+        events.extend(loop.tick())
         if progress is not None and (k + 1) % report_every == 0:
             progress(report_every)
     events.extend(ctrl.finish(sensors.observe(world), batch))

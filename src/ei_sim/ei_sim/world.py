@@ -31,6 +31,7 @@ ROBOT_CAT, PUCK_CAT, WALL_CAT = 0b001, 0b010, 0b100
 _FIELDS_GET = pbatch.BodyFields.POSITION | pbatch.BodyFields.ANGLE | pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
 _FIELDS_SET = pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
 _GET = pbatch.get_body_layout(_FIELDS_GET).fields  # field -> (offset, width) in a record
+_N_GET = pbatch.get_body_layout(_FIELDS_GET).float_stride  # floats per record
 _SET = pbatch.get_body_layout(_FIELDS_SET).fields
 _ANG, _POS, _VEL, _OMG = (_GET[f][0] for f in (pbatch.BodyFields.ANGLE, pbatch.BodyFields.POSITION,
                                                pbatch.BodyFields.VELOCITY, pbatch.BodyFields.ANGULAR_VELOCITY))
@@ -89,7 +90,6 @@ class World:
         self.method = np.full(n_robots, NO_METHOD, dtype=np.int64)
         self.deliveries: list[Delivery] = []
         self.fuel_spent = np.zeros(n_robots)
-        self._held = False
 
         # pymunk.batch has one record per body, in its own order: find each body's row
         probe = pbatch.Buffer()
@@ -99,10 +99,13 @@ class World:
         self._robot_rows = np.array([row[b.id] for b in self.robot_bodies], dtype=np.int64)
         self._control_rows = np.array([row[b.id] for b in self.control_bodies], dtype=np.int64)
         self._puck_rows = np.array([row[b.id] for b in self.puck_bodies], dtype=np.int64)
-        self._robot_slice = _as_slice(self._robot_rows)
-        self._puck_slice = _as_slice(self._puck_rows)
         self._set_buf = np.zeros((self._n_records, 3))
         self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
+        self._walk_u = np.zeros(2 * self.m)  # the pucks' random walk's numbers, each tick
+        self.robot_pose = np.zeros((n_robots, 3))  # x, y, theta
+        self.robot_pos, self.robot_theta = self.robot_pose[:, :2], self.robot_pose[:, 2]
+        self.robot_vel = np.zeros((n_robots, 3))  # vx, vy, omega
+        self.puck_pos = np.zeros((self.m, 2))  # a carried puck is at its robot's centre
         # random walk: P(new heading) per tick, speed
         self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
                                cfg.max_turn_rate, cfg.dt, cfg.puck_radius, cfg.arena_size])
@@ -187,19 +190,14 @@ class World:
 
     # -- state ------------------------------------------------------------------------
     def _read_state(self) -> None:
+        """Body positions, angles and velocities out of pymunk, into the world's arrays
+        (written in place: views such as ``robot_pos`` stay valid)."""
         buf = self._get
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
-        a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
-        r = a[self._robot_slice]  # robots' rows are contiguous: views, no copies
-        self.robot_pos = r[:, _POS:_POS + 2]
-        self.robot_theta = r[:, _ANG]
-        self.robot_vel = r[:, (_VEL, _VEL + 1, _OMG)]  # vx, vy, omega
-        self.puck_pos = a[self._puck_slice, _POS:_POS + 2]
-        # a carried puck travels with its robot's centre (its body is parked)
-        if self._held:
-            held = self.carrying >= 0
-            self.puck_pos[self.carrying[held]] = self.robot_pos[held]
+        _decode(np.frombuffer(buf.float_buf(), dtype=np.float64), self._robot_rows, self._puck_rows,
+                self.carrying, self.robot_pose, self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG,
+                _VEL, _OMG)
 
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
         """Put robot i at a pose (scenario set-up and tests)."""
@@ -232,15 +230,15 @@ class World:
     # -- dynamics ---------------------------------------------------------------------
     def step(self, cmd: Command) -> None:
         c = self.cfg
-        if cmd.grasp.any():
-            self._grasp(np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)))
-        if cmd.drop.any():
-            self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
-        self._held = bool(self.carrying.max() >= 0)
+        if _asks(cmd.grasp, cmd.drop):
+            if cmd.grasp.any():
+                self._grasp(np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)))
+            if cmd.drop.any():
+                self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
         _actuate(cmd.v, cmd.w, cmd.signal, cmd.method, self.robot_theta, self.fuel,
                  self.fuel_spent, self.signal, self.method, self._coord_rates, self._motion_rate,
                  self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
-                 self.rng.random(2 * self.m), self._walk, self.robot_vel, self._robot_rows,
+                 self.rng.random(out=self._walk_u), self._walk, self.robot_vel, self._robot_rows,
                  self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
         self._set.set_float_buf(self._set_buf.tobytes())
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
@@ -285,11 +283,30 @@ class World:
 _FREE = int(PuckState.FREE)
 
 
-def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
-    """A contiguous run of rows as a slice (views when reading), else the index array."""
-    if rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size)):
-        return slice(int(rows[0]), int(rows[0]) + rows.size)
-    return rows
+@njit(cache=True)
+def _asks(grasp, drop):
+    """Does any robot ask to grasp or to drop (a cheaper test than two ``any()``)."""
+    for i in range(grasp.shape[0]):
+        if grasp[i] or drop[i]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _decode(rec, robot_rows, puck_rows, carrying, pose, vel, puck_pos, width, at_pos, at_ang,
+            at_vel, at_omg):
+    """pymunk.batch records (``width`` floats each, in pymunk's body order) -> the robots'
+    poses and velocities and the pucks' positions; a carried puck is where its robot is."""
+    for i in range(robot_rows.shape[0]):
+        r = robot_rows[i] * width
+        pose[i, 0], pose[i, 1], pose[i, 2] = rec[r + at_pos], rec[r + at_pos + 1], rec[r + at_ang]
+        vel[i, 0], vel[i, 1], vel[i, 2] = rec[r + at_vel], rec[r + at_vel + 1], rec[r + at_omg]
+    for k in range(puck_rows.shape[0]):
+        r = puck_rows[k] * width
+        puck_pos[k, 0], puck_pos[k, 1] = rec[r + at_pos], rec[r + at_pos + 1]
+    for i in range(carrying.shape[0]):
+        if carrying[i] >= 0:
+            puck_pos[carrying[i], 0], puck_pos[carrying[i], 1] = pose[i, 0], pose[i, 1]
 
 
 @njit(cache=True)
