@@ -2,11 +2,16 @@
 """Benchmark: wall time of a headless trial against the bare pymunk physics.
 
 Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
-  * the trial's wall time (sensing, controllers, world, physics), after a warm-up
-    trial so numba's compiled kernels are loaded from its cache;
-  * the time the trial spent inside ``pymunk.Space.step`` (same steps, same contacts);
-  * the bare physics: the same world, freshly built with the same seed, stepped the
-    same number of times with no controllers (the robots stand still);
+  * the trial's wall time (sensing, controllers, world, physics), best of ``--repeat``,
+    after a warm-up trial so numba's compiled kernels are loaded from its cache;
+  * the time the trial spent inside ``pymunk.Space.step``;
+  * the bare physics, replayed: the same world, freshly built with the same seed,
+    stepped the same number of times with no sensing and no controllers, each tick
+    handed the body velocities the trial sent (one ``pymunk.batch`` call).  The robots
+    retrace the trial's paths exactly (the script checks it), so the physics has the
+    same contacts to solve;
+  * the bare physics at rest: the fresh world stepped with no commands at all (the
+    robots stand still and never touch);
 and the ratios.  Run: ``.venv/bin/python scripts/bench_headless.py [--robots N]``.
 """
 
@@ -16,8 +21,58 @@ import argparse
 import time
 from dataclasses import replace
 
+import numpy as np
+import pymunk.batch as pbatch
+
 from ei_coordination.config import TrialConfig
-from ei_sim import runner
+from ei_sim import runner, world as world_mod
+
+
+def timed_trial(cfg: TrialConfig, seed: int, record: list[bytes] | None = None):
+    """(wall time, time inside Space.step, result); ``record`` gets each tick's velocity buffer."""
+    inside = [0.0]
+
+    def build(cfg_, seed_, thresholds=None, _orig=runner.build):
+        world, sensors, ctrl, batch = _orig(cfg_, seed_, thresholds)
+        space_step = world.space.step
+
+        def step(dt):
+            t = time.perf_counter()
+            space_step(dt)
+            inside[0] += time.perf_counter() - t
+        world.space.step = step
+        if record is not None:
+            world_step = world.step
+
+            def recording_step(cmd):
+                world_step(cmd)
+                record.append(world._set_buf.tobytes())  # what this tick sent to pymunk
+            world.step = recording_step
+        return world, sensors, ctrl, batch
+
+    runner.build, saved = build, runner.build
+    try:
+        t0 = time.perf_counter()
+        result = runner.run_trial(cfg, seed)
+        return time.perf_counter() - t0, inside[0], result
+    finally:
+        runner.build = saved
+
+
+def replayed_physics(cfg: TrialConfig, seed: int, sent: list[bytes]):
+    """Wall time of stepping a fresh world with the recorded velocities; its final poses."""
+    world, *_ = runner.build(cfg, seed)
+    space, buf = world.space, pbatch.Buffer()
+    h = cfg.world.dt / cfg.world.physics_substeps
+    t0 = time.perf_counter()
+    for data in sent:
+        buf.set_float_buf(data)
+        pbatch.set_space_bodies(space, world_mod._FIELDS_SET, buf)
+        for _ in range(cfg.world.physics_substeps):
+            space.step(h)
+    wall = time.perf_counter() - t0
+    world._read_state()
+    return wall, world.robot_pose.copy()
 
 
 def main() -> None:
@@ -33,44 +88,36 @@ def main() -> None:
 
     best_trial, best_inside = float("inf"), float("inf")
     for _ in range(args.repeat):
-        inside = [0.0]
-
-        def timed_build(cfg_, seed_, thresholds=None, _orig=runner.build):
-            world, sensors, ctrl, batch = _orig(cfg_, seed_, thresholds)
-            space_step = world.space.step
-
-            def step(dt):
-                t = time.perf_counter()
-                space_step(dt)
-                inside[0] += time.perf_counter() - t
-            world.space.step = step
-            return world, sensors, ctrl, batch
-
-        runner.build, saved = timed_build, runner.build
-        try:
-            t0 = time.perf_counter()
-            result = runner.run_trial(cfg, args.seed)
-            wall = time.perf_counter() - t0
-        finally:
-            runner.build = saved
+        wall, inside, result = timed_trial(cfg, args.seed)
         if wall < best_trial:
-            best_trial, best_inside = wall, inside[0]
+            best_trial, best_inside = wall, inside
+
+    sent: list[bytes] = []
+    _, _, recorded = timed_trial(cfg, args.seed, record=sent)
+    best_replay, final = float("inf"), None
+    for _ in range(args.repeat):
+        wall, final = replayed_physics(cfg, args.seed, sent)
+        best_replay = min(best_replay, wall)
+    drift = float(np.abs(final - recorded.world.robot_pose).max())
 
     world, *_ = runner.build(cfg, args.seed)
     t0 = time.perf_counter()
     for _ in range(cfg.ticks):
         world.space.step(cfg.world.dt)
-    bare = time.perf_counter() - t0
+    at_rest = time.perf_counter() - t0
 
     s = result.summary
     print(f"trial: {args.robots} robots, {args.duration:g} s simulated ({cfg.ticks} ticks), "
           f"selector {args.selector}, seed {args.seed}: {s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
-    print(f"  trial wall time (best of {args.repeat}):   {best_trial:7.3f} s")
-    print(f"  of which pymunk Space.step:        {best_inside:7.3f} s")
-    print(f"  bare physics, robots at rest:      {bare:7.3f} s")
-    print(f"  trial / physics inside the trial:  {best_trial / best_inside:7.2f} x")
-    print(f"  trial / bare physics at rest:      {best_trial / bare:7.2f} x")
-    print(f"  real-time factor:                  {args.duration / best_trial:7.0f}")
+    print(f"  trial wall time (best of {args.repeat}):     {best_trial:7.3f} s")
+    print(f"  of which pymunk Space.step:          {best_inside:7.3f} s")
+    print(f"  bare physics, replayed commands:     {best_replay:7.3f} s   "
+          f"(robots end {drift:.1e} m from the trial's poses)")
+    print(f"  bare physics, robots at rest:        {at_rest:7.3f} s")
+    print(f"  trial / bare physics, replayed:      {best_trial / best_replay:7.2f} x")
+    print(f"  trial / physics inside the trial:    {best_trial / best_inside:7.2f} x")
+    print(f"  trial / bare physics at rest:        {best_trial / at_rest:7.2f} x")
+    print(f"  real-time factor:                    {args.duration / best_trial:7.0f}")
 
 
 if __name__ == "__main__":

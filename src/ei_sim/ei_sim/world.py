@@ -101,6 +101,7 @@ class World:
         self._puck_rows = np.array([row[b.id] for b in self.puck_bodies], dtype=np.int64)
         self._set_buf = np.zeros((self._n_records, 3))
         self._set, self._get = pbatch.Buffer(), pbatch.Buffer()
+        self._set.set_float_buf(self._set_buf)  # bound once: pymunk reads the array in place
         self._walk_u = np.zeros(2 * self.m)  # the pucks' random walk's numbers, each tick
         self.robot_pose = np.zeros((n_robots, 3))  # x, y, theta
         self.robot_pos, self.robot_theta = self.robot_pose[:, :2], self.robot_pose[:, 2]
@@ -240,7 +241,6 @@ class World:
                  self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
                  self.rng.random(out=self._walk_u), self._walk, self.robot_vel, self._robot_rows,
                  self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
-        self._set.set_float_buf(self._set_buf.tobytes())
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         h = c.dt / c.physics_substeps
         for _ in range(c.physics_substeps):
