@@ -41,7 +41,7 @@ class Run:
         command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
                        np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
                        st.repel_dir, buf, ptr, as_record(P),
-                       (out.v, out.w, out.grasp, out.drop, out.signal, out.method))
+                       out.arrays, np.array([0]))
         return out.v, out.w, out.grasp, out.drop, out.signal
 
 

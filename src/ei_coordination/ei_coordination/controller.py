@@ -48,8 +48,9 @@ KERNEL_DRAWS = 3
 class Perception:
     """What ``perceive`` found this tick, per robot of the batch: the task's state,
     target heading and command, the pending collision, and the index lists of robots
-    whose method completed (``done``) or who begin a conflict (``starts``).  Allocated
-    once per batch and overwritten every tick."""
+    whose method completed (``done``), who begin a conflict (``starts``), and either
+    (``evented``: the headless loop computes their commands after the events).
+    Allocated once per batch and overwritten every tick."""
 
     state: np.ndarray
     target: np.ndarray
@@ -59,19 +60,20 @@ class Perception:
     conflict_offset: np.ndarray
     done: np.ndarray
     starts: np.ndarray
+    evented: np.ndarray
 
     @classmethod
     def empty(cls, n: int) -> "Perception":
         return cls(state=np.zeros(n, dtype=np.int64), target=np.zeros(n), v=np.zeros(n),
                    w=np.zeros(n), conflict_with=np.full(n, -1, dtype=np.int64),
                    conflict_offset=np.zeros((n, 2)), done=np.zeros(n, dtype=np.int64),
-                   starts=np.zeros(n, dtype=np.int64))
+                   starts=np.zeros(n, dtype=np.int64), evented=np.zeros(n, dtype=np.int64))
 
     @property
     def arrays(self) -> tuple:
         """The fields as one compiled-code argument."""
         return (self.state, self.target, self.v, self.w, self.conflict_with, self.conflict_offset,
-                self.done, self.starts)
+                self.done, self.starts, self.evented)
 
 
 @dataclass
@@ -104,7 +106,7 @@ class RobotBatch:
         st = self.coord
         return (self.wander_heading, self.wander_left, self.streams.buf, self.streams.ptr,
                 st.method, st.start_tick, st.other, st.clear, st.level, st.backoff,
-                st.repel_origin, st.repel_target)
+                st.repel_origin, st.repel_target, st.repel_dir)
 
 
 @njit(cache=True, inline="always")
@@ -115,7 +117,7 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     ids and signals): wander timer, task, pending collision, method progress.  Writes
     ``out[...][i]``; returns (method completed, conflict begins)."""
     (wander_heading, wander_left, rand_buf, rand_ptr, method, start_tick, other, clear, level,
-     backoff, repel_origin, repel_target) = memory
+     backoff, repel_origin, repel_target, _) = memory
     tp, dp, mp = params[0][0], params[1][0], params[2][0]
     state, target, v, w, conflict_with, conflict_offset = out[0], out[1], out[2], out[3], out[4], out[5]
     wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, tp)
@@ -183,15 +185,17 @@ class Controller:
         return closed
 
     def command(self, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
-                out: Command | None = None) -> Command:
+                out: Command | None = None, robots: np.ndarray | None = None) -> Command:
         """The commands: the method's where coordinating, the task's elsewhere; written
-        into ``out`` if given (a loop that consumes each command at once reuses one).
-        The selectors' draws (``UniformStreams.one``) always leave a number for this kernel."""
+        into ``out`` if given (a loop that consumes each command at once reuses one), for
+        the robots indexed by ``robots`` (default: all).  The selectors' draws
+        (``UniformStreams.one``) always leave a number for this kernel."""
         st, pc = rb.coord, rb.perception
-        cmd = Command.zeros(pose.shape[0]) if out is None else out
+        n = pose.shape[0]
+        cmd = Command.zeros(n) if out is None else out
         command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.target, st.method, st.backoff,
                        st.level, st.repel_dir, rb.streams.buf, rb.streams.ptr, self.mp,
-                       (cmd.v, cmd.w, cmd.grasp, cmd.drop, cmd.signal, cmd.method))
+                       cmd.arrays, np.arange(n) if robots is None else robots)
         return cmd
 
     def _begin_conflict(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,

@@ -129,41 +129,48 @@ def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pendin
     return finished and elapsed >= 1
 
 
+@njit(cache=True, inline="always")
+def command_one(i, theta, fuel, task_state, task_v, task_w, target, method, backoff, level,
+                repel_dir, rand_buf, rand_ptr, p, out):
+    """Robot i's command into ``out`` = (v, w, grasp, drop, signal, method) arrays: its
+    method's if coordinating, its task's otherwise.  ``theta`` and ``fuel`` are its own;
+    a Noise robot reads one number from its own stream.  ``p``: ``MethodParams``."""
+    v, w, grasp, drop, signal, method_out = out
+    m = method[i]
+    v[i], w[i], signal[i], method_out[i] = task_v[i], task_w[i], 0.0, m
+    grasp[i] = drop[i] = False
+    if m == _NOISE:
+        u = rand_buf[i, rand_ptr[i]]
+        rand_ptr[i] += 1
+        _, w[i] = steer(target[i] + p.noise_angle * (2.0 * u - 1.0), theta, p.gain, p.max_speed,
+                        p.max_turn)
+        v[i] = p.max_speed
+    elif m == _AGGRESSION:
+        signal[i] = level[i]
+        if backoff[i] > 0:
+            v[i] = -p.backoff_speed * p.max_speed
+            w[i] = 0.0
+    elif m == _REPEL:
+        v[i], w[i] = steer_either_way(math.atan2(repel_dir[i, 1], repel_dir[i, 0]), theta, p.gain,
+                                      p.max_speed, p.max_turn)
+    if fuel <= 0.0:
+        v[i] = 0.0
+        w[i] = 0.0
+        signal[i] = 0.0
+    else:
+        grasp[i] = task_state[i] == _GRASP
+        drop[i] = task_state[i] == _DROP
+
+
 @njit(cache=True)
 def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backoff, level,
-                   repel_dir, rand_buf, rand_ptr, params, out):
-    """The batch's command into ``out`` = (v, w, grasp, drop, signal, method) arrays: the
-    method's where coordinating, the task's elsewhere.  Noise robots read one number
-    each from their own stream.  ``params``: ``MethodParams`` as a record
-    (``params.as_record``)."""
+                   repel_dir, rand_buf, rand_ptr, params, out, robots):
+    """``command_one`` for each robot index in ``robots``.  ``params``: ``MethodParams`` as
+    a record (``params.as_record``)."""
     p = params[0]
-    v, w, grasp, drop, signal, method_out = out
-    for i in range(pose.shape[0]):
-        th = pose[i, 2]
-        m = method[i]
-        v[i], w[i], signal[i], method_out[i] = task_v[i], task_w[i], 0.0, m
-        grasp[i] = drop[i] = False
-        if m == _NOISE:
-            u = rand_buf[i, rand_ptr[i]]
-            rand_ptr[i] += 1
-            _, w[i] = steer(target[i] + p.noise_angle * (2.0 * u - 1.0), th, p.gain,
-                            p.max_speed, p.max_turn)
-            v[i] = p.max_speed
-        elif m == _AGGRESSION:
-            signal[i] = level[i]
-            if backoff[i] > 0:
-                v[i] = -p.backoff_speed * p.max_speed
-                w[i] = 0.0
-        elif m == _REPEL:
-            v[i], w[i] = steer_either_way(math.atan2(repel_dir[i, 1], repel_dir[i, 0]), th,
-                                          p.gain, p.max_speed, p.max_turn)
-        if fuel[i] <= 0.0:
-            v[i] = 0.0
-            w[i] = 0.0
-            signal[i] = 0.0
-        else:
-            grasp[i] = task_state[i] == _GRASP
-            drop[i] = task_state[i] == _DROP
+    for i in robots:
+        command_one(i, pose[i, 2], fuel[i], task_state, task_v, task_w, target, method, backoff,
+                    level, repel_dir, rand_buf, rand_ptr, p, out)
 
 
 def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,

@@ -11,6 +11,7 @@ batch of N (the headless runner) see identical streams.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 class UniformStreams:
@@ -35,7 +36,7 @@ class UniformStreams:
     def ensure(self, k: int) -> None:
         """Make sure every robot has at least ``k`` unread numbers (for compiled kernels
         that read ``buf``/``ptr`` directly)."""
-        if self.ptr.size and self.ptr.max() > self.block - k:
+        if _any_above(self.ptr, self.block - k):
             for i in np.flatnonzero(self.ptr > self.block - k):
                 self.refill(int(i))
 
@@ -49,6 +50,15 @@ class UniformStreams:
             self.buf[i, : self.block - p] = self.buf[i, p:]
             self.buf[i, self.block - p:] = self.generators[i].random(p)
             self.ptr[i] = 0
+
+
+@njit(cache=True)
+def _any_above(ptr, limit):
+    """``(ptr > limit).any()`` without numpy's per-call overhead (it runs every tick)."""
+    for p in ptr:
+        if p > limit:
+            return True
+    return False
 
 
 def robot_generators(seed: int, n_robots: int) -> tuple[np.random.Generator, list[np.random.Generator]]:

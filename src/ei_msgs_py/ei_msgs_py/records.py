@@ -110,6 +110,11 @@ class Command:
                    drop=np.zeros(n, dtype=bool), signal=np.zeros(n),
                    method=np.full(n, NO_METHOD, dtype=np.int64))
 
+    @property
+    def arrays(self) -> tuple:
+        """The fields as one compiled-code argument (the kernels write into them)."""
+        return (self.v, self.w, self.grasp, self.drop, self.signal, self.method)
+
     @classmethod
     def concat(cls, parts: list["Command"]) -> "Command":
         return cls(*(np.concatenate([getattr(p, f) for p in parts])

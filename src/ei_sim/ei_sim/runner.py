@@ -23,6 +23,7 @@ from numba import njit
 
 from ei_coordination.config import TrialConfig
 from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
+from ei_coordination.methods import command_one
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
 
@@ -50,13 +51,17 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 
 @njit(cache=True)
 def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
-                        scratch, memory, params, out):
-    """Every robot: its contacts (``sense_one``) into the scratch row, then ``perceive_one``
-    on that row.  Returns the numbers of robots done and starting, as ``_perceive``."""
+                        scratch, memory, params, out, command):
+    """Every robot: its contacts (``sense_one``) into the scratch row, ``perceive_one`` on
+    that row, and, unless it has an event for Python to handle first, its command
+    (``command_one``).  Returns the numbers of robots done, starting, and either (their
+    indices are in ``out``'s last three arrays)."""
     vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
     puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
-    done_idx, start_idx = out[6], out[7]
-    n_done = n_starts = 0
+    (_, _, rand_buf, rand_ptr, method, _, _, _, level, backoff, _, _, repel_dir) = memory
+    mp = params[2][0]
+    done_idx, start_idx, evented_idx = out[6], out[7], out[8]
+    n_done = n_starts = n_evented = 0
     for i in range(pose.shape[0]):
         k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                          sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
@@ -70,7 +75,13 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         if starts:
             start_idx[n_starts] = i
             n_starts += 1
-    return n_done, n_starts
+        if done or starts:
+            evented_idx[n_evented] = i
+            n_evented += 1
+        else:
+            command_one(i, pose[i, 2], fuel[i], out[0], out[2], out[3], out[1], method, backoff,
+                        level, repel_dir, rand_buf, rand_ptr, mp, command)
+    return n_done, n_starts, n_evented
 
 
 class HeadlessLoop:
@@ -88,14 +99,16 @@ class HeadlessLoop:
 
     def tick(self) -> list[ConflictEvent]:
         """One control period; returns the conflict events it closed."""
-        w, ctrl, rb = self.world, self.ctrl, self.batch
+        w, ctrl, rb, cmd = self.world, self.ctrl, self.batch, self.command
         rb.streams.ensure(KERNEL_DRAWS)
-        n_done, n_starts = _sense_and_perceive(
+        n_done, n_starts, n_evented = _sense_and_perceive(
             w.tick, w.robot_pose, w.signal, w.puck_pos, w.puck_state, w.fuel, w.carrying, w.home,
-            self.ranges, self.scratch, rb.memory, ctrl.params, rb.perception.arrays)
-        closed = (ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_done, n_starts)
-                  if n_done or n_starts else [])
-        w.step(ctrl.command(w.robot_pose, w.fuel, rb, self.command))
+            self.ranges, self.scratch, rb.memory, ctrl.params, rb.perception.arrays, cmd.arrays)
+        closed = []
+        if n_evented:
+            closed = ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_done, n_starts)
+            ctrl.command(w.robot_pose, w.fuel, rb, cmd, rb.perception.evented[:n_evented])
+        w.step(cmd)
         return closed
 
 
