@@ -216,6 +216,11 @@ class SimNode(Node):
             elif now - self._created > self.graph_timeout_s:
                 self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
                            f"({self.graph_status()})")
+        elif self.state == RUNNING and (others := self._other_graph()):
+            # discovered only after both graphs were up: the two runs would now cross-talk
+            self.collision = True
+            self._fail(f"another run appeared in this ROS domain ({others}); "
+                       "each run needs a domain of its own")
         elif self.state == RUNNING and self._throttled_since is not None:
             if now - self._throttled_since > self.dead_timeout_s:
                 self.get_logger().warning(
