@@ -69,3 +69,35 @@ def test_batch_of_one_equals_the_whole_batch():
         whole = run_trial(cfg, 11).summary
         assert whole["conflicts"] > 0
         assert run_one_robot_per_batch(cfg, 11) == whole
+
+
+def run_dense(cfg: TrialConfig, seed: int) -> dict:
+    """The trial through the dense observation: ``Sensors.observe`` (one column per puck
+    and per robot, masked) and ``Controller.step`` over the whole batch, the path the
+    headless runner's fused loop replaces."""
+    world_rng, robot_rngs = robot_generators(seed, cfg.robots)
+    world = World(cfg.robots, cfg.world, cfg.cost, world_rng)
+    sensors = Sensors(cfg.world, cfg.robots, world.m)
+    ctrl = Controller(cfg)
+    rb = RobotBatch.create(cfg, list(range(cfg.robots)), robot_rngs)
+    events = []
+    for _ in range(cfg.ticks):
+        cmd, closed = ctrl.step(sensors.observe(world), rb)
+        events.extend(closed)
+        world.step(cmd)
+    events.extend(ctrl.finish(sensors.observe(world), rb))
+    return summarize(cfg, seed, [d.tick for d in world.deliveries], events,
+                     float(world.fuel_spent.sum()), int((~world.alive).sum()))
+
+
+def test_dense_observation_path_equals_the_headless_loop():
+    from dataclasses import replace
+
+    from ei_coordination.config import CostConfig
+
+    for selector, cost in (("ei", "unknown"), ("repel", "none")):
+        cfg = TrialConfig(robots=12, selector=selector, duration_s=60.0,
+                          cost=replace(CostConfig(), scenario=cost))
+        whole = run_trial(cfg, 5).summary
+        assert whole["conflicts"] > 0
+        assert run_dense(cfg, 5) == whole
