@@ -24,6 +24,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from ei_msgs_py import msgdefs
 from ei_msgs_py.bag import (
+    CUSTOM_DATA_RECORD,
     BagWriter,
     QosProfile,
     offered_qos_profiles_yaml,
@@ -245,6 +246,19 @@ def test_round_trip_with_our_reader(tmp_path, ros_messages) -> None:
         assert bag.time_range_ns == (0, 29 * 100 * MS)
         meta = bag.rosbag2_metadata()
         assert meta is not None and meta["custom_data"] == {"seed": "7"}
+        assert bag.metadata()[CUSTOM_DATA_RECORD] == {"seed": "7"}
+
+
+def test_custom_data_survives_a_cut(tmp_path, ros_messages) -> None:
+    """custom_data is written at the start as well: a bag that never got its rosbag2
+    record (the recorder was killed) still carries it."""
+    path = tmp_path / "trial.mcap"
+    write_ros_bag(path, ros_messages, flush_every_wall_s=None)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with open_bag(cut) as bag:
+        assert bag.truncated and bag.rosbag2_metadata() is None
+        assert bag.metadata()[CUSTOM_DATA_RECORD] == {"seed": "7"}
 
 
 def test_round_trip_with_independent_mcap_reader(tmp_path, ros_messages) -> None:

@@ -139,9 +139,9 @@ def test_truncated_bag_is_reported_and_summarized_up_to_the_cut(recorded, tmp_pa
     full_events = {(e.robot, e.index): e for e in full.events}
     assert all(full_events[(e.robot, e.index)] == e for e in part.events)
     assert partial["conflicts"] == len(part.events) <= run_summary["conflicts"]
-    # the config went with the cut (it is written at close): unknown fields are null
+    # the config survives the cut: the recorder writes it at the start of the bag too
     assert partial["robots"] == 3 and partial["selector"] == "ei"
-    assert partial["seed"] is None and partial["duration_s"] is None
+    assert partial["seed"] == run_summary["seed"] and partial["cost"] == run_summary["cost"]
     for name in PICTURES:
         assert_png(tmp_path / "r" / name)
     assert "Traceback" not in err

@@ -10,7 +10,11 @@ storage plugin lays them out, so that they open in Foxglove and in ``ros2 bag in
 * one channel per topic, message encoding ``cdr``, metadata ``offered_qos_profiles``
   (rosbag2's YAML) and ``topic_type_hash``;
 * at close, a metadata record named ``rosbag2`` whose ``serialized_metadata`` is
-  rosbag2's YAML metadata block (version 9, as Jazzy and Kilted write it).
+  rosbag2's YAML metadata block (version 9, as Jazzy and Kilted write it);
+* right after the header, the writer's ``custom_data`` also as a metadata record named
+  ``custom_data`` (:data:`CUSTOM_DATA_RECORD`), so that a bag cut short, which never got
+  its ``rosbag2`` record, still says what it holds (rosbag2 and Foxglove ignore or just
+  list metadata records they do not know).
 
 Crash safety (why chunks end often): a recorder killed with SIGKILL leaves no summary and
 no footer, and the chunk it was filling never reaches the file.  :class:`BagWriter` ends
@@ -336,6 +340,10 @@ def _normalize_type_name(type_name: str) -> str:
                      "expected 'package/msg/Type'")
 
 
+#: Name of the metadata record holding the writer's ``custom_data``, written at the start.
+CUSTOM_DATA_RECORD = "custom_data"
+
+
 class BagWriter:
     """Writes a rosbag2-compatible MCAP file; use as a context manager.
 
@@ -386,6 +394,8 @@ class BagWriter:
         self._mcap = _McapWriter(self._file, chunk_size=chunk_size,
                                  compression=_COMPRESSION[compression])
         self._mcap.start(profile=Profile.ROS2, library=_library_string())
+        if self._custom_data:
+            self._mcap.add_metadata(CUSTOM_DATA_RECORD, dict(self._custom_data))
 
     # -- context manager: always finish the file, even when the body raised, so that
     #    whatever was recorded stays a complete, indexed bag.

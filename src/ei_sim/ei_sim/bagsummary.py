@@ -49,7 +49,7 @@ import numpy as np
 
 from ei_coordination.config import ConfigError, TrialConfig, from_mapping
 from ei_msgs_py import codecs, topics
-from ei_msgs_py.bag import BagReader, open_bag
+from ei_msgs_py.bag import CUSTOM_DATA_RECORD, BagReader, open_bag
 from ei_msgs_py.errors import BagError, MissingTopicsError, TruncatedBagError
 from ei_msgs_py.records import ConflictEvent, Method
 
@@ -176,9 +176,10 @@ def _config_from(record: dict | None, reader: BagReader
                  ) -> tuple[dict | None, int | None, str]:
     """The run's config mapping and seed, and where they were found.
 
-    The project's recorder puts them in the rosbag2 metadata's ``custom_data``
-    (``ei.config``, ``ei.seed``), written when the bag is closed; a summary message
-    that carries a ``config`` object is accepted too.  A bag cut short has neither.
+    The project's recorder puts them in the bag's ``custom_data`` (``ei.config``,
+    ``ei.seed``): in the rosbag2 metadata written when the bag is closed, and in a
+    metadata record at the start of the file, which a bag cut short still has.  A
+    summary message that carries a ``config`` object is accepted too.
     """
     if record is not None and isinstance(record.get("config"), dict):
         return record["config"], _int_or_none(record.get("seed")), "/trial/summary"
@@ -187,19 +188,35 @@ def _config_from(record: dict | None, reader: BagReader
     except Exception:  # noqa: BLE001 - bad metadata YAML must not stop a report
         meta = {}
     custom = meta.get("custom_data") if isinstance(meta, dict) else None
-    if isinstance(custom, dict) and custom.get("ei.config"):
-        try:
-            value = json.loads(str(custom["ei.config"]))
-        except ValueError:
-            value = None
-        if isinstance(value, dict):
-            seed = custom.get("ei.seed")
-            try:
-                seed = int(str(seed)) if seed is not None else None
-            except ValueError:
-                seed = None
-            return value, seed, "the bag's rosbag2 custom_data"
+    found = _parse_custom_data(custom)
+    if found is not None:
+        return (*found, "the bag's rosbag2 custom_data")
+    try:
+        early = reader.metadata().get(CUSTOM_DATA_RECORD)
+    except Exception:  # noqa: BLE001 - a damaged record must not stop a report
+        early = None
+    found = _parse_custom_data(early)
+    if found is not None:
+        return (*found, f"the bag's {CUSTOM_DATA_RECORD!r} metadata record")
     return None, None, ""
+
+
+def _parse_custom_data(custom: object) -> tuple[dict, int | None] | None:
+    """(config, seed) from a custom_data map with ``ei.config`` (JSON) and ``ei.seed``."""
+    if not isinstance(custom, dict) or not custom.get("ei.config"):
+        return None
+    try:
+        value = json.loads(str(custom["ei.config"]))
+    except ValueError:
+        return None
+    if not isinstance(value, dict):
+        return None
+    seed = custom.get("ei.seed")
+    try:
+        seed = int(str(seed)) if seed is not None else None
+    except ValueError:
+        seed = None
+    return value, seed
 
 
 def _stack_poses(raw: list[bytes], what: str, notes: list[str]) -> PoseSeries:

@@ -16,7 +16,7 @@ Crash safety: the writer ends a chunk every second of log time and every second 
 wall time, and this node's timer flushes a chunk that has sat idle for ``flush_s``
 (0.5 s), so a recorder killed mid-run loses at most about one second of data.
 
-The run's config and seed go into the bag's rosbag2 ``custom_data`` (``ei.config``,
+The run's config and seed go into the bag's ``custom_data`` (``ei.config``,
 ``ei.seed``), so a bag says which trial it holds.
 
 Handshake: once each of its subscriptions has matched a publisher, the node publishes
