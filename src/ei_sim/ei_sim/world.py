@@ -3,14 +3,15 @@
 Pure core: no rclpy, no I/O, no wall clock, no global RNG.  The world owns one
 ``numpy.random.Generator`` (start poses, puck placement, the pucks' random walk).
 
-Physics: robots are dynamic discs with infinite moment (they turn only when told to)
-driven as unicycles by setting their body velocity each tick; they collide with each
-other and with the walls.  Pucks are small dynamic discs that collide only with the
-walls (robots drive over them, as in TeamBots); 20 stay put, 20 random-walk until
-grasped.  A grasped puck is carried (its body is parked) and, when dropped inside the
+Physics: robots are dynamic discs with infinite moment (they turn only when told to),
+each pulled as a unicycle by a kinematic control body through a pivot joint of bounded
+force, so that the contact solver, not the command, has the last word; they collide
+with each other and with the walls.  Pucks are small kinematic discs (robots drive over
+them, as in TeamBots); 20 stay put, 20 random-walk until grasped, reflecting at the
+walls.  A grasped puck is carried (its body is parked) and, when dropped inside the
 home region, delivered: it leaves the arena.  All body data crosses the pymunk
-boundary through ``pymunk.batch`` once per tick in each direction, which is what keeps
-the per-tick Python cost near the bare physics.
+boundary through ``pymunk.batch`` once per tick in each direction, into arrays the
+world owns and overwrites in place (``robot_pose``, ``robot_vel``, ``puck_pos``).
 """
 
 from __future__ import annotations
