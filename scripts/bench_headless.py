@@ -8,8 +8,9 @@ Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
   * the bare physics, replayed: the same world, freshly built with the same seed,
     stepped the same number of times with no sensing and no controllers, each tick
     handed the body velocities the trial sent (one ``pymunk.batch`` call).  The robots
-    retrace the trial's paths exactly (the script checks it), so the physics has the
-    same contacts to solve;
+    retrace the trial's paths to within about a millimetre (the script prints the
+    drift: parking grasped pucks reorders pymunk's broad phase in the trial), so the
+    physics has the same joints and contacts to solve;
   * the bare physics at rest: the fresh world stepped with no commands at all (the
     robots stand still and never touch);
 and the ratios.  Run: ``.venv/bin/python scripts/bench_headless.py [--robots N]``.

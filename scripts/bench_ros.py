@@ -23,6 +23,7 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ei_coordination.config import TrialConfig
@@ -109,6 +110,7 @@ def main() -> int:
     print(f"trial: {cfg.robots} robots, selector {cfg.selector}, {cfg.duration_s:g} s "
           f"({cfg.ticks} ticks), seed {args.seed}; machine: {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.2f} at start")
+    run_trial(replace(cfg, duration_s=1.0), args.seed)  # warm-up: load the compiled kernels
     t = time.perf_counter()
     ref = run_trial(cfg, args.seed).summary
     head_s = time.perf_counter() - t
