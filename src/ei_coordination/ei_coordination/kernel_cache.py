@@ -1,0 +1,76 @@
+"""Where numba keeps the compiled kernels, keyed on the project's sources.
+
+Numba's on-disk cache (``@njit(cache=True)``) is invalidated per source file: a kernel
+that calls a compiled function from another module (the headless loop calls
+``controller.perceive_one``, which inlines ``fsm.task_one``, ...) keeps its old machine
+code when only that other module changes, and numba then runs the old logic without a
+word.  So the cache directory is named by a digest of every module of the three
+packages: any edit of any of them starts a fresh cache (the kernels compile once, a few
+seconds), and the directories of other digests are removed once they are an hour old.
+
+Called once from ``ei_coordination/__init__.py``, before any kernel is decorated.  It
+sets ``NUMBA_CACHE_DIR`` in the environment (numba re-reads its configuration from the
+environment when it compiles, and worker processes inherit it); a ``NUMBA_CACHE_DIR``
+the user set is left alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+PACKAGES = ("ei_msgs_py", "ei_coordination", "ei_sim")
+KEEP_OLD_S = 3600.0  # caches of other digests younger than this are left in place
+
+
+def package_dirs() -> list[Path]:
+    """The directories of the project's packages that are installed (without importing them)."""
+    dirs = []
+    for name in PACKAGES:
+        if name == __package__:
+            dirs.append(Path(__file__).parent)
+            continue
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.submodule_search_locations:
+            dirs.extend(Path(p) for p in spec.submodule_search_locations)
+    return dirs
+
+
+def source_digest(dirs: list[Path]) -> str:
+    """sha256 over the names and bytes of every ``*.py`` file in ``dirs`` (sorted)."""
+    h = hashlib.sha256()
+    for d in dirs:
+        for path in sorted(d.glob("*.py")):
+            h.update(path.name.encode())
+            h.update(b"\0")
+            h.update(path.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def configure() -> Path | None:
+    """Point numba's cache at ``__pycache__/numba/<digest>`` of this package; returns it
+    (None when the user chose ``NUMBA_CACHE_DIR`` or the directory cannot be made)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    root = Path(__file__).parent / "__pycache__" / "numba"
+    target = root / source_digest(package_dirs())
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only install: numba falls back to its own locations
+        return None
+    now = time.time()
+    for old in root.iterdir():  # other digests; spare recent ones a process may still use
+        if old != target and old.is_dir() and now - old.stat().st_mtime > KEEP_OLD_S:
+            shutil.rmtree(old, ignore_errors=True)
+    os.environ["NUMBA_CACHE_DIR"] = str(target)
+    if "numba" in sys.modules:  # imported before us: make it re-read the environment
+        from numba.core import config
+
+        config.reload_config()
+    return target

@@ -1,0 +1,47 @@
+"""Numba's kernel cache is keyed on the project's sources, so that editing one module
+never leaves another module's compiled kernels running its old code."""
+
+import json
+import os
+import subprocess
+import sys
+
+from ei_coordination import kernel_cache
+
+
+def test_digest_follows_every_source_byte(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "fsm.py").write_text("X = 1\n")
+    (b / "runner.py").write_text("Y = 2\n")
+    (a / "notes.txt").write_text("not source")
+    first = kernel_cache.source_digest([a, b])
+    assert kernel_cache.source_digest([a, b]) == first
+    (a / "notes.txt").write_text("changed, but not source")
+    assert kernel_cache.source_digest([a, b]) == first
+    (b / "runner.py").write_text("Y = 3\n")  # a callee's module changed: a new cache
+    assert kernel_cache.source_digest([a, b]) != first
+
+
+def test_kernels_are_cached_under_the_digest_of_all_three_packages():
+    code = ("import json, os, ei_sim.runner as r, ei_coordination.controller as c\n"
+            "from ei_coordination import kernel_cache as k\n"
+            "print(json.dumps([os.environ['NUMBA_CACHE_DIR'], r._sense_and_perceive._cache._cache_path,"
+            " c._perceive._cache._cache_path, [str(d) for d in k.package_dirs()],"
+            " k.source_digest(k.package_dirs())]))")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    root, runner_path, controller_path, dirs, digest = json.loads(out)
+    assert os.path.basename(root) == digest
+    assert runner_path.startswith(root) and controller_path.startswith(root)
+    assert sorted(os.path.basename(d) for d in dirs) == ["ei_coordination", "ei_msgs_py", "ei_sim"]
+
+
+def test_a_cache_dir_the_user_chose_is_kept(tmp_path):
+    code = "import os, ei_sim.runner; print(os.environ['NUMBA_CACHE_DIR'])"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip() == str(tmp_path)
