@@ -5,16 +5,17 @@ world's generator and one per robot; nothing else is random.
 
 Per tick the runner does what the ROS 2 graph does (sense, decide, act) without
 materialising the dense all-robot :class:`~ei_msgs_py.records.Observation`: one
-compiled loop senses each robot's contacts into a scratch row (``sensing.sense_one``)
-and hands that row to the controller's ``perceive_one``, the very function the robot
-node calls on its decoded message.  The rows are the dense observation's columns with
+compiled loop senses each robot's contacts into a scratch row (``sensing.sense_one``),
+hands that row to the controller's ``perceive_one``, the very function the robot node
+runs on its decoded message, and computes the command of every robot that has no event
+for Python to handle first (``methods.command_one``; the others get theirs after the
+events, as in ``Controller.step``).  The rows are the dense observation's columns with
 the masked ones dropped, in the same order, so both paths compute the same numbers
 (``tests/test_determinism.py`` checks the events are identical).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -87,11 +88,9 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
 class HeadlessLoop:
     """A trial's sense-decide-act cycle over all robots, one ``tick()`` a control period."""
 
-    def __init__(self, cfg: TrialConfig, world: World, ctrl: Controller, batch: RobotBatch):
+    def __init__(self, world: World, sensors: Sensors, ctrl: Controller, batch: RobotBatch):
         self.world, self.ctrl, self.batch = world, ctrl, batch
-        c = cfg.world
-        self.ranges = np.array([c.vision_range ** 2, math.cos(math.radians(c.vision_fov_deg) / 2),
-                                c.robot_sense_range ** 2])
+        self.ranges = sensors.ranges
         n, m = world.n, world.m
         self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
                         np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
@@ -116,7 +115,7 @@ def run_trial(cfg: TrialConfig, seed: int, *, thresholds: object | None = None,
               progress: Callable[[int], None] | None = None) -> TrialResult:
     cfg.validate()
     world, sensors, ctrl, batch = build(cfg, seed, thresholds)
-    loop = HeadlessLoop(cfg, world, ctrl, batch)
+    loop = HeadlessLoop(world, sensors, ctrl, batch)
     events: list[ConflictEvent] = []
     ticks = cfg.ticks
     report_every = max(1, ticks // 100)

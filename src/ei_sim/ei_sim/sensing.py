@@ -101,6 +101,13 @@ class Sensors:
         self.ids = np.arange(n_robots)
         self.ids_row = np.broadcast_to(self.ids, (n_robots, n_robots))
 
+    @property
+    def ranges(self) -> np.ndarray:
+        """(vision range squared, cos of half the camera's field, robot range squared):
+        the constants ``sense_one`` takes."""
+        c = self.cfg
+        return np.array([c.vision_range ** 2, self.cos_half_fov, c.robot_sense_range ** 2])
+
     def observe(self, world: World) -> Observation:
         c = self.cfg
         pd, pmask, rd, rv, rs, rmask = _sense_kernel(
