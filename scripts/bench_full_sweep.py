@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Benchmark: the full Figure-2 sweep (fig2a + fig2b + fig2c, 2160 trials), measured.
+
+Runs the three shipped presets one after the other through the real sweep machinery
+(``run_sweep``: worker processes, CSV appends, fsync) into a temporary directory, and
+prints each preset's wall time and the total against the 15-minute target.  With
+``--compare DIR`` (default ``docs/results``) it then checks that every result row equals
+the committed ``DIR/<preset>/results.csv`` (compared as sets of rows: workers finish
+trials in any order), which is how a speed change shows it changed no result.
+
+    python scripts/bench_full_sweep.py                  # 2 workers, about 13 minutes here
+    python scripts/bench_full_sweep.py --workers 1 --presets fig2c
+
+The machine's load average is printed before and after: other work on a shared machine
+lengthens every figure here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from ei_sim.spec import load_spec
+from ei_sim.sweep import RESULTS, read_table, run_sweep
+
+PRESETS = ("fig2a", "fig2b", "fig2c")
+TARGET_S = 15 * 60
+
+
+def loadavg() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--presets", default=",".join(PRESETS), help="default %(default)s")
+    ap.add_argument("--compare", default="docs/results", metavar="DIR",
+                    help="committed results to compare the rows with ('' to skip)")
+    args = ap.parse_args(argv)
+    presets = [p for p in args.presets.split(",") if p]
+
+    print(f"bench_full_sweep: {', '.join(presets)} with {args.workers} worker(s); "
+          f"load average before: {loadavg()}")
+    total_s, total_trials, same = 0.0, 0, True
+    with tempfile.TemporaryDirectory(prefix="bench_full_sweep_") as tmp:
+        for name in presets:
+            spec = load_spec(name)
+            out = Path(tmp) / name
+            t0 = time.perf_counter()
+            run = run_sweep(spec, out, workers=args.workers, progress=False, note=lambda m: None)
+            wall = time.perf_counter() - t0
+            total_s += wall
+            total_trials += run.ran
+            line = f"  {name}: {run.ran} trials in {wall:.1f} s ({run.ran / wall:.2f} trials/s)"
+            if args.compare:
+                ref = Path(args.compare) / name / RESULTS
+                if ref.exists():
+                    a, b = read_table(out / RESULTS), read_table(ref)
+                    equal = a.header == b.header and sorted(a.rows) == sorted(b.rows)
+                    same &= equal
+                    line += f"; rows equal to {ref}: {'yes' if equal else 'NO'}"
+                else:
+                    line += f"; no {ref} to compare with"
+            print(line, flush=True)
+    verdict = "under" if total_s < TARGET_S else "OVER"
+    print(f"total: {total_trials} trials in {total_s:.1f} s = {total_s / 60:.1f} min wall "
+          f"({verdict} the {TARGET_S // 60}-minute target); load average after: {loadavg()}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
