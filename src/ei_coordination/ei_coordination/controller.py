@@ -134,23 +134,31 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     return done, pending and (method[i] < 0 or done) and fuel > 0.0
 
 
+@njit(cache=True, inline="always")
+def note_events(i, done, starts, done_idx, start_idx, n_done, n_starts):
+    """Append robot i to the ``done`` / ``starts`` index lists (a ``Perception``'s) as
+    ``perceive_one`` found; returns the new list lengths."""
+    if done:
+        done_idx[n_done] = i
+        n_done += 1
+    if starts:
+        start_idx[n_starts] = i
+        n_starts += 1
+    return n_done, n_starts
+
+
 @njit(cache=True)
 def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset, robot_mask,
               robot_ids, robot_signal, memory, params, out):
     """``perceive_one`` for every robot of an observation batch; returns the number of
-    robots done and starting (their indices are in ``out``'s last two arrays)."""
+    robots done and starting (their indices are in ``out``'s ``done`` and ``starts``)."""
     done_idx, start_idx = out[6], out[7]
     n_done = n_starts = 0
     for i in range(pose.shape[0]):
         done, starts = perceive_one(i, tick, pose[i], carrying[i], home[i], fuel[i], puck_offset[i],
                                     puck_mask[i], robot_offset[i], robot_mask[i], robot_ids[i],
                                     robot_signal[i], memory, params, out)
-        if done:
-            done_idx[n_done] = i
-            n_done += 1
-        if starts:
-            start_idx[n_starts] = i
-            n_starts += 1
+        n_done, n_starts = note_events(i, done, starts, done_idx, start_idx, n_done, n_starts)
     return n_done, n_starts
 
 

@@ -23,7 +23,8 @@ import numpy as np
 from numba import njit
 
 from ei_coordination.config import TrialConfig
-from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
+from ei_coordination.controller import (KERNEL_DRAWS, Controller, RobotBatch, note_events,
+                                        perceive_one)
 from ei_coordination.methods import command_one
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
@@ -61,7 +62,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
     (_, _, rand_buf, rand_ptr, method, _, _, _, level, backoff, _, _, repel_dir) = memory
     mp = params[2][0]
-    done_idx, start_idx, evented_idx = out[6], out[7], out[8]
+    state, target, v, w = out[0], out[1], out[2], out[3]
+    done_idx, start_idx, evented = out[6], out[7], out[8]
     n_done = n_starts = n_evented = 0
     for i in range(pose.shape[0]):
         k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
@@ -70,18 +72,13 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         done, starts = perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i],
                                     puck_offset[:k], ones[:k], robot_offset[:n], ones[:n],
                                     robot_ids[:n], robot_signal[:n], memory, params, out)
-        if done:
-            done_idx[n_done] = i
-            n_done += 1
-        if starts:
-            start_idx[n_starts] = i
-            n_starts += 1
+        n_done, n_starts = note_events(i, done, starts, done_idx, start_idx, n_done, n_starts)
         if done or starts:
-            evented_idx[n_evented] = i
+            evented[n_evented] = i
             n_evented += 1
         else:
-            command_one(i, pose[i, 2], fuel[i], out[0], out[2], out[3], out[1], method, backoff,
-                        level, repel_dir, rand_buf, rand_ptr, mp, command)
+            command_one(i, pose[i, 2], fuel[i], state, v, w, target, method, backoff, level,
+                        repel_dir, rand_buf, rand_ptr, mp, command)
     return n_done, n_starts, n_evented
 
 
