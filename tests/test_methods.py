@@ -20,7 +20,7 @@ class Run:
     """Robot 0 coordinating against robot 1; the test says what it sees each tick."""
 
     def __init__(self, method, u=0.5, tick=100):
-        self.st = CoordinationState(1)
+        self.st = CoordinationState.create(1)
         self.tick = tick
         obs = observation(tick=tick, robots=[(1, *polar(0.6, 0), 0.0)])
         begin(self.st, 0, method, tick, obs.pose, 1, obs.robot_offset[0, 0], RC, lambda: u)
@@ -30,17 +30,15 @@ class Run:
         robots = [(1, *polar(0.6, 0), other_signal)]
         obs = observation(tick=self.tick, pose=pose, robots=robots, fuel=fuel)
         st = self.st
-        return advance_one(0, obs.tick, obs.pose[0], obs.fuel[0], obs.robot_mask[0],
-                           obs.robot_ids[0], obs.robot_signal[0], pending, st.method, st.start_tick, st.other, st.clear,
-                           st.level, st.backoff, st.repel_origin, st.repel_target, as_record(P)[0])
+        return advance_one(obs.tick, obs.pose[0], obs.fuel[0], obs.robot_mask[0], obs.robot_ids[0],
+                           obs.robot_signal[0], pending, st.records[0], as_record(P)[0])
 
     def command(self, pose=(1.0, 1.0, 0.0)):
         st = self.st
         buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
         out = Command.zeros(1)
         command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
-                       np.array([0.0]), np.array([0.0]), st.method, st.backoff, st.level,
-                       st.repel_dir, buf, ptr, as_record(P),
+                       np.array([0.0]), np.array([0.0]), st.records, buf, ptr, as_record(P),
                        out.arrays, np.array([0]))
         return out.v, out.w, out.grasp, out.drop, out.signal
 

@@ -30,6 +30,7 @@ from numba import njit
 
 from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
 
+from . import fsm, methods
 from .config import TrialConfig
 from .detector import DetectParams, detect_one
 from .ei import Timeline
@@ -76,6 +77,13 @@ class Perception:
                 self.done, self.starts, self.evented)
 
 
+# One robot's memory, as one record: the wander timer (``fsm``) and the coordination
+# state (``methods``).  The compiled per-robot code takes a robot's record, ``records[i]``,
+# and reads and writes its fields in place: a record is plain memory to numba, where each
+# array passed around costs an atomic reference count wherever its last use is conditional.
+MEMORY = np.dtype(fsm.FIELDS + methods.FIELDS, align=True)
+
+
 @dataclass
 class RobotBatch:
     """Everything the robots of a batch remember, and nothing about other robots."""
@@ -84,9 +92,8 @@ class RobotBatch:
     streams: UniformStreams
     selectors: list[Selector]
     timelines: list[Timeline]
-    coord: CoordinationState
-    wander_heading: np.ndarray
-    wander_left: np.ndarray
+    records: np.ndarray  # (B,) of MEMORY
+    coord: CoordinationState  # views of the records' coordination fields
     perception: Perception
 
     @classmethod
@@ -94,23 +101,22 @@ class RobotBatch:
                thresholds: object | None = None) -> "RobotBatch":
         n = len(ids)
         fw = cfg.learner_fuel_weight
+        records = np.zeros(n, dtype=MEMORY)
         return cls(ids=np.asarray(ids, dtype=np.int64), streams=UniformStreams(generators),
                    selectors=[make_selector(cfg, thresholds) for _ in ids],
                    timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
-                   coord=CoordinationState(n), wander_heading=np.zeros(n),
-                   wander_left=np.zeros(n, dtype=np.int64), perception=Perception.empty(n))
+                   records=records, coord=CoordinationState(records),
+                   perception=Perception.empty(n))
+
+    @property
+    def wander_heading(self) -> np.ndarray:
+        return self.records["wander_heading"]
 
     @property
     def memory(self) -> tuple:
-        """The arrays the compiled per-robot code reads and updates, as one argument.
-
-        A plain tuple, unpacked by position in the kernels: a NamedTuple would read
-        better, but numba types it twice as slowly at each call and, read field by field
-        inside the per-robot code, it made the headless loop 15% slower (measured)."""
-        st = self.coord
-        return (self.wander_heading, self.wander_left, self.streams.buf, self.streams.ptr,
-                st.method, st.start_tick, st.other, st.clear, st.level, st.backoff,
-                st.repel_origin, st.repel_target, st.repel_dir)
+        """What the compiled per-robot code reads and updates, as one argument: the
+        memory records and the random streams' numbers and read pointers."""
+        return (self.records, self.streams.buf, self.streams.ptr)
 
 
 @njit(cache=True, inline="always")
@@ -120,18 +126,18 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     offset (2,), fuel, the pucks (K, 2) and robots (L, 2) it senses with their masks,
     ids and signals): wander timer, task, pending collision, method progress.  Writes
     ``out[...][i]``; returns (method completed, conflict begins)."""
-    (wander_heading, wander_left, rand_buf, rand_ptr, method, start_tick, other, clear, level,
-     backoff, repel_origin, repel_target, _) = memory
+    records, rand_buf, rand_ptr = memory
+    r = records[i]
     tp, dp, mp = params[0][0], params[1][0], params[2][0]
-    state, target, v, w, conflict_with, conflict_offset = out[0], out[1], out[2], out[3], out[4], out[5]
-    wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, tp)
-    state[i], target[i], v[i], w[i] = task_one(pose, carrying, home, puck_offset, puck_mask,
-                                               wander_heading[i], tp)
-    pending, conflict_with[i], conflict_offset[i, 0], conflict_offset[i, 1] = detect_one(
-        pose, robot_offset, robot_mask, robot_ids, dp)
-    done = advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, method,
-                       start_tick, other, clear, level, backoff, repel_origin, repel_target, mp)
-    return done, pending and (method[i] < 0 or done) and fuel > 0.0
+    ptr = rand_ptr[i]
+    rand_ptr[i] = ptr + wander_one(pose, r, rand_buf[i, ptr], rand_buf[i, ptr + 1], tp)
+    state, target, v, w = task_one(pose, carrying, home, puck_offset, puck_mask,
+                                   r.wander_heading, tp)
+    pending, other, ox, oy = detect_one(pose, robot_offset, robot_mask, robot_ids, dp)
+    done = advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, mp)
+    out[0][i], out[1][i], out[2][i], out[3][i] = state, target, v, w
+    out[4][i], out[5][i, 0], out[5][i, 1] = other, ox, oy
+    return done, pending and (r.method < 0 or done) and fuel > 0.0
 
 
 @njit(cache=True, inline="always")
@@ -202,12 +208,11 @@ class Controller:
         into ``out`` if given (a loop that consumes each command at once reuses one), for
         the robots indexed by ``robots`` (default: all).  The selectors' draws
         (``UniformStreams.one``) always leave a number for this kernel."""
-        st, pc = rb.coord, rb.perception
+        pc = rb.perception
         n = pose.shape[0]
         cmd = Command.zeros(n) if out is None else out
-        command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.target, st.method, st.backoff,
-                       st.level, st.repel_dir, rb.streams.buf, rb.streams.ptr, self.mp,
-                       cmd.arrays, np.arange(n) if robots is None else robots)
+        command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.target, rb.records, rb.streams.buf,
+                       rb.streams.ptr, self.mp, cmd.arrays, np.arange(n) if robots is None else robots)
         return cmd
 
     def _begin_conflict(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,

@@ -67,25 +67,29 @@ class TaskParams(NamedTuple):
                    wander_ticks=robot.wander_turn_interval_s / world.dt)
 
 
+# The wander timer's memory: fields of the batch's memory record (``controller.MEMORY``).
+FIELDS = [("wander_heading", np.float64), ("wander_left", np.int64)]
+
+
 @njit(cache=True, inline="always")
-def wander_one(i, pose, wander_heading, wander_left, rand_buf, rand_ptr, p):
-    """Count down robot i's wander timer; when it runs out, or the heading points at a
-    nearby wall, draw a new heading (two numbers from the robot's stream).  ``pose`` is
-    robot i's own row (x, y, theta); the other arrays are the batch's memory."""
-    wander_left[i] -= 1
+def wander_one(pose, r, u_heading, u_time, p):
+    """Count down a robot's wander timer (``r``: its memory record); when it runs out,
+    or the heading points at a nearby wall, draw a new heading from the next two numbers
+    of its stream, ``u_heading`` and ``u_time``.  Returns how many numbers it read."""
+    r.wander_left -= 1
     x, y = pose[0], pose[1]
-    cx, cy = math.cos(wander_heading[i]), math.sin(wander_heading[i])
+    cx, cy = math.cos(r.wander_heading), math.sin(r.wander_heading)
     m, s = p.wall_margin, p.arena
     wall = (x < m and cx < 0) or (x > s - m and cx > 0) or (y < m and cy < 0) or (y > s - m and cy > 0)
-    if wall or wander_left[i] <= 0:
-        u_heading, u_time = rand_buf[i, rand_ptr[i]], rand_buf[i, rand_ptr[i] + 1]
-        rand_ptr[i] += 2
-        if wall:
-            inward = math.atan2(s / 2 - y, s / 2 - x)
-            wander_heading[i] = inward + (u_heading - 0.5) * math.pi / 2
-        else:
-            wander_heading[i] = (2.0 * u_heading - 1.0) * math.pi
-        wander_left[i] = 1 + int(-math.log(1.0 - u_time) * p.wander_ticks)
+    if not (wall or r.wander_left <= 0):
+        return 0
+    if wall:
+        inward = math.atan2(s / 2 - y, s / 2 - x)
+        r.wander_heading = inward + (u_heading - 0.5) * math.pi / 2
+    else:
+        r.wander_heading = (2.0 * u_heading - 1.0) * math.pi
+    r.wander_left = 1 + int(-math.log(1.0 - u_time) * p.wander_ticks)
+    return 2
 
 
 @njit(cache=True, inline="always")
@@ -95,27 +99,26 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
     sees (K, 2) with their mask (K,), and its wander heading."""
     th = pose[2]
     gx, gy = home[0], home[1]
+    # the nearest visible puck that is not already inside the home region
+    best2, bx, by = math.inf, 0.0, 0.0
+    hr2 = p.home_radius * p.home_radius
+    for k in range(puck_offset.shape[0]):
+        if puck_mask[k]:
+            ox, oy = puck_offset[k, 0], puck_offset[k, 1]
+            d2 = ox * ox + oy * oy
+            if d2 < best2 and (ox - gx) ** 2 + (oy - gy) ** 2 > hr2:
+                best2, bx, by = d2, ox, oy
     if carrying:
         state = _DROP if math.sqrt(gx * gx + gy * gy) <= p.drop_radius else _CARRY
         target = math.atan2(gy, gx)
+    elif best2 < math.inf:
+        best = math.sqrt(best2)
+        hx, hy = math.cos(th), math.sin(th)
+        grip = best <= p.gripper_range and bx * hx + by * hy >= best * p.cos_grip
+        state = _GRASP if grip else _APPROACH
+        target = math.atan2(by, bx)
     else:
-        # the nearest visible puck that is not already inside the home region
-        best2, bx, by = math.inf, 0.0, 0.0
-        hr2 = p.home_radius * p.home_radius
-        for k in range(puck_offset.shape[0]):
-            if puck_mask[k]:
-                ox, oy = puck_offset[k, 0], puck_offset[k, 1]
-                d2 = ox * ox + oy * oy
-                if d2 < best2 and (ox - gx) ** 2 + (oy - gy) ** 2 > hr2:
-                    best2, bx, by = d2, ox, oy
-        if best2 < math.inf:
-            best = math.sqrt(best2)
-            hx, hy = math.cos(th), math.sin(th)
-            grip = best <= p.gripper_range and bx * hx + by * hy >= best * p.cos_grip
-            state = _GRASP if grip else _APPROACH
-            target = math.atan2(by, bx)
-        else:
-            state = _SEARCH
-            target = wander_heading
+        state = _SEARCH
+        target = wander_heading
     v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
     return state, target, v, w

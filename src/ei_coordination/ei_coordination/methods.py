@@ -20,7 +20,6 @@ Random numbers come from the robot's own stream (``rng.py``), drawn in a fixed o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -36,32 +35,40 @@ _NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Met
 _GRASP, _DROP = int(Task.GRASP), int(Task.DROP)
 
 
-@dataclass
+# Each robot's coordination memory: fields of the batch's memory record
+# (``controller.MEMORY``), so that the compiled per-robot code reads and writes them as
+# one struct (``r.method``) with no reference counting.
+FIELDS = [
+    ("method", np.int64),  # Method or NO_METHOD
+    ("start_tick", np.int64),
+    ("other", np.int64),  # the robot the conflict is with
+    ("clear", np.int64),  # consecutive ticks without a pending collision
+    ("level", np.float64),  # Aggression level shown (0 = none)
+    ("backoff", np.int64),  # Aggression: ticks left backing away (0 = not conceding)
+    ("repel_dir", np.float64, (2,)),  # unit vector away from the other robot
+    ("repel_origin", np.float64, (2,)),
+    ("repel_target", np.float64),  # m
+]
+
+
 class CoordinationState:
-    """Per-robot coordination memory, arrays of shape (B,)."""
+    """Per-robot coordination memory of a batch: a view of each field of ``records``
+    (a structured array of shape (B,) with at least ``FIELDS``), so Python code reads
+    and writes ``state.method[i]`` while the compiled code works on ``records[i]``."""
 
-    n: int
-    method: np.ndarray = field(init=False)  # Method or NO_METHOD
-    start_tick: np.ndarray = field(init=False)
-    other: np.ndarray = field(init=False)
-    clear: np.ndarray = field(init=False)  # consecutive ticks without a pending collision
-    level: np.ndarray = field(init=False)  # Aggression level shown (0 = none)
-    backoff: np.ndarray = field(init=False)  # Aggression: ticks left backing away (0 = not conceding)
-    repel_dir: np.ndarray = field(init=False)  # (B, 2) unit vector away from the other robot
-    repel_origin: np.ndarray = field(init=False)  # (B, 2)
-    repel_target: np.ndarray = field(init=False)  # m
+    def __init__(self, records: np.ndarray):
+        self.records = records
+        self.method, self.start_tick, self.other, self.clear, self.level, self.backoff = (
+            records[f] for f in ("method", "start_tick", "other", "clear", "level", "backoff"))
+        self.repel_dir, self.repel_origin, self.repel_target = (
+            records[f] for f in ("repel_dir", "repel_origin", "repel_target"))
+        self.method[:] = NO_METHOD
+        self.other[:] = -1
 
-    def __post_init__(self) -> None:
-        n = self.n
-        self.method = np.full(n, NO_METHOD, dtype=np.int64)
-        self.start_tick = np.zeros(n, dtype=np.int64)
-        self.other = np.full(n, -1, dtype=np.int64)
-        self.clear = np.zeros(n, dtype=np.int64)
-        self.level = np.zeros(n)
-        self.backoff = np.zeros(n, dtype=np.int64)
-        self.repel_dir = np.zeros((n, 2))
-        self.repel_origin = np.zeros((n, 2))
-        self.repel_target = np.zeros(n)
+    @classmethod
+    def create(cls, n: int) -> "CoordinationState":
+        """State for n robots, in records of its own."""
+        return cls(np.zeros(n, dtype=np.dtype(FIELDS, align=True)))
 
     @property
     def coordinating(self) -> np.ndarray:
@@ -94,83 +101,88 @@ class MethodParams(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def advance_one(i, tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending,
-                method, start_tick, other, clear, level, backoff, repel_origin, repel_target, p):
-    """Advance robot i's running method by one observation; True when it completed.
-    ``pose``, ``fuel`` and the contact rows (L,) are robot i's own observation; the
-    arrays after ``pending`` are the batch's coordination memory."""
-    clear[i] = 0 if pending else clear[i] + 1
-    m = method[i]
+def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, p):
+    """Advance a robot's running method by one observation; True when it completed.
+    ``pose``, ``fuel`` and the contact rows (L,) are the robot's own observation, ``r``
+    its memory record.  (Array arguments are read before any branch: numba pays an
+    atomic reference count for an array whose last use is conditional.)"""
+    x, y = pose[0], pose[1]
+    seen = 0.0  # the level the robot it is in conflict with displays, if in view
+    for j in range(robot_ids.shape[0]):
+        if robot_mask[j] and robot_ids[j] == r.other:
+            seen = max(seen, robot_signal[j])
+    r.clear = 0 if pending else r.clear + 1
+    m = r.method
     if m < 0:
         return False
-    elapsed = tick - start_tick[i]
-    is_clear = clear[i] >= p.clear_ticks
+    elapsed = tick - r.start_tick
+    is_clear = r.clear >= p.clear_ticks
     finished = False
     if m == _NOISE:
         finished = is_clear
     elif m == _AGGRESSION:
-        if backoff[i] > 0:  # conceding: back away until the time is up
-            backoff[i] -= 1
-            finished = backoff[i] == 0
+        if r.backoff > 0:  # conceding: back away until the time is up
+            r.backoff -= 1
+            finished = r.backoff == 0
+        elif seen > r.level:
+            r.backoff = p.backoff_ticks
         else:
-            seen = 0.0  # the level the other robot displays, if it is in view
-            for j in range(robot_ids.shape[0]):
-                if robot_mask[j] and robot_ids[j] == other[i]:
-                    seen = max(seen, robot_signal[j])
-            if seen > level[i]:
-                backoff[i] = p.backoff_ticks
-            else:
-                finished = is_clear
+            finished = is_clear
     elif m == _REPEL:
-        moved = math.hypot(pose[0] - repel_origin[i, 0], pose[1] - repel_origin[i, 1])
-        finished = moved >= repel_target[i]
+        moved = math.hypot(x - r.repel_origin[0], y - r.repel_origin[1])
+        finished = moved >= r.repel_target
     if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
     return finished and elapsed >= 1
 
 
 @njit(cache=True, inline="always")
-def command_one(i, theta, fuel, task_state, task_v, task_w, target, method, backoff, level,
-                repel_dir, rand_buf, rand_ptr, p, out):
-    """Robot i's command into ``out`` = (v, w, grasp, drop, signal, method) arrays: its
-    method's if coordinating, its task's otherwise.  ``theta`` and ``fuel`` are its own;
-    a Noise robot reads one number from its own stream.  ``p``: ``MethodParams``."""
-    v, w, grasp, drop, signal, method_out = out
-    m = method[i]
-    v[i], w[i], signal[i], method_out[i] = task_v[i], task_w[i], 0.0, m
-    grasp[i] = drop[i] = False
+def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
+    """A robot's command (v, w, grasp, drop, signal, method, numbers read): its
+    method's if coordinating, its task's otherwise.  ``theta``, ``fuel`` and the task's
+    state, command and target heading are its own, ``r`` its memory record; a Noise
+    robot reads one number, ``u``, the next of its stream.  ``p``: ``MethodParams``."""
+    m = r.method
+    v, w, signal, used = task_v, task_w, 0.0, 0
     if m == _NOISE:
-        u = rand_buf[i, rand_ptr[i]]
-        rand_ptr[i] += 1
-        _, w[i] = steer(target[i] + p.noise_angle * (2.0 * u - 1.0), theta, p.gain, p.max_speed,
-                        p.max_turn)
-        v[i] = p.max_speed
+        used = 1
+        _, w = steer(target + p.noise_angle * (2.0 * u - 1.0), theta, p.gain, p.max_speed,
+                     p.max_turn)
+        v = p.max_speed
     elif m == _AGGRESSION:
-        signal[i] = level[i]
-        if backoff[i] > 0:
-            v[i] = -p.backoff_speed * p.max_speed
-            w[i] = 0.0
+        signal = r.level
+        if r.backoff > 0:
+            v = -p.backoff_speed * p.max_speed
+            w = 0.0
     elif m == _REPEL:
-        v[i], w[i] = steer_either_way(math.atan2(repel_dir[i, 1], repel_dir[i, 0]), theta, p.gain,
-                                      p.max_speed, p.max_turn)
+        v, w = steer_either_way(math.atan2(r.repel_dir[1], r.repel_dir[0]), theta, p.gain,
+                                p.max_speed, p.max_turn)
     if fuel <= 0.0:
-        v[i] = 0.0
-        w[i] = 0.0
-        signal[i] = 0.0
-    else:
-        grasp[i] = task_state[i] == _GRASP
-        drop[i] = task_state[i] == _DROP
+        return 0.0, 0.0, False, False, 0.0, m, used
+    return v, w, task_state == _GRASP, task_state == _DROP, signal, m, used
+
+
+@njit(cache=True, inline="always")
+def write_command(i, pose, fuel, task_state, task_v, task_w, target, records, rand_buf, rand_ptr,
+                  p, out):
+    """Robot i's ``command_one`` into ``out`` = (v, w, grasp, drop, signal, method)
+    arrays, reading its stream (``rand_buf``, ``rand_ptr``: ``rng.UniformStreams``)."""
+    ptr = rand_ptr[i]
+    (out[0][i], out[1][i], out[2][i], out[3][i], out[4][i], out[5][i], used) = command_one(
+        pose[i, 2], fuel[i], task_state[i], task_v[i], task_w[i], target[i], records[i],
+        rand_buf[i, ptr], p)
+    rand_ptr[i] = ptr + used
 
 
 @njit(cache=True)
-def command_kernel(pose, fuel, task_state, task_v, task_w, target, method, backoff, level,
-                   repel_dir, rand_buf, rand_ptr, params, out, robots):
+def command_kernel(pose, fuel, task_state, task_v, task_w, target, records, rand_buf, rand_ptr,
+                   params, out, robots):
     """``command_one`` for each robot index in ``robots``.  ``params``: ``MethodParams`` as
     a record (``params.as_record``)."""
     p = params[0]
     for i in robots:
-        command_one(i, pose[i, 2], fuel[i], task_state, task_v, task_w, target, method, backoff,
-                    level, repel_dir, rand_buf, rand_ptr, p, out)
+        write_command(i, pose, fuel, task_state, task_v, task_w, target, records, rand_buf,
+                      rand_ptr, p, out)
 
 
 def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,

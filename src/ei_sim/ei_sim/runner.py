@@ -25,7 +25,7 @@ from numba import njit
 from ei_coordination.config import TrialConfig
 from ei_coordination.controller import (KERNEL_DRAWS, Controller, RobotBatch, note_events,
                                         perceive_one)
-from ei_coordination.methods import command_one
+from ei_coordination.methods import write_command
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
 
@@ -56,11 +56,11 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
                         scratch, memory, params, out, command):
     """Every robot: its contacts (``sense_one``) into the scratch row, ``perceive_one`` on
     that row, and, unless it has an event for Python to handle first, its command
-    (``command_one``).  Returns the numbers of robots done, starting, and either (their
+    (``methods.write_command``).  Returns the numbers of robots done, starting, and either (their
     indices are in ``out``'s last three arrays)."""
     vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
     puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
-    (_, _, rand_buf, rand_ptr, method, _, _, _, level, backoff, _, _, repel_dir) = memory
+    records, rand_buf, rand_ptr = memory
     mp = params[2][0]
     state, target, v, w = out[0], out[1], out[2], out[3]
     done_idx, start_idx, evented = out[6], out[7], out[8]
@@ -77,8 +77,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
             evented[n_evented] = i
             n_evented += 1
         else:
-            command_one(i, pose[i, 2], fuel[i], state, v, w, target, method, backoff, level,
-                        repel_dir, rand_buf, rand_ptr, mp, command)
+            write_command(i, pose, fuel, state, v, w, target, records, rand_buf, rand_ptr, mp,
+                          command)
     return n_done, n_starts, n_evented
 
 
