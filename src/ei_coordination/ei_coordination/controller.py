@@ -6,14 +6,14 @@ robots at once, the ROS 2 robot node a batch of one.  Per tick:
 1. ``perceive_one`` (compiled), robot by robot from its own observation row: the
    wander timer (``fsm.wander_one``), the task state and its command
    (``fsm.task_one``), the nearest pending collision (``detector.detect_one``) and the
-   running method's progress (``methods.advance_one``).  ``Controller.step`` runs it
-   over an :class:`Observation` batch; the headless runner calls it from a kernel that
-   senses each robot's row in place (``ei_sim.runner``), the same function on the
-   same numbers;
-2. Python, only at events (``Controller.handle_events``): robots whose method completed
-   end their active interval; robots with a new pending collision close their previous
-   event (its EI is now known and the selector learns from it), choose a method and
-   begin it;
+   running method's progress (``methods.advance_one``; a method that completes ends
+   there, and the robot's memory keeps where its active interval ended).
+   ``Controller.step`` runs it over an :class:`Observation` batch; the headless runner
+   calls it from a kernel that senses each robot's row in place (``ei_sim.runner``),
+   the same function on the same numbers;
+2. Python, only where a conflict begins (``Controller.handle_events``): the robot
+   closes its previous event (its EI is now known and the selector learns from it),
+   chooses a method and begins it;
 3. ``methods.command_kernel`` (compiled, ``Controller.command``): the commands, the
    method's where coordinating, the task's elsewhere.
 
@@ -28,14 +28,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
+from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
 
 from . import fsm, methods
 from .config import TrialConfig
 from .detector import DetectParams, detect_one
 from .ei import Timeline
 from .fsm import TaskParams, task_one, wander_one
-from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
+from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel, end_one
 from .params import as_record
 from .rng import UniformStreams
 from .selectors import Selector, make_selector
@@ -48,10 +48,9 @@ KERNEL_DRAWS = 3
 @dataclass
 class Perception:
     """What ``perceive`` found this tick, per robot of the batch: the task's state,
-    target heading and command, the pending collision, and the index lists of robots
-    whose method completed (``done``), who begin a conflict (``starts``), and either
-    (``evented``: the headless loop computes their commands after the events).
-    Allocated once per batch and overwritten every tick."""
+    target heading and command, the pending collision, and the index list of the robots
+    who begin a conflict (``starts``: Python chooses their methods, then their commands
+    are computed).  Allocated once per batch and overwritten every tick."""
 
     state: np.ndarray
     target: np.ndarray
@@ -59,22 +58,19 @@ class Perception:
     w: np.ndarray
     conflict_with: np.ndarray
     conflict_offset: np.ndarray
-    done: np.ndarray
     starts: np.ndarray
-    evented: np.ndarray
 
     @classmethod
     def empty(cls, n: int) -> "Perception":
         return cls(state=np.zeros(n, dtype=np.int64), target=np.zeros(n), v=np.zeros(n),
                    w=np.zeros(n), conflict_with=np.full(n, -1, dtype=np.int64),
-                   conflict_offset=np.zeros((n, 2)), done=np.zeros(n, dtype=np.int64),
-                   starts=np.zeros(n, dtype=np.int64), evented=np.zeros(n, dtype=np.int64))
+                   conflict_offset=np.zeros((n, 2)), starts=np.zeros(n, dtype=np.int64))
 
     @property
     def arrays(self) -> tuple:
         """The fields as one compiled-code argument."""
         return (self.state, self.target, self.v, self.w, self.conflict_with, self.conflict_offset,
-                self.done, self.starts, self.evented)
+                self.starts)
 
 
 # One robot's memory, as one record: the wander timer (``fsm``) and the coordination
@@ -124,8 +120,9 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
                  robot_mask, robot_ids, robot_signal, memory, params, out):
     """Robot i of the batch, from its own observation row (pose (3,), carrying, home
     offset (2,), fuel, the pucks (K, 2) and robots (L, 2) it senses with their masks,
-    ids and signals): wander timer, task, pending collision, method progress.  Writes
-    ``out[...][i]``; returns (method completed, conflict begins)."""
+    ids and signals): wander timer, task, pending collision, method progress (a method
+    that completes ends here, ``methods.end_one``).  Writes ``out[...][i]``; returns
+    whether a conflict begins (for Python: the selector chooses its method)."""
     records, rand_buf, rand_ptr = memory
     r = records[i]
     tp, dp, mp = params[0][0], params[1][0], params[2][0]
@@ -137,35 +134,26 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     done = advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, mp)
     out[0][i], out[1][i], out[2][i], out[3][i] = state, target, v, w
     out[4][i], out[5][i, 0], out[5][i, 1] = other, ox, oy
-    return done, pending and (r.method < 0 or done) and fuel > 0.0
-
-
-@njit(cache=True, inline="always")
-def note_events(i, done, starts, done_idx, start_idx, n_done, n_starts):
-    """Append robot i to the ``done`` / ``starts`` index lists (a ``Perception``'s) as
-    ``perceive_one`` found; returns the new list lengths."""
+    starts = pending and (r.method < 0 or done) and fuel > 0.0
     if done:
-        done_idx[n_done] = i
-        n_done += 1
-    if starts:
-        start_idx[n_starts] = i
-        n_starts += 1
-    return n_done, n_starts
+        end_one(r, tick, fuel)
+    return starts
 
 
 @njit(cache=True)
 def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_offset, robot_mask,
               robot_ids, robot_signal, memory, params, out):
     """``perceive_one`` for every robot of an observation batch; returns the number of
-    robots done and starting (their indices are in ``out``'s ``done`` and ``starts``)."""
-    done_idx, start_idx = out[6], out[7]
-    n_done = n_starts = 0
+    robots who begin a conflict (their indices are in ``out``'s ``starts``)."""
+    start_idx = out[6]
+    n_starts = 0
     for i in range(pose.shape[0]):
-        done, starts = perceive_one(i, tick, pose[i], carrying[i], home[i], fuel[i], puck_offset[i],
-                                    puck_mask[i], robot_offset[i], robot_mask[i], robot_ids[i],
-                                    robot_signal[i], memory, params, out)
-        n_done, n_starts = note_events(i, done, starts, done_idx, start_idx, n_done, n_starts)
-    return n_done, n_starts
+        if perceive_one(i, tick, pose[i], carrying[i], home[i], fuel[i], puck_offset[i],
+                        puck_mask[i], robot_offset[i], robot_mask[i], robot_ids[i],
+                        robot_signal[i], memory, params, out):
+            start_idx[n_starts] = i
+            n_starts += 1
+    return n_starts
 
 
 class Controller:
@@ -178,23 +166,20 @@ class Controller:
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""
         rb.streams.ensure(KERNEL_DRAWS)
-        n_done, n_starts = _perceive(
+        n_starts = _perceive(
             obs.tick, obs.pose, obs.carrying, obs.home, obs.fuel, obs.puck_offset, obs.puck_mask,
             obs.robot_offset, obs.robot_mask, obs.robot_ids, obs.robot_signal, rb.memory,
             self.params, rb.perception.arrays)
-        closed = self.handle_events(obs.tick, obs.pose, obs.fuel, rb, n_done, n_starts)
+        closed = self.handle_events(obs.tick, obs.pose, obs.fuel, rb, n_starts)
         return self.command(obs.pose, obs.fuel, rb), closed
 
     def handle_events(self, tick: int, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
-                      n_done: int, n_starts: int) -> list[ConflictEvent]:
-        """Python, only at events: robots whose method completed end their active
-        interval; robots with a new pending collision close their previous event (the
-        selector learns from it), choose a method and begin it.  Returns the closed events."""
+                      n_starts: int) -> list[ConflictEvent]:
+        """Python, only where a conflict begins: the robot closes its previous event (the
+        selector learns from it), chooses a method and begins it.  Returns the closed
+        events."""
         closed: list[ConflictEvent] = []
         pc = rb.perception
-        for i in pc.done[:n_done].tolist():
-            rb.timelines[i].end_active(tick, float(fuel[i]))
-            rb.coord.reset(i)
         for i in pc.starts[:n_starts].tolist():
             ev = self._begin_conflict(tick, pose, fuel, rb, i, int(pc.conflict_with[i]),
                                       pc.conflict_offset[i])
@@ -219,6 +204,7 @@ class Controller:
                         i: int, other: int, offset: np.ndarray) -> ConflictEvent | None:
         """Close robot i's previous event (the selector learns from it), choose, begin."""
         tl, sel = rb.timelines[i], rb.selectors[i]
+        _settle(tl, rb.coord, i)
         ev = tl.start(tick, other, float(fuel[i]))
         if ev is not None:
             sel.observe(ev)
@@ -236,8 +222,16 @@ class Controller:
         """The trial ends at ``obs.tick``: close every robot's last event."""
         closed = []
         for i, (tl, sel) in enumerate(zip(rb.timelines, rb.selectors)):
+            _settle(tl, rb.coord, i)
             ev = tl.finish(obs.tick, float(obs.fuel[i]))
             if ev is not None:
                 sel.observe(ev)
                 closed.append(ev)
         return closed
+
+
+def _settle(tl: Timeline, st: CoordinationState, i: int) -> None:
+    """Tell robot i's timeline where its active interval ended, if its method completed
+    (in compiled code, ``methods.end_one``) since the timeline last heard of it."""
+    if tl.active and st.method[i] == NO_METHOD:
+        tl.end_active(int(st.ended_tick[i]), float(st.ended_fuel[i]))

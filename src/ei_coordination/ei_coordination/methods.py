@@ -32,6 +32,7 @@ from .fsm import Task
 from .geometry import steer, steer_either_way
 
 _NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Method.REPEL)
+_NO_METHOD = int(NO_METHOD)
 _GRASP, _DROP = int(Task.GRASP), int(Task.DROP)
 
 
@@ -48,6 +49,8 @@ FIELDS = [
     ("repel_dir", np.float64, (2,)),  # unit vector away from the other robot
     ("repel_origin", np.float64, (2,)),
     ("repel_target", np.float64),  # m
+    ("ended_tick", np.int64),  # when the last method completed, and the fuel gauge then:
+    ("ended_fuel", np.float64),  # the end of the active interval, for the robot's timeline
 ]
 
 
@@ -60,8 +63,9 @@ class CoordinationState:
         self.records = records
         self.method, self.start_tick, self.other, self.clear, self.level, self.backoff = (
             records[f] for f in ("method", "start_tick", "other", "clear", "level", "backoff"))
-        self.repel_dir, self.repel_origin, self.repel_target = (
-            records[f] for f in ("repel_dir", "repel_origin", "repel_target"))
+        self.repel_dir, self.repel_origin, self.repel_target, self.ended_tick, self.ended_fuel = (
+            records[f] for f in ("repel_dir", "repel_origin", "repel_target", "ended_tick",
+                                 "ended_fuel"))
         self.method[:] = NO_METHOD
         self.other[:] = -1
 
@@ -73,11 +77,6 @@ class CoordinationState:
     @property
     def coordinating(self) -> np.ndarray:
         return self.method != NO_METHOD
-
-    def reset(self, i: int) -> None:
-        self.method[i] = NO_METHOD
-        self.level[i] = 0.0
-        self.backoff[i] = 0
 
 
 class MethodParams(NamedTuple):
@@ -134,6 +133,17 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
     return finished and elapsed >= 1
+
+
+@njit(cache=True, inline="always")
+def end_one(r, tick, fuel):
+    """The method completed at ``tick``: the robot shows nothing and backs off no more;
+    the tick and its fuel gauge are kept as the end of the active interval."""
+    r.method = _NO_METHOD
+    r.level = 0.0
+    r.backoff = 0
+    r.ended_tick = tick
+    r.ended_fuel = fuel
 
 
 @njit(cache=True, inline="always")

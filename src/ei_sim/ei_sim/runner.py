@@ -7,9 +7,9 @@ Per tick the runner does what the ROS 2 graph does (sense, decide, act) without
 materialising the dense all-robot :class:`~ei_msgs_py.records.Observation`: one
 compiled loop senses each robot's contacts into a scratch row (``sensing.sense_one``),
 hands that row to the controller's ``perceive_one``, the very function the robot node
-runs on its decoded message, and computes the command of every robot that has no event
-for Python to handle first (``methods.command_one``; the others get theirs after the
-events, as in ``Controller.step``).  The rows are the dense observation's columns with
+runs on its decoded message, and computes the command of every robot that does not
+begin a conflict (``methods.write_command``; the others get theirs once Python has
+chosen their methods, as in ``Controller.step``).  The rows are the dense observation's columns with
 the masked ones dropped, in the same order, so both paths compute the same numbers
 (``tests/test_determinism.py`` checks the events are identical).
 """
@@ -23,8 +23,7 @@ import numpy as np
 from numba import njit
 
 from ei_coordination.config import TrialConfig
-from ei_coordination.controller import (KERNEL_DRAWS, Controller, RobotBatch, note_events,
-                                        perceive_one)
+from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
 from ei_coordination.methods import write_command
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
@@ -55,31 +54,28 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
                         scratch, memory, params, out, command):
     """Every robot: its contacts (``sense_one``) into the scratch row, ``perceive_one`` on
-    that row, and, unless it has an event for Python to handle first, its command
-    (``methods.write_command``).  Returns the numbers of robots done, starting, and either (their
-    indices are in ``out``'s last three arrays)."""
+    that row, and, unless it begins a conflict (Python chooses its method first), its
+    command (``methods.write_command``).  Returns the number of robots beginning a
+    conflict (their indices are in ``out``'s ``starts``)."""
     vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
     puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
     records, rand_buf, rand_ptr = memory
     mp = params[2][0]
-    state, target, v, w = out[0], out[1], out[2], out[3]
-    done_idx, start_idx, evented = out[6], out[7], out[8]
-    n_done = n_starts = n_evented = 0
+    state, target, v, w, start_idx = out[0], out[1], out[2], out[3], out[6]
+    n_starts = 0
     for i in range(pose.shape[0]):
         k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                          sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
         home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
-        done, starts = perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i],
-                                    puck_offset[:k], ones[:k], robot_offset[:n], ones[:n],
-                                    robot_ids[:n], robot_signal[:n], memory, params, out)
-        n_done, n_starts = note_events(i, done, starts, done_idx, start_idx, n_done, n_starts)
-        if done or starts:
-            evented[n_evented] = i
-            n_evented += 1
+        if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],
+                        ones[:k], robot_offset[:n], ones[:n], robot_ids[:n], robot_signal[:n],
+                        memory, params, out):
+            start_idx[n_starts] = i
+            n_starts += 1
         else:
             write_command(i, pose, fuel, state, v, w, target, records, rand_buf, rand_ptr, mp,
                           command)
-    return n_done, n_starts, n_evented
+    return n_starts
 
 
 class HeadlessLoop:
@@ -97,13 +93,13 @@ class HeadlessLoop:
         """One control period; returns the conflict events it closed."""
         w, ctrl, rb, cmd = self.world, self.ctrl, self.batch, self.command
         rb.streams.ensure(KERNEL_DRAWS)
-        n_done, n_starts, n_evented = _sense_and_perceive(
+        n_starts = _sense_and_perceive(
             w.tick, w.robot_pose, w.signal, w.puck_pos, w.puck_state, w.fuel, w.carrying, w.home,
             self.ranges, self.scratch, rb.memory, ctrl.params, rb.perception.arrays, cmd.arrays)
         closed = []
-        if n_evented:
-            closed = ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_done, n_starts)
-            ctrl.command(w.robot_pose, w.fuel, rb, cmd, rb.perception.evented[:n_evented])
+        if n_starts:
+            closed = ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_starts)
+            ctrl.command(w.robot_pose, w.fuel, rb, cmd, rb.perception.starts[:n_starts])
         w.step(cmd)
         return closed
 
