@@ -3,8 +3,9 @@
 
 Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
   * the trial's wall time (sensing, controllers, world, physics), best of ``--repeat``,
-    after a warm-up trial so numba's compiled kernels are loaded from its cache;
-  * the time the trial spent inside ``pymunk.Space.step``;
+    after a warm-up trial so numba's compiled kernels are loaded from its cache; the
+    timed trials run exactly as ``ei-forage sim`` runs them, with nothing wrapped;
+  * the time a further trial spent inside ``pymunk.Space.step`` (timed by wrapping it);
   * the bare physics, replayed: the same world, freshly built with the same seed,
     stepped the same number of times with no sensing and no controllers, each tick
     handed the body velocities the trial sent (one ``pymunk.batch`` call).  The robots
@@ -29,8 +30,9 @@ from ei_coordination.config import TrialConfig
 from ei_sim import runner, world as world_mod
 
 
-def timed_trial(cfg: TrialConfig, seed: int, record: list[bytes] | None = None):
-    """(wall time, time inside Space.step, result); ``record`` gets each tick's velocity buffer."""
+def instrumented_trial(cfg: TrialConfig, seed: int, record: list[bytes]):
+    """(time inside Space.step, result) of a trial whose world is wrapped; ``record``
+    gets each tick's velocity buffer."""
     inside = [0.0]
 
     def build(cfg_, seed_, thresholds=None, _orig=runner.build):
@@ -42,20 +44,18 @@ def timed_trial(cfg: TrialConfig, seed: int, record: list[bytes] | None = None):
             space_step(dt)
             inside[0] += time.perf_counter() - t
         world.space.step = step
-        if record is not None:
-            world_step = world.step
+        world_step = world.step
 
-            def recording_step(cmd):
-                world_step(cmd)
-                record.append(world._set_buf.tobytes())  # what this tick sent to pymunk
-            world.step = recording_step
+        def recording_step(cmd):
+            world_step(cmd)
+            record.append(world._set_buf.tobytes())  # what this tick sent to pymunk
+        world.step = recording_step
         return world, sensors, ctrl, batch
 
     runner.build, saved = build, runner.build
     try:
-        t0 = time.perf_counter()
         result = runner.run_trial(cfg, seed)
-        return time.perf_counter() - t0, inside[0], result
+        return inside[0], result
     finally:
         runner.build = saved
 
@@ -87,14 +87,15 @@ def main() -> None:
     cfg = TrialConfig(robots=args.robots, selector=args.selector, duration_s=args.duration)
     runner.run_trial(replace(cfg, duration_s=10.0), args.seed)  # warm-up: load compiled kernels
 
-    best_trial, best_inside = float("inf"), float("inf")
+    best_trial = float("inf")
     for _ in range(args.repeat):
-        wall, inside, result = timed_trial(cfg, args.seed)
-        if wall < best_trial:
-            best_trial, best_inside = wall, inside
+        t0 = time.perf_counter()
+        result = runner.run_trial(cfg, args.seed)
+        best_trial = min(best_trial, time.perf_counter() - t0)
 
     sent: list[bytes] = []
-    _, _, recorded = timed_trial(cfg, args.seed, record=sent)
+    inside, recorded = instrumented_trial(cfg, args.seed, sent)
+    assert recorded.summary == result.summary
     best_replay, final = float("inf"), None
     for _ in range(args.repeat):
         wall, final = replayed_physics(cfg, args.seed, sent)
@@ -111,12 +112,12 @@ def main() -> None:
     print(f"trial: {args.robots} robots, {args.duration:g} s simulated ({cfg.ticks} ticks), "
           f"selector {args.selector}, seed {args.seed}: {s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
     print(f"  trial wall time (best of {args.repeat}):     {best_trial:7.3f} s")
-    print(f"  of which pymunk Space.step:          {best_inside:7.3f} s")
+    print(f"  pymunk Space.step inside a trial:    {inside:7.3f} s")
     print(f"  bare physics, replayed commands:     {best_replay:7.3f} s   "
           f"(robots end {drift:.1e} m from the trial's poses)")
     print(f"  bare physics, robots at rest:        {at_rest:7.3f} s")
     print(f"  trial / bare physics, replayed:      {best_trial / best_replay:7.2f} x")
-    print(f"  trial / physics inside the trial:    {best_trial / best_inside:7.2f} x")
+    print(f"  trial / physics inside the trial:    {best_trial / inside:7.2f} x")
     print(f"  trial / bare physics at rest:        {best_trial / at_rest:7.2f} x")
     print(f"  real-time factor:                    {args.duration / best_trial:7.0f}")
 
