@@ -20,7 +20,8 @@ class StatelessQ:
         self.beta = beta
 
     def update(self, action: int, reward: float) -> None:
-        self.q[action] += self.rho * (reward - self.gamma * self.q[action])
+        q = float(self.q[action])  # Python floats: the same IEEE arithmetic, less overhead
+        self.q[action] = q + self.rho * (reward - self.gamma * q)
 
     def choose(self, u_explore: float, u_pick: float) -> int:
         """Epsilon-greedy: with probability beta a uniform action, else a greedy one
@@ -30,5 +31,7 @@ class StatelessQ:
         if u_explore < self.beta:
             return min(int(u_pick * n), n - 1)
         top = max(q)
+        if q.count(top) == 1:
+            return q.index(top)
         best = [a for a, v in enumerate(q) if v == top]
         return best[min(int(u_pick * len(best)), len(best) - 1)]
