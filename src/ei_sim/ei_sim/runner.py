@@ -88,14 +88,16 @@ class HeadlessLoop:
         self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
                         np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
+        # the kernel's arguments besides the tick: arrays updated in place, so built once
+        self._args = (world.robot_pose, world.signal, world.puck_pos, world.puck_state, world.fuel,
+                      world.carrying, world.home, self.ranges, self.scratch, batch.memory,
+                      ctrl.params, batch.perception.arrays, self.command.arrays)
 
     def tick(self) -> list[ConflictEvent]:
         """One control period; returns the conflict events it closed."""
         w, ctrl, rb, cmd = self.world, self.ctrl, self.batch, self.command
         rb.streams.ensure(KERNEL_DRAWS)
-        n_starts = _sense_and_perceive(
-            w.tick, w.robot_pose, w.signal, w.puck_pos, w.puck_state, w.fuel, w.carrying, w.home,
-            self.ranges, self.scratch, rb.memory, ctrl.params, rb.perception.arrays, cmd.arrays)
+        n_starts = _sense_and_perceive(w.tick, *self._args)
         closed = []
         if n_starts:
             closed = ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_starts)

@@ -111,6 +111,14 @@ class World:
         # random walk: P(new heading) per tick, speed
         self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
                                cfg.max_turn_rate, cfg.dt, cfg.puck_radius, cfg.arena_size])
+        # the kernels' arguments besides the command: arrays updated in place, so built once
+        self._actuate_args = (
+            self.robot_theta, self.fuel, self.fuel_spent, self.signal, self.method,
+            self._coord_rates, self._motion_rate, cost.limited, self.puck_moving, self.puck_state,
+            self.puck_heading, self._walk_u, self._walk, self.robot_vel, self._robot_rows,
+            self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
+        self._decode_args = (self._robot_rows, self._puck_rows, self.carrying, self.robot_pose,
+                             self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG, _VEL, _OMG)
         self._read_state()
 
     # -- construction -------------------------------------------------------------
@@ -197,9 +205,7 @@ class World:
         buf = self._get
         buf.clear()
         pbatch.get_space_bodies(self.space, _FIELDS_GET, buf)
-        _decode(np.frombuffer(buf.float_buf(), dtype=np.float64), self._robot_rows, self._puck_rows,
-                self.carrying, self.robot_pose, self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG,
-                _VEL, _OMG)
+        _decode(np.frombuffer(buf.float_buf(), dtype=np.float64), *self._decode_args)
 
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
         """Put robot i at a pose (scenario set-up and tests)."""
@@ -237,11 +243,8 @@ class World:
                 self._grasp(np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)))
             if cmd.drop.any():
                 self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
-        _actuate(cmd.v, cmd.w, cmd.signal, cmd.method, self.robot_theta, self.fuel,
-                 self.fuel_spent, self.signal, self.method, self._coord_rates, self._motion_rate,
-                 self.cost.limited, self.puck_moving, self.puck_state, self.puck_heading,
-                 self.rng.random(out=self._walk_u), self._walk, self.robot_vel, self._robot_rows,
-                 self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
+        self.rng.random(out=self._walk_u)  # the pucks' random walk's numbers for this tick
+        _actuate(cmd.v, cmd.w, cmd.signal, cmd.method, *self._actuate_args)
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         h = c.dt / c.physics_substeps
         for _ in range(c.physics_substeps):
