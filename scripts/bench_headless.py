@@ -2,9 +2,9 @@
 """Benchmark: wall time of a headless trial against the bare pymunk physics.
 
 Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
-  * the trial's wall time (sensing, controllers, world, physics), best of ``--repeat``,
-    after a warm-up trial so numba's compiled kernels are loaded from its cache; the
-    timed trials run exactly as ``ei-forage sim`` runs them, with nothing wrapped;
+  * the trial's wall time (sensing, controllers, world, physics), after a warm-up trial
+    so numba's compiled kernels are loaded from its cache; the timed trials run exactly
+    as ``ei-forage sim`` runs them, with nothing wrapped;
   * the time a further trial spent inside ``pymunk.Space.step`` (timed by wrapping it);
   * the bare physics, replayed: the same world, freshly built with the same seed,
     stepped the same number of times with no sensing and no controllers, each tick
@@ -14,7 +14,10 @@ Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
     physics has the same joints and contacts to solve;
   * the bare physics at rest: the fresh world stepped with no commands at all (the
     robots stand still and never touch);
-and the ratios.  Run: ``.venv/bin/python scripts/bench_headless.py [--robots N]``.
+and the ratios.  The trial, the replay and the rest are timed in alternating rounds
+(``--repeat``, default 5), so that each sees the same machine; the best of each is
+reported, and the trial/replay ratio of every round too.
+Run: ``.venv/bin/python scripts/bench_headless.py [--robots N]``.
 """
 
 from __future__ import annotations
@@ -76,49 +79,57 @@ def replayed_physics(cfg: TrialConfig, seed: int, sent: list[bytes]):
     return wall, world.robot_pose.copy()
 
 
+def at_rest(cfg: TrialConfig, seed: int) -> float:
+    """Wall time of stepping a fresh world with no commands at all."""
+    world, *_ = runner.build(cfg, seed)
+    t0 = time.perf_counter()
+    for _ in range(cfg.ticks):
+        world.space.step(cfg.world.dt)
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--robots", type=int, default=39)
     ap.add_argument("--duration", type=float, default=1200.0)
     ap.add_argument("--selector", default="ei")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3, help="trials timed; the best is reported")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="rounds of (trial, replay, rest) timed; the best of each is reported")
     args = ap.parse_args()
     cfg = TrialConfig(robots=args.robots, selector=args.selector, duration_s=args.duration)
     runner.run_trial(replace(cfg, duration_s=10.0), args.seed)  # warm-up: load compiled kernels
 
-    best_trial = float("inf")
+    sent: list[bytes] = []
+    inside, recorded = instrumented_trial(cfg, args.seed, sent)
+
+    # the three timings alternate, round by round, so that each sees the same machine
+    # (this host is shared: a run of one alone can be 10-30% off a run of another)
+    trials, replays, rests = [], [], []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
         result = runner.run_trial(cfg, args.seed)
-        best_trial = min(best_trial, time.perf_counter() - t0)
-
-    sent: list[bytes] = []
-    inside, recorded = instrumented_trial(cfg, args.seed, sent)
-    assert recorded.summary == result.summary
-    best_replay, final = float("inf"), None
-    for _ in range(args.repeat):
+        trials.append(time.perf_counter() - t0)
+        assert result.summary == recorded.summary
         wall, final = replayed_physics(cfg, args.seed, sent)
-        best_replay = min(best_replay, wall)
+        replays.append(wall)
+        rests.append(at_rest(cfg, args.seed))
     drift = float(np.abs(final - recorded.world.robot_pose).max())
-
-    world, *_ = runner.build(cfg, args.seed)
-    t0 = time.perf_counter()
-    for _ in range(cfg.ticks):
-        world.space.step(cfg.world.dt)
-    at_rest = time.perf_counter() - t0
+    best_trial, best_replay, best_rest = min(trials), min(replays), min(rests)
+    paired = sorted(t / r for t, r in zip(trials, replays))
 
     s = result.summary
     print(f"trial: {args.robots} robots, {args.duration:g} s simulated ({cfg.ticks} ticks), "
           f"selector {args.selector}, seed {args.seed}: {s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
-    print(f"  trial wall time (best of {args.repeat}):     {best_trial:7.3f} s")
+    print(f"  trial wall time (best of {args.repeat}):       {best_trial:7.3f} s")
     print(f"  pymunk Space.step inside a trial:    {inside:7.3f} s")
     print(f"  bare physics, replayed commands:     {best_replay:7.3f} s   "
           f"(robots end {drift:.1e} m from the trial's poses)")
-    print(f"  bare physics, robots at rest:        {at_rest:7.3f} s")
-    print(f"  trial / bare physics, replayed:      {best_trial / best_replay:7.2f} x")
+    print(f"  bare physics, robots at rest:        {best_rest:7.3f} s")
+    print(f"  trial / bare physics, replayed:      {best_trial / best_replay:7.2f} x   "
+          f"(round by round: {' '.join(f'{x:.2f}' for x in paired)})")
     print(f"  trial / physics inside the trial:    {best_trial / inside:7.2f} x")
-    print(f"  trial / bare physics at rest:        {best_trial / at_rest:7.2f} x")
+    print(f"  trial / bare physics at rest:        {best_trial / best_rest:7.2f} x")
     print(f"  real-time factor:                    {args.duration / best_trial:7.0f}")
 
 
