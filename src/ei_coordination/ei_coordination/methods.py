@@ -57,7 +57,8 @@ FIELDS = [
 class CoordinationState:
     """Per-robot coordination memory of a batch: a view of each field of ``records``
     (a structured array of shape (B,) with at least ``FIELDS``), so Python code reads
-    and writes ``state.method[i]`` while the compiled code works on ``records[i]``."""
+    and writes ``state.method[i]`` while the compiled code works on ``records[i]``.
+    Takes fresh records and starts every robot with no method."""
 
     def __init__(self, records: np.ndarray):
         self.records = records
