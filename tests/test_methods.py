@@ -91,3 +91,34 @@ def test_every_method_gives_up_after_max_coordination_time():
 def test_running_out_of_fuel_ends_the_method():
     r = Run(Method.NOISE)
     assert r.advance(pending=True, fuel=0.0)
+
+
+def test_a_completed_method_ends_the_active_interval_where_it_completed():
+    """The method completes in compiled code; the robot's timeline learns of it at the
+    next conflict, with the tick and fuel gauge of the completion, not of the telling."""
+    from ei_coordination.config import TrialConfig
+    from ei_coordination.controller import Controller, RobotBatch
+
+    cfg = TrialConfig(robots=2, selector="noise")
+    ctrl = Controller(cfg)
+    rb = RobotBatch.create(cfg, [0], [np.random.default_rng(3)])
+    ahead = [(1, *polar(0.6, 0), 0.0)]
+
+    def step(tick, robots, fuel):
+        return ctrl.step(observation(tick=tick, robots=robots, fuel=fuel), rb)[1]
+
+    assert step(100, ahead, 90.0) == []  # the conflict begins: Noise
+    assert rb.coord.method[0] == Method.NOISE
+    tick, fuel = 101, 90.0
+    while rb.coord.method[0] == Method.NOISE:  # clear: Noise completes after clear_ticks
+        fuel -= 0.5
+        assert step(tick, [], fuel) == []
+        tick += 1
+    completed, fuel_then = tick - 1, fuel
+    assert completed == 100 + RC.clear_ticks
+    for t in range(tick, tick + 20):  # the passive interval, nothing to tell
+        assert step(t, [], fuel_then - 5.0) == []
+    (ev,) = step(tick + 20, ahead, fuel_then - 5.0)  # the next conflict closes the first event
+    assert (ev.start_tick, ev.active_end_tick, ev.next_start_tick) == (100, completed, tick + 20)
+    assert ev.fuel == pytest.approx(90.0 - fuel_then)
+    assert ev.ei == pytest.approx((ev.i_active + ev.c) / (ev.i_active + ev.i_passive))
