@@ -10,7 +10,8 @@ method runs the robot is in COORDINATE, and it returns to the task state its
 observation implies when the method completes.  DEAD: the fuel tank is empty.
 
 Every task state is a function of the current observation (and, in SEARCH, of the
-robot's wander heading), so the FSM needs no memory beyond the coordination state.
+robot's wander heading), so the task needs no memory but the wander timer (``FIELDS``,
+part of the robot's memory record, ``controller.MEMORY``).
 The per-robot functions here are compiled (numba) and composed by the controller's
 per-tick kernel.
 """
