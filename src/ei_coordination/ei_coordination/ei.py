@@ -32,7 +32,7 @@ def effectiveness_index(i_active: float, i_passive: float, c: float) -> float:
     return active_coordination_cost(i_active, c) / total
 
 
-@dataclass
+@dataclass(slots=True)
 class _Open:
     index: int
     method: Method

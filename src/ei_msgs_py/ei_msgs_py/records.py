@@ -121,7 +121,7 @@ class Command:
                      for f in ("v", "w", "grasp", "drop", "signal", "method")))
 
 
-@dataclass
+@dataclass(slots=True)
 class ConflictEvent:
     """One closed conflict event j of one robot: the paper's timeline, eqs. (1)-(3).
 
