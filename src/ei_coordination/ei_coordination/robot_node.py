@@ -35,6 +35,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
+from typing import Callable
 
 import numpy as np
 from rclpy.node import Node
@@ -216,40 +217,89 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
     assert math.isfinite(float(batch.wander_heading[0]))
 
 
-def main(args: list[str] | None = None) -> int:
-    """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
-    import signal
+class StopFlag:
+    """SIGINT/SIGTERM handlers that only set a flag, for a spin loop to check.
+
+    Why not rclpy's own handlers: they shut the context down from the signal, and a
+    callback the executor has already queued then runs against the dead context (its
+    publish raises "publisher's context is invalid").  With a flag, the loop stops
+    between two ``spin_once`` calls, and the nodes and the context are torn down in
+    order after it.  Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, object] = {}
+
+    def __enter__(self) -> "StopFlag":
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+
+def serve(name: str, make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None,
+          *, args: list[str] | None = None, executor: Callable[[], object] | None = None,
+          step: float = 0.2, finish: Callable[[Node], None] | None = None) -> tuple[Node | None, bool]:
+    """One node alone in its process: the body of a ``ros2 run`` entry point.
+
+    rclpy with SIGINT/SIGTERM as a :class:`StopFlag`; the node from ``make_node()`` (an
+    unusable config is one line on stderr, ``<name>: error: ...``); spun on
+    ``executor()`` (default: a single-threaded executor) until ``until(node)``, a signal
+    or the context's shutdown; then ``finish(node)``, the node and the context torn down
+    in that order.  Returns (the node, or None when it could not be made; whether a
+    signal stopped it).
+    """
     import sys
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    # SIGINT/SIGTERM only set a flag; the loop stops between callbacks and the node is
-    # torn down before the context (rclpy's own handlers would shut the context down
-    # under a queued callback, whose publish then fails).
-    stop: list[int] = []
-    old = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
-           for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
+    with StopFlag() as stop:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:
-            node = RobotNode()
-        except ConfigError as e:
-            print(f"robot_node: error: {e}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            while not stop and rclpy.ok():
-                executor.spin_once(timeout_sec=0.2)
+            try:
+                node = make_node()
+            except ConfigError as e:
+                print(f"{name}: error: {e}", file=sys.stderr)
+                return None, bool(stop)
+            spinner = (executor or SingleThreadedExecutor)()
+            spinner.add_node(node)
+            try:
+                while not (stop or (until is not None and until(node))) and rclpy.ok():
+                    spinner.spin_once(timeout_sec=step)
+            except ExternalShutdownException:
+                pass
+            finally:
+                if finish is not None:
+                    finish(node)
+                node.destroy_node()
+            return node, bool(stop)
         finally:
-            node.destroy_node()
-        return 0
-    finally:
-        rclpy.try_shutdown()
-        for s, h in old.items():
-            signal.signal(s, h)
+            rclpy.try_shutdown()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
+    node, _ = serve("robot_node", RobotNode, args=args)
+    return 2 if node is None else 0
 
 
 if __name__ == "__main__":

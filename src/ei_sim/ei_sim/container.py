@@ -12,7 +12,7 @@ would each pay the interpreter, rclpy, numpy and a DDS participant (memory, disc
 traffic, start-up seconds) on a 2-core machine; why more than one process: the GIL
 caps one process at one core.  Two processes (plus the simulator) use both cores.
 
-Shutdown: SIGINT/SIGTERM set a flag (:class:`ei_sim.graph.StopFlag`), the spin loop
+Shutdown: SIGINT/SIGTERM set a flag (:class:`ei_coordination.robot_node.StopFlag`), the spin loop
 ends between two callbacks, then the nodes and the context are torn down in that order
 (never a callback against a dead context).  The process also asks the kernel for SIGTERM
 when its parent dies (no orphans), and checks its parent pid every spin.
@@ -72,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.robot_node import RobotNode
+    from ei_coordination.robot_node import RobotNode, StopFlag
 
-    from .graph import StopFlag, make_executor, spin_until
+    from .graph import make_executor, spin_until
 
     stop = StopFlag().__enter__()  # before init: a signal during start-up is not lost
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)

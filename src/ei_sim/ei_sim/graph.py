@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["DOMAIN_RANGE", "EXECUTORS", "StopFlag", "domain_in_use", "fastdds_segments", "isolated_env",
+__all__ = ["DOMAIN_RANGE", "EXECUTORS", "domain_in_use", "fastdds_segments", "isolated_env",
            "make_executor", "pick_domain_id", "remove_segments", "set_parent_death_signal",
            "spin_until", "steady_clock"]
 
@@ -127,40 +127,6 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
     return env
-
-
-class StopFlag:
-    """SIGINT/SIGTERM handlers that only set a flag, for the spin loop to check.
-
-    Why not rclpy's own handlers: they shut the context down from the signal, and a
-    callback the executor has already queued then runs against the dead context (its
-    publish raises "publisher's context is invalid").  With a flag, the loop stops
-    between two ``spin_once`` calls, and the nodes and the context are torn down in
-    order after it.  Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``.
-    """
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._old: dict[int, object] = {}
-
-    def __enter__(self) -> "StopFlag":
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for s in (signal.SIGINT, signal.SIGTERM):
-                self._old[s] = signal.signal(s, self._handler)
-        return self
-
-    def _handler(self, signum, frame) -> None:
-        self.signum = signum
-
-    def __exit__(self, *exc) -> None:
-        for s, h in self._old.items():
-            signal.signal(s, h)
-        self._old.clear()
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
 
 
 def set_parent_death_signal(sig: int = signal.SIGTERM) -> None:

@@ -249,7 +249,9 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from .graph import (StopFlag, fastdds_segments, isolated_env, make_executor,
+    from ei_coordination.robot_node import StopFlag
+
+    from .graph import (fastdds_segments, isolated_env, make_executor,
                         pick_domain_id, remove_segments, sim_parameters, spin_until)
     from .sim_node import DONE, SimNode
 

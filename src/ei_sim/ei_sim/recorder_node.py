@@ -69,8 +69,11 @@ class RecorderNode(Node):
         self.quiet_s = float(get("quiet_s"))
         self.flush_s = float(get("flush_s"))
         self.period_ns = codecs.dt_ns(self.cfg.world.dt)
-        self.bag = BagWriter(path, custom_data={"ei.config": config_json(self.cfg),
-                                                "ei.seed": str(self.seed)})
+        try:
+            self.bag = BagWriter(path, custom_data={"ei.config": config_json(self.cfg),
+                                                    "ei.seed": str(self.seed)})
+        except OSError as e:
+            raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
         self.path = self.bag.path
         self.counts: dict[str, int] = {}
         self.last_ns = 0
@@ -162,36 +165,14 @@ def main(args: list[str] | None = None) -> int:
     Exits by itself once the trial summary was recorded (``exit_when_done``), or on
     SIGINT/SIGTERM; the bag is closed either way.
     """
-    import sys
+    from ei_coordination.robot_node import serve
 
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from .graph import StopFlag, make_executor, set_parent_death_signal, spin_until
+    from .graph import make_executor, set_parent_death_signal
 
     set_parent_death_signal()
-    with StopFlag() as stop:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = RecorderNode()
-        except ConfigError as e:
-            print(f"recorder_node: error: {e}", file=sys.stderr)
-            rclpy.try_shutdown()
-            return 2
-        except OSError as e:
-            print(f"recorder_node: error: cannot write bag: {e.strerror}: {e.filename}",
-                  file=sys.stderr)
-            rclpy.try_shutdown()
-            return 2
-        executor = make_executor("events")
-        executor.add_node(node)
-        try:
-            spin_until(executor, lambda: node.done or bool(stop), step=0.2)
-        finally:
-            node.close()
-            node.destroy_node()
-            rclpy.try_shutdown()
-    return 0
+    node, _ = serve("recorder_node", RecorderNode, lambda node: node.done, args=args,
+                    executor=lambda: make_executor("events"), step=0.2, finish=RecorderNode.close)
+    return 2 if node is None else 0
 
 
 if __name__ == "__main__":

@@ -393,31 +393,20 @@ def main(args: list[str] | None = None) -> int:
 
     Runs one trial and exits; prints the summary JSON on stdout.
     """
-    import sys
+    from ei_coordination.robot_node import serve
 
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from .graph import make_executor
 
-    from .graph import StopFlag, make_executor, spin_until
+    def print_summary(node: SimNode) -> None:
+        if node.summary is not None:
+            print(json.dumps(node.summary, sort_keys=True))
 
-    with StopFlag() as stop:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = SimNode()
-        except ConfigError as e:
-            print(f"sim_node: error: {e}", file=sys.stderr)
-            rclpy.try_shutdown()
-            return 2
-        executor = make_executor("events")
-        executor.add_node(node)
-        try:
-            spin_until(executor, lambda: node.finished or bool(stop))
-        finally:
-            if node.summary is not None:
-                print(json.dumps(node.summary, sort_keys=True))
-            node.destroy_node()
-            rclpy.try_shutdown()
-    if stop:
+    node, stopped = serve("sim_node", SimNode, lambda node: node.finished, args=args,
+                          executor=lambda: make_executor("events"), step=0.1,
+                          finish=print_summary)
+    if node is None:
+        return 2
+    if stopped:
         return 130
     return 0 if node.state == DONE else 1
 
