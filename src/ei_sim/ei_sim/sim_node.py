@@ -186,11 +186,10 @@ class SimNode(Node):
     def _other_graph(self) -> str:
         """Non-empty if a second simulator or a second robot i is in our domain (two
         launchers that picked the same free domain id at the same moment)."""
-        if self.count_publishers(topics.observation(0)) > 1:
-            return f"{self.count_publishers(topics.observation(0))} publishers of {topics.observation(0)}"
-        extra = self.count_publishers(topics.command(0))
-        if extra > 1:
-            return f"{extra} publishers of {topics.command(0)}"
+        for topic in (topics.observation(0), topics.command(0)):
+            publishers = self.count_publishers(topic)
+            if publishers > 1:
+                return f"{publishers} publishers of {topic}"
         return ""
 
     def _graph_up(self) -> bool:
