@@ -135,6 +135,25 @@ def test_bad_input_one_line_exit_2_nothing_left(token, tmp_path):
     assert "unrecognized arguments" in _bad(["--robots", "3", "--bogus-flag"], token)
 
 
+@pytest.mark.parametrize("module, params, expected", [
+    ("ei_sim.sim_node", ["selector:=bogus"], "sim_node: error: unknown selector 'bogus'"),
+    ("ei_coordination.robot_node", ["robots:=0"], "robot_node: error: "),
+    ("ei_sim.recorder_node", [], "recorder_node: error: recorder: parameter path"),
+    ("ei_sim.recorder_node", ["path:={missing}/x.mcap"],
+     "recorder_node: error: cannot write bag: No such file or directory: {missing}/x.mcap"),
+])
+def test_standalone_nodes_bad_input_one_line_exit_2(ros_domain, tmp_path, module, params, expected):
+    """The ``ros2 run`` entry points (``robot_node.serve``): an unusable config is one line
+    on stderr and exit status 2, nothing else."""
+    missing = str(tmp_path / "missing")
+    args = [a.format(missing=missing) for p in params for a in ("-p", p)]
+    r = subprocess.run([sys.executable, "-m", module, "--ros-args", *args], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2
+    assert len(r.stderr.splitlines()) == 1 and r.stderr.startswith(expected.format(missing=missing))
+    assert not Path(missing).exists()
+
+
 class _Run:
     """A launcher running in the background, its stderr collected by a thread."""
 

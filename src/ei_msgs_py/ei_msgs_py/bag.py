@@ -287,6 +287,7 @@ class _UnbufferedFile:
 
     def __init__(self, path: Path):
         flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0)
+        self._fd = -1  # so that __del__ of a file that never opened has nothing to close
         self._fd = os.open(path, flags, 0o644)
         self._pos = 0
 
