@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
-from ei_msgs_py.records import NO_METHOD, Method, Observation
+from ei_msgs_py.records import NO_METHOD, Method
 
 from .fsm import Task
 from .geometry import steer, steer_either_way
