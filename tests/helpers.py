@@ -8,15 +8,18 @@ from dataclasses import replace
 
 import numpy as np
 
-from ei_coordination.config import CostConfig, WorldConfig
+from ei_coordination.config import world_config
 from ei_msgs_py.records import Observation
-from ei_sim.world import World
+from ei_sim.world import World, make_world
 
 
 def empty_world(n_robots: int = 1, cost: str = "none", pucks: tuple[int, int] = (0, 0),
-                seed: int = 0, **world_overrides) -> World:
-    cfg = replace(WorldConfig(), stationary_pucks=pucks[0], moving_pucks=pucks[1], **world_overrides)
-    return World(n_robots, cfg, replace(CostConfig(), scenario=cost), np.random.default_rng(seed))
+                seed: int = 0, world: str = "solver", **world_overrides) -> World:
+    """A world of the named profile (default the solver world, which the older tests
+    describe) with ``pucks`` = (stationary, moving) pucks."""
+    base = world_config(world)
+    cfg = replace(base.world, stationary_pucks=pucks[0], moving_pucks=pucks[1], **world_overrides)
+    return make_world(n_robots, cfg, replace(base.cost, scenario=cost), np.random.default_rng(seed))
 
 
 def observation(*, pose=(1.0, 1.0, 0.0), pucks=(), robots=(), carrying=False, fuel=100.0,

@@ -12,7 +12,7 @@ from ei_msgs_py.records import Command
 from ei_sim.runner import run_trial
 from ei_sim.sensing import Sensors
 from ei_sim.summary import summarize
-from ei_sim.world import World
+from ei_sim.world import World, make_world
 
 
 def sim_json(*args):
@@ -37,7 +37,7 @@ def run_one_robot_per_batch(cfg: TrialConfig, seed: int) -> dict:
     """The headless loop, but every robot has its own controller state (batch of one)
     and its own generator, built exactly as a robot node builds them."""
     world_rng, _ = robot_generators(seed, cfg.robots)
-    world = World(cfg.robots, cfg.world, cfg.cost, world_rng)
+    world = make_world(cfg.robots, cfg.world, cfg.cost, world_rng)
     sensors = Sensors(cfg.world, cfg.robots, world.m)
     ctrl = Controller(cfg)
     batches = [RobotBatch.create(cfg, [i], [robot_generator(seed, i, cfg.robots)])
@@ -76,7 +76,7 @@ def run_dense(cfg: TrialConfig, seed: int) -> dict:
     and per robot, masked) and ``Controller.step`` over the whole batch, the path the
     headless runner's fused loop replaces."""
     world_rng, robot_rngs = robot_generators(seed, cfg.robots)
-    world = World(cfg.robots, cfg.world, cfg.cost, world_rng)
+    world = make_world(cfg.robots, cfg.world, cfg.cost, world_rng)
     sensors = Sensors(cfg.world, cfg.robots, world.m)
     ctrl = Controller(cfg)
     rb = RobotBatch.create(cfg, list(range(cfg.robots)), robot_rngs)

@@ -51,7 +51,9 @@ from .ei import Timeline
 #: The two tables of a thresholds file, and which selector uses which.
 VARIANTS: dict[str, str] = {"acim": "fuel_aware", "acim-nofuel": "fuel_unaware"}
 FORMAT = "ei-foraging/acim-thresholds/1"
-DEFAULT_RESOURCE = "data/acim_thresholds.json"
+DEFAULT_RESOURCE = "data/acim_thresholds.json"  # trained in the teambots world
+#: the shipped thresholds of each world model (each trained in its own world)
+SHIPPED = {"teambots": DEFAULT_RESOURCE, "solver": "data/acim_thresholds_solver.json"}
 
 
 # ---------------------------------------------------------------------------- CCC
@@ -224,16 +226,18 @@ def table_to_json(fuel_aware: Thresholds, fuel_unaware: Thresholds,
             "fuel_unaware": fuel_unaware.to_json(), "provenance": provenance}
 
 
-def load_thresholds(path: str | Path = "") -> AcimTable:
-    """Load a thresholds file; ``""`` means the file shipped with the package.
+def load_thresholds(path: str | Path = "", world: str = "teambots") -> AcimTable:
+    """Load a thresholds file; ``""`` means the file shipped with the package for the
+    world model ``world`` (``SHIPPED``).
 
     Every failure (missing file, malformed JSON, wrong structure) is a one-line
     :class:`ConfigError`, so the command line can report it and exit 2.
     """
     if str(path) == "":
-        where = f"shipped {DEFAULT_RESOURCE}"
+        resource = SHIPPED.get(world, DEFAULT_RESOURCE)
+        where = f"shipped {resource}"
         try:
-            text = resources.files("ei_coordination").joinpath(DEFAULT_RESOURCE).read_text()
+            text = resources.files("ei_coordination").joinpath(resource).read_text()
         except (OSError, FileNotFoundError) as e:
             raise ConfigError(f"cannot read the shipped ACIM thresholds: {e}") from None
     else:

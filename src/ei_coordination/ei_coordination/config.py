@@ -25,38 +25,69 @@ class ConfigError(ValueError):
     """A configuration that cannot be used; the message is one line for the user."""
 
 
+MODELS = ("teambots", "solver")
+
+
 @dataclass(frozen=True)
 class WorldConfig:
+    """The physical world.  ``model`` names how bodies move and touch (docs/world.md):
+
+    * ``teambots``: TeamBots' SimpleN150Sim, robot by robot in index order: the camera
+      and gripper turret turns toward the wanted heading at ``max_turn_rate``, the
+      body drives it forwards or, more than 90 deg off, in reverse at once; a move
+      that would bring two robot centres closer than 2R is cancelled, walls clamp.
+      Robots push pucks (pymunk); moving pucks run at ``puck_speed`` and take a new
+      heading every ``puck_turn_interval_s`` (a fixed period) and on touching a wall
+      or a robot; the gripper takes a puck within ``gripper_capture_radius`` of the
+      point R ahead; a puck put down within ``home_radius`` of home is delivered.
+    * ``solver``: the project's first world: pymunk's contact solver between robots
+      (they slide round and shove each other), pucks driven over, a random walk.
+    """
+
+    model: str = "teambots"
     arena_size: float = 5.0  # m, square, walled
     robot_radius: float = 0.247  # m, Nomad N150
-    max_speed: float = 0.508  # m/s
+    max_speed: float = 0.2032  # m/s: forage.java's setBaseSpeed(0.4 * 0.508), which caps every command
     max_turn_rate: float = 0.7854  # rad/s
-    robot_mass: float = 50.0  # kg (only ratios matter in collisions)
+    robot_mass: float = 50.0  # kg (solver model; only ratios matter in collisions)
     start_clearance: float = 0.05  # m kept between robots and walls at start
     stationary_pucks: int = 20
     moving_pucks: int = 20
-    puck_radius: float = 0.04  # m
-    puck_speed: float = 0.1  # m/s, random walk of the moving pucks
-    puck_turn_interval_s: float = 2.0  # mean time between random-walk heading changes
+    puck_radius: float = 0.0762  # m (forage.dsc)
+    puck_speed: float = 0.61  # m/s (SquiggleBallSim)
+    puck_turn_interval_s: float = 5.0  # teambots: fixed period of new headings; solver: mean of a random walk
     vision_range: float = 1.4  # m, puck camera
     vision_fov_deg: float = 100.0
     robot_sense_range: float = 1.0  # m, all round
-    gripper_range: float = 0.35  # m from the robot centre
-    gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp
-    home_radius: float = 0.6  # m, at the arena centre
+    gripper_capture_radius: float = 0.06  # m around the point R ahead (teambots model)
+    gripper_range: float = 0.35  # m from the robot centre (solver model)
+    gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
+    home_radius: float = 0.4  # m around the home point: delivery
+    home_at: tuple[float, ...] = (0.5, 0.5)  # the home point, as fractions of the arena side
+    puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
     dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
     physics_substeps: int = 1
     physics_iterations: int = 10
 
+    @property
+    def teambots(self) -> bool:
+        return self.model == "teambots"
+
     def validate(self) -> None:
+        if self.model not in MODELS:
+            raise ConfigError(f"unknown world.model {self.model!r}; expected one of {', '.join(MODELS)}")
         _positive(self, "arena_size", "robot_radius", "max_speed", "max_turn_rate", "robot_mass",
                   "puck_radius", "vision_range", "vision_fov_deg", "robot_sense_range",
-                  "gripper_range", "home_radius", "dt", "puck_turn_interval_s")
+                  "gripper_range", "gripper_capture_radius", "home_radius", "dt",
+                  "puck_home_clearance",
+                  "puck_turn_interval_s")
         _nonnegative(self, "stationary_pucks", "moving_pucks", "puck_speed", "start_clearance")
         if self.physics_substeps < 1 or self.physics_iterations < 1:
             raise ConfigError("world.physics_substeps and world.physics_iterations must be >= 1")
         if self.home_radius * 2 >= self.arena_size:
             raise ConfigError("world.home_radius must leave room in the arena")
+        if len(self.home_at) != 2 or not all(0.0 <= f <= 1.0 for f in self.home_at):
+            raise ConfigError(f"world.home_at must be two fractions of the arena side in [0, 1], got {list(self.home_at)}")
         if not 0 < self.vision_fov_deg <= 360:
             raise ConfigError("world.vision_fov_deg must be in (0, 360]")
 
@@ -130,8 +161,14 @@ class RobotConfig:
     aggression_backoff_speed: float = 0.5  # as a fraction of max speed
     repel_min_distance: float = 0.3  # m, Repel: distance to move away, uniform in [min, max]
     repel_max_distance: float = 1.5
+    ignore_home_radius: float = 0.75  # m: pucks this close to home are not sought (forage.java)
+    drop_fraction: float = 1.0  # put a carried puck down within this fraction of world.home_radius
+    approach_slow_radius: float = 0.4  # m: slow down linearly within this of a target (0: never)
 
     def validate(self) -> None:
+        if not 0.0 < self.drop_fraction <= 1.0:
+            raise ConfigError(f"robot.drop_fraction must be in (0, 1], got {self.drop_fraction}")
+        _nonnegative(self, "ignore_home_radius", "approach_slow_radius")
         _positive(self, "conflict_range", "conflict_fov_deg", "steer_gain",
                   "wander_turn_interval_s", "max_coordination_s", "aggression_backoff_s",
                   "aggression_backoff_speed", "repel_max_distance")
@@ -224,6 +261,34 @@ class TrialConfig:
     def learner_fuel_weight(self) -> float:
         """Fuel weight in EI's C for this trial's selector (ei-nofuel: C = 0)."""
         return 0.0 if self.selector == "ei-nofuel" else self.learning.fuel_weight
+
+
+# Named worlds (``--world NAME``, ``world = "NAME"`` in a sweep spec): tables of config
+# values on top of the dataclass defaults, which are the ``teambots`` world.  ``solver``
+# is the project's first world, every default the TeamBots world changed set back, so
+# that it runs bit for bit as before.  A config file or ``--set`` still overrides any field.
+WORLDS: dict[str, dict[str, dict[str, Any]]] = {
+    "teambots": {},
+    "solver": {
+        "world": {"model": "solver", "max_speed": 0.508, "puck_radius": 0.04, "puck_speed": 0.1,
+                  "puck_turn_interval_s": 2.0, "home_radius": 0.6},
+        "robot": {"ignore_home_radius": 0.6, "drop_fraction": 0.8, "approach_slow_radius": 0.0,
+                  "conflict_range": 0.75, "conflict_fov_deg": 180.0, "steer_gain": 2.0,
+                  "wander_turn_interval_s": 5.0, "wall_margin": 0.45, "clear_ticks": 3,
+                  "max_coordination_s": 10.0, "noise_angle_deg": 90.0,
+                  "aggression_backoff_s": 1.5, "aggression_backoff_speed": 0.5,
+                  "repel_min_distance": 0.3, "repel_max_distance": 1.5},
+        "cost": {"fuel_capacity": 100.0, "motion_rate": 0.5, "noise_rate": 0.5,
+                 "aggression_rate": 1.0, "repel_rate": 2.0, "unknown_multiplier": 3.0},
+    },
+}
+
+
+def world_config(name: str, base: TrialConfig | None = None) -> TrialConfig:
+    """The named world's defaults (on ``base``, default ``TrialConfig()``)."""
+    if name not in WORLDS:
+        raise ConfigError(f"unknown world {name!r}; expected one of {', '.join(WORLDS)}")
+    return from_mapping(WORLDS[name], base or TrialConfig(), where=f"world {name}")
 
 
 def _label(seconds: float) -> str:

@@ -27,7 +27,7 @@ from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
 
-from .geometry import steer
+from .geometry import head_for, steer
 
 
 class Task(IntEnum):
@@ -47,7 +47,7 @@ _SEARCH, _APPROACH, _GRASP, _CARRY, _DROP = (int(Task.SEARCH), int(Task.APPROACH
 class TaskParams(NamedTuple):
     """The task layer's constants, as one compiled-code argument."""
 
-    home_radius: float
+    ignore_radius: float  # pucks this close to home are not sought
     drop_radius: float
     gripper_range: float
     cos_grip: float
@@ -57,15 +57,24 @@ class TaskParams(NamedTuple):
     arena: float
     wall_margin: float
     wander_ticks: float
+    teambots: int  # 1: TeamBots' commands and gripper (``world.model``)
+    inv_dt: float
+    slow_radius: float  # slow down linearly within this of the target (0: never)
+    grip_offset: float  # the gripper point, this far ahead (teambots)
+    capture2: float  # squared capture radius around it (teambots)
 
     @classmethod
     def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "TaskParams":
-        return cls(home_radius=world.home_radius, drop_radius=0.8 * world.home_radius,
+        return cls(ignore_radius=robot.ignore_home_radius,
+                   drop_radius=robot.drop_fraction * world.home_radius,
                    gripper_range=world.gripper_range,
                    cos_grip=math.cos(math.radians(world.gripper_fov_deg) / 2),
                    gain=robot.steer_gain, max_speed=world.max_speed, max_turn=world.max_turn_rate,
                    arena=world.arena_size, wall_margin=robot.wall_margin,
-                   wander_ticks=robot.wander_turn_interval_s / world.dt)
+                   wander_ticks=robot.wander_turn_interval_s / world.dt,
+                   teambots=int(world.teambots), inv_dt=1.0 / world.dt,
+                   slow_radius=robot.approach_slow_radius, grip_offset=world.robot_radius,
+                   capture2=world.gripper_capture_radius ** 2)
 
 
 # The wander timer's memory: fields of the batch's memory record (``controller.MEMORY``).
@@ -100,26 +109,38 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
     sees (K, 2) with their mask (K,), and its wander heading."""
     th = pose[2]
     gx, gy = home[0], home[1]
-    # the nearest visible puck that is not already inside the home region
+    # the nearest visible puck that is not near home (where it counts as delivered)
     best2, bx, by = math.inf, 0.0, 0.0
-    hr2 = p.home_radius * p.home_radius
+    hr2 = p.ignore_radius * p.ignore_radius
     for k in range(puck_offset.shape[0]):
         if puck_mask[k]:
             ox, oy = puck_offset[k, 0], puck_offset[k, 1]
             d2 = ox * ox + oy * oy
             if d2 < best2 and (ox - gx) ** 2 + (oy - gy) ** 2 > hr2:
                 best2, bx, by = d2, ox, oy
+    dist = math.inf  # to the target, for slowing down near it
     if carrying:
-        state = _DROP if math.sqrt(gx * gx + gy * gy) <= p.drop_radius else _CARRY
+        dist = math.sqrt(gx * gx + gy * gy)
+        state = _DROP if dist <= p.drop_radius else _CARRY
         target = math.atan2(gy, gx)
     elif best2 < math.inf:
-        best = math.sqrt(best2)
+        dist = math.sqrt(best2)
         hx, hy = math.cos(th), math.sin(th)
-        grip = best <= p.gripper_range and bx * hx + by * hy >= best * p.cos_grip
+        if p.teambots:  # the puck's centre near the gripper point, R ahead
+            ex, ey = bx - p.grip_offset * hx, by - p.grip_offset * hy
+            grip = ex * ex + ey * ey < p.capture2
+        else:
+            grip = dist <= p.gripper_range and bx * hx + by * hy >= dist * p.cos_grip
         state = _GRASP if grip else _APPROACH
         target = math.atan2(by, bx)
     else:
         state = _SEARCH
         target = wander_heading
-    v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
+    if p.teambots:
+        speed = p.max_speed
+        if p.slow_radius > 0.0 and dist < p.slow_radius:  # v_LinearAttraction_v
+            speed = p.max_speed * dist / p.slow_radius
+        v, w = head_for(target, th, speed, p.inv_dt)
+    else:
+        v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
     return state, target, v, w

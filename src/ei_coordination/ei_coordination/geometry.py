@@ -33,3 +33,12 @@ def steer_either_way(target: float, theta: float, gain: float, max_speed: float,
     w = min(max(gain * err, -max_turn), max_turn)
     v = sign * max_speed * min(max(math.cos(err), 0.0), 1.0)
     return v, w
+
+
+@njit(cache=True, inline="always")
+def head_for(target: float, theta: float, speed: float, inv_dt: float):
+    """A TeamBots command (``world.model = "teambots"``): drive at ``speed`` toward the
+    heading ``target``.  The turn ``w`` would face it in one control period; the world
+    turns at most ``max_turn_rate`` and drives in reverse when the body is more than
+    90 deg off, as TeamBots' ``setSteerHeading`` / ``setSpeed`` do."""
+    return speed, wrap(target - theta) * inv_dt

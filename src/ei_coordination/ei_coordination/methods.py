@@ -29,11 +29,11 @@ from ei_coordination.config import RobotConfig, WorldConfig
 from ei_msgs_py.records import NO_METHOD, Method
 
 from .fsm import Task
-from .geometry import steer, steer_either_way
+from .geometry import head_for, steer, steer_either_way
 
 _NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Method.REPEL)
 _NO_METHOD = int(NO_METHOD)
-_GRASP, _DROP = int(Task.GRASP), int(Task.DROP)
+_APPROACH, _GRASP, _DROP = int(Task.APPROACH), int(Task.GRASP), int(Task.DROP)
 
 
 # Each robot's coordination memory: fields of the batch's memory record
@@ -89,6 +89,8 @@ class MethodParams(NamedTuple):
     gain: float
     max_speed: float
     max_turn: float
+    teambots: int  # 1: TeamBots' commands (geometry.head_for) and a gripper armed while approaching
+    inv_dt: float
 
     @classmethod
     def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "MethodParams":
@@ -97,7 +99,8 @@ class MethodParams(NamedTuple):
                    max_ticks=max(1, int(round(robot.max_coordination_s / world.dt))),
                    noise_angle=math.radians(robot.noise_angle_deg),
                    backoff_speed=robot.aggression_backoff_speed, gain=robot.steer_gain,
-                   max_speed=world.max_speed, max_turn=world.max_turn_rate)
+                   max_speed=world.max_speed, max_turn=world.max_turn_rate,
+                   teambots=int(world.teambots), inv_dt=1.0 / world.dt)
 
 
 @njit(cache=True, inline="always")
@@ -106,7 +109,7 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     ``pose``, ``fuel`` and the contact rows (L,) are the robot's own observation, ``r``
     its memory record.  (Array arguments are read before any branch: numba pays an
     atomic reference count for an array whose last use is conditional.)"""
-    x, y = pose[0], pose[1]
+    x, y, th = pose[0], pose[1], pose[2]
     seen = 0.0  # the level the robot it is in conflict with displays, if in view
     for j in range(robot_ids.shape[0]):
         if robot_mask[j] and robot_ids[j] == r.other:
@@ -126,6 +129,8 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
             finished = r.backoff == 0
         elif seen > r.level:
             r.backoff = p.backoff_ticks
+            if p.teambots:  # back away along the line it faces now
+                r.repel_dir[0], r.repel_dir[1] = -math.cos(th), -math.sin(th)
         else:
             finished = is_clear
     elif m == _REPEL:
@@ -157,20 +162,32 @@ def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
     v, w, signal, used = task_v, task_w, 0.0, 0
     if m == _NOISE:
         used = 1
-        _, w = steer(target + p.noise_angle * (2.0 * u - 1.0), theta, p.gain, p.max_speed,
-                     p.max_turn)
-        v = p.max_speed
+        noisy = target + p.noise_angle * (2.0 * u - 1.0)
+        if p.teambots:
+            v, w = head_for(noisy, theta, p.max_speed, p.inv_dt)
+        else:
+            _, w = steer(noisy, theta, p.gain, p.max_speed, p.max_turn)
+            v = p.max_speed
     elif m == _AGGRESSION:
         signal = r.level
         if r.backoff > 0:
-            v = -p.backoff_speed * p.max_speed
-            w = 0.0
+            if p.teambots:  # straight back: the body reverses at once
+                v, w = head_for(math.atan2(r.repel_dir[1], r.repel_dir[0]), theta,
+                                p.backoff_speed * p.max_speed, p.inv_dt)
+            else:
+                v = -p.backoff_speed * p.max_speed
+                w = 0.0
     elif m == _REPEL:
-        v, w = steer_either_way(math.atan2(r.repel_dir[1], r.repel_dir[0]), theta, p.gain,
-                                p.max_speed, p.max_turn)
+        away = math.atan2(r.repel_dir[1], r.repel_dir[0])
+        if p.teambots:  # the world drives in reverse where that turns less
+            v, w = head_for(away, theta, p.max_speed, p.inv_dt)
+        else:
+            v, w = steer_either_way(away, theta, p.gain, p.max_speed, p.max_turn)
     if fuel <= 0.0:
         return 0.0, 0.0, False, False, 0.0, m, used
-    return v, w, task_state == _GRASP, task_state == _DROP, signal, m, used
+    # TeamBots' forage arms the gripper (trigger mode) all the while it acquires a puck
+    grasp = task_state == _GRASP or (p.teambots and task_state == _APPROACH)
+    return v, w, grasp, task_state == _DROP, signal, m, used
 
 
 @njit(cache=True, inline="always")

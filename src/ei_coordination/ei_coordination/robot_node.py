@@ -133,7 +133,7 @@ def load_selector_thresholds(cfg: TrialConfig):
         return None
     from .acim import load_thresholds
 
-    return load_thresholds(cfg.acim.thresholds_file)
+    return load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
 
 
 class RobotNode(Node):

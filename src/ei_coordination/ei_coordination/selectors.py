@@ -90,6 +90,6 @@ def make_selector(cfg: TrialConfig, thresholds: "object | None" = None) -> Selec
     if name in ("acim", "acim-nofuel"):
         from .acim import AcimSelector, load_thresholds
 
-        table = thresholds if thresholds is not None else load_thresholds(cfg.acim.thresholds_file)
+        table = thresholds if thresholds is not None else load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
         return AcimSelector(name, table, cfg.acim, cfg.world.dt)
     raise ValueError(f"unknown selector {name!r}")

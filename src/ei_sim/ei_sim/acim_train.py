@@ -127,6 +127,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"thresholds file to write (default {DEFAULT_OUT})")
     p.add_argument("--workers", type=positive_int, default=None, metavar="W",
                    help="worker processes (default: the number of CPUs)")
+    p.add_argument("--world", default="teambots", metavar="NAME",
+                   help="named world the trials run in (default teambots; docs/world.md)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="base trial config (world, robot, cost rates, acim.window_s, ...)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -140,7 +142,7 @@ def _base_config(args: argparse.Namespace) -> TrialConfig:
     from .cliutil import config_from_args
 
     ns = argparse.Namespace(_default_robots=TrialConfig().robots, _default_duration=None,
-                            config=args.config, set=list(args.set), robots=None,
+                            world=args.world, config=args.config, set=list(args.set), robots=None,
                             selector=None, duration=None, cost=None)
     return config_from_args(ns)
 
@@ -158,7 +160,7 @@ def canonical_command(args: argparse.Namespace, seeds: tuple[int, ...], workers:
     """The command line with every choice explicit: running it reproduces the file."""
     parts = ["ei-forage", "acim-train", "--sizes", ",".join(map(str, args.sizes)),
              "--seeds", ",".join(map(str, seeds)), "--duration", f"{args.duration:g}",
-             "--out", args.out, "--workers", str(workers)]
+             "--out", args.out, "--workers", str(workers), "--world", args.world]
     if args.config:
         parts += ["--config", args.config]
     for item in args.set:

@@ -6,7 +6,8 @@ import argparse
 import sys
 from dataclasses import replace
 
-from ei_coordination.config import SELECTORS, ConfigError, TrialConfig, from_mapping, load_file
+from ei_coordination.config import (SELECTORS, WORLDS, ConfigError, TrialConfig, from_mapping,
+                                    load_file, world_config)
 
 
 def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
@@ -20,6 +21,9 @@ def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
     p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
                    help="simulated trial length in seconds (default 1200)")
     p.add_argument("--seed", type=int, default=0, help="trial seed (default 0)")
+    p.add_argument("--world", default="teambots", metavar="NAME",
+                   help=f"named world whose defaults the trial starts from: {', '.join(WORLDS)} "
+                        "(default teambots; docs/world.md)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="TOML/YAML/JSON config file (sections world, cost, robot, learning, acim, trial)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -37,8 +41,9 @@ def _parse_value(text: str):
 
 
 def config_from_args(args: argparse.Namespace) -> TrialConfig:
-    """Defaults, then the config file, then --set overrides, then the explicit flags."""
-    cfg = TrialConfig(robots=args._default_robots)
+    """The world's defaults, then the config file, then --set overrides, then the explicit
+    flags."""
+    cfg = world_config(getattr(args, "world", "teambots"), TrialConfig(robots=args._default_robots))
     if args._default_duration is not None:
         cfg = replace(cfg, duration_s=args._default_duration)
     if args.config:

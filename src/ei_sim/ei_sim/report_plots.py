@@ -217,7 +217,7 @@ class _Arena:
         self.run = run
         w = run.config.world
         s = w.arena_size
-        home = (s / 2, s / 2)
+        home = (s * w.home_at[0], s * w.home_at[1])
         ax.add_patch(Rectangle((0, 0), s, s, fill=False, lw=2, ec="0.4"))
         ax.add_patch(Circle(home, w.home_radius, color=HOME_COLOR, alpha=0.35, lw=0))
         ax.text(*home, "home", ha="center", va="center", fontsize=7, color="0.25")

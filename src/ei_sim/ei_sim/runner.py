@@ -30,7 +30,7 @@ from ei_msgs_py.records import Command, ConflictEvent
 
 from .sensing import Sensors, sense_one
 from .summary import summarize
-from .world import World
+from .world import World, make_world
 
 
 @dataclass
@@ -43,7 +43,7 @@ class TrialResult:
 def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
     """World, sensors, controller and robot batch of a trial, before its first tick."""
     world_rng, robot_rngs = robot_generators(seed, cfg.robots)
-    world = World(cfg.robots, cfg.world, cfg.cost, world_rng)
+    world = make_world(cfg.robots, cfg.world, cfg.cost, world_rng)
     sensors = Sensors(cfg.world, cfg.robots, world.m)
     ctrl = Controller(cfg)
     batch = RobotBatch.create(cfg, list(range(cfg.robots)), robot_rngs, thresholds)

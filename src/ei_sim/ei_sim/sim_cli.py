@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
         if cfg.selector.startswith("acim"):
             from ei_coordination.acim import load_thresholds
 
-            thresholds = load_thresholds(cfg.acim.thresholds_file)
+            thresholds = load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
         events_out = open(args.events, "w") if args.events else None
     except ConfigError as e:
         return fail(str(e))

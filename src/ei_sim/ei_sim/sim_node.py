@@ -60,7 +60,7 @@ from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
 from .graph import steady_clock
 from .sensing import Sensors
 from .summary import summarize
-from .world import PuckState, World
+from .world import PuckState, World, make_world
 
 __all__ = ["SimNode", "LOCKSTEP", "REALTIME", "main"]
 
@@ -98,7 +98,7 @@ class SimNode(Node):
         n = self.n = cfg.robots
         self.ticks = cfg.ticks
         world_rng, _ = robot_generators(self.seed, n)
-        self.world = World(n, cfg.world, cfg.cost, world_rng)
+        self.world = make_world(n, cfg.world, cfg.cost, world_rng)
         self.sensors = Sensors(cfg.world, n, self.world.m)
         self.period_ns = codecs.dt_ns(cfg.world.dt)
         self._static_markers = codecs.arena_markers(cfg.world.arena_size, self.world.home,

@@ -43,6 +43,7 @@ from ei_coordination.config import (
     flatten,
     from_mapping,
     load_file,
+    world_config,
 )
 
 #: Cost scenarios a spec may list (the values of ``cost.scenario``).
@@ -51,7 +52,7 @@ COST_SCENARIOS = ("none", "known", "unknown")
 #: Keys allowed at the top level of a spec, and in a ``[[grid]]`` block.
 GRID_KEYS = ("robots", "selectors", "costs")
 TOP_KEYS = ("name", "description", *GRID_KEYS, "trials", "seed_base", "seeds", "duration_s",
-            "checkpoints_s", "config_file", "config", "grid")
+            "checkpoints_s", "world", "config_file", "config", "grid")
 
 #: Config fields a sweep sets itself; a ``[config]`` table may not set them.
 _RESERVED = {"robots": "list group sizes in 'robots'", "selector": "list them in 'selectors'",
@@ -196,7 +197,7 @@ def load_acim_thresholds(cfg: TrialConfig) -> tuple[object, str]:
         from ei_coordination.acim import VARIANTS, load_thresholds
     except ImportError as e:
         raise SpecError(f"the acim selectors need the ACIM module, which this build lacks ({e})") from None
-    table = load_thresholds(cfg.acim.thresholds_file)  # ConfigError with a one-line message
+    table = load_thresholds(cfg.acim.thresholds_file, cfg.world.model)  # ConfigError with a one-line message
     body = {v: getattr(table, v).to_json() for v in sorted(set(VARIANTS.values()))}
     digest = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
     return table, digest
@@ -277,7 +278,10 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
     description = _string(data, "description", where, default="")
     seeds = _seeds(data, where)
 
-    base = TrialConfig()
+    try:
+        base = world_config(_string(data, "world", where, default="teambots"))
+    except ConfigError as e:
+        raise SpecError(f"{where}: {e}") from None
     if "config_file" in data:
         cf = _string(data, "config_file", where)
         path = Path(cf) if Path(cf).is_absolute() or base_dir is None else base_dir / cf

@@ -61,7 +61,7 @@ class World:
         self.rng = rng
         self.n = n_robots
         self.tick = 0
-        self.home = np.array([cfg.arena_size / 2, cfg.arena_size / 2])
+        self.home = cfg.arena_size * np.array(cfg.home_at, dtype=float)
         self._coord_rates = np.array(cost.actual_rates() + (0.0,))  # index NO_METHOD (-1) -> 0
         self._motion_rate = cost.actual_motion_rate()
 
@@ -76,7 +76,8 @@ class World:
         for p, th in start:
             body, control = self._add_robot(p, th)
             self.robot_bodies.append(body)
-            self.control_bodies.append(control)
+            if control is not None:
+                self.control_bodies.append(control)
         m_s, m_m = cfg.stationary_pucks, cfg.moving_pucks
         self.m = m_s + m_m
         self.puck_moving = np.array([False] * m_s + [True] * m_m)
@@ -108,18 +109,23 @@ class World:
         self.robot_pos, self.robot_theta = self.robot_pose[:, :2], self.robot_pose[:, 2]
         self.robot_vel = np.zeros((n_robots, 3))  # vx, vy, omega
         self.puck_pos = np.zeros((self.m, 2))  # a carried puck is at its robot's centre
+        self._init_kernels()
+        self._decode_args = (self._robot_rows, self._puck_rows, self.carrying, self.robot_pose,
+                             self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG, _VEL, _OMG)
+        self._read_state()
+
+    def _init_kernels(self) -> None:
+        """The actuation kernel's constants and arguments (arrays updated in place, so the
+        tuple is built once)."""
+        cfg, cost = self.cfg, self.cost
         # random walk: P(new heading) per tick, speed
         self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
                                cfg.max_turn_rate, cfg.dt, cfg.puck_radius, cfg.arena_size])
-        # the kernels' arguments besides the command: arrays updated in place, so built once
         self._actuate_args = (
             self.robot_theta, self.fuel, self.fuel_spent, self.signal, self.method,
             self._coord_rates, self._motion_rate, cost.limited, self.puck_moving, self.puck_state,
             self.puck_heading, self._walk_u, self._walk, self.robot_vel, self._robot_rows,
             self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
-        self._decode_args = (self._robot_rows, self._puck_rows, self.carrying, self.robot_pose,
-                             self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG, _VEL, _OMG)
-        self._read_state()
 
     # -- construction -------------------------------------------------------------
     def _add_walls(self) -> None:
@@ -360,3 +366,13 @@ def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, sign
         set_buf[p, vel] = speed * math.cos(puck_heading[k])
         set_buf[p, vel + 1] = speed * math.sin(puck_heading[k])
         set_buf[p, omg] = 0.0
+
+
+def make_world(n_robots: int, cfg: WorldConfig, cost: CostConfig, rng: np.random.Generator) -> World:
+    """The world of ``cfg.model``: :class:`~ei_sim.teambots.TeamBotsWorld` or the solver
+    :class:`World`."""
+    if cfg.model == "teambots":
+        from .teambots import TeamBotsWorld
+
+        return TeamBotsWorld(n_robots, cfg, cost, rng)
+    return World(n_robots, cfg, cost, rng)

@@ -1,0 +1,309 @@
+"""TeamBots' foraging world (``world.model = "teambots"``), from its source.
+
+Pure core, like :mod:`ei_sim.world`, whose :class:`~ei_sim.world.World` it extends: the
+same arrays, the same start-pose and puck placement draws, the same interface
+(``step(command)``, ``robot_pose``, ``puck_pos``, deliveries, fuel).  What differs is
+how things move and touch, as TeamBots' ``SimpleN150Sim``, ``SquiggleBallSim`` and
+``AttractorSim`` do it (docs/world.md lists every constant and its source file):
+
+* **Robots** move one after the other, in index order (TeamBots steps its objects in
+  turn).  A robot's command is a wanted heading and a speed: ``v`` is the speed and
+  ``w * dt`` the turn that would face the wanted heading (``geometry.head_for``).  The
+  *turret* (camera and gripper, the pose's theta) turns toward the wanted heading at
+  ``max_turn_rate``; the *body* turns toward it at the same rate, or toward its
+  opposite and drives in reverse when it is more than 90 deg off; then the robot moves
+  ``v * dt`` along the body.  At a wall the position is clamped and that component of
+  the move dropped; a move that would bring its centre closer than 2R to another
+  robot's (where that robot is *now*: those before it in the order have moved) is
+  cancelled, and the robot stays where it is.  No sliding, no shoving.  The other
+  robots are found through a uniform grid, so a tick is O(N).
+* **Pucks** are pymunk discs pushed by the robots and held in by the walls.  A robot
+  pushes with a disc of radius R - r, so a pushed puck's centre sits at R from the
+  robot's, on its rim, as TeamBots moves a pushed puck; pucks do not touch each other.
+  A stationary puck moves only when pushed.  A moving puck runs at ``puck_speed``
+  with a new uniform heading every ``puck_turn_interval_s`` (one fixed period for all)
+  and whenever it touches a wall or a robot.
+* **Gripper**: a robot asking to grasp takes the first free puck (in index order)
+  whose centre is within ``gripper_capture_radius`` of the point R ahead of it along
+  its turret, before its move and again after it (TeamBots checks in both places
+  while the gripper is in trigger mode).  Putting a puck down within ``home_radius``
+  of home delivers it.
+
+The robots' poses are pymunk's kinematic bodies, moved by velocity: the kernel
+computes each robot's new position, sets the velocity that takes it there in one step,
+and predicts where pymunk will put it (``p + v * dt``, the same floating-point
+operations) so that the robots after it see exactly the positions pymunk will report.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pbatch
+from numba import njit
+
+from .world import _FIELDS_SET, _SOMG, _SVEL, PUCK_CAT, ROBOT_CAT, WALL_CAT, PuckState, World
+
+_FREE = int(PuckState.FREE)
+_PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
+_WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
+_TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
+
+
+class TeamBotsWorld(World):
+    """One trial's physical state in TeamBots' world model."""
+
+    # -- construction -------------------------------------------------------------
+    def _add_walls(self) -> None:
+        """Four thick static walls whose inner faces are the arena's edges (pucks only:
+        the robots clamp themselves, as TeamBots does)."""
+        s, t = self.cfg.arena_size, _WALL_THICKNESS
+        lines = [((-t, -t), (s + t, -t)), ((s + t, -t), (s + t, s + t)),
+                 ((s + t, s + t), (-t, s + t)), ((-t, s + t), (-t, -t))]
+        for a, b in lines:
+            seg = pymunk.Segment(self.space.static_body, a, b, t)
+            seg.friction = 0.0
+            seg.elasticity = 0.0
+            seg.filter = pymunk.ShapeFilter(categories=WALL_CAT, mask=PUCK_CAT)
+            self.space.add(seg)
+
+    def _add_robot(self, pos: np.ndarray, theta: float) -> tuple[pymunk.Body, None]:
+        """A robot: a kinematic body (the kernel decides where it goes) whose pushing disc,
+        of radius R - r, touches only pucks."""
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (float(pos[0]), float(pos[1]))
+        body.angle = float(theta)
+        shape = pymunk.Circle(body, max(self.cfg.robot_radius - self.cfg.puck_radius, 1e-3))
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CAT, mask=PUCK_CAT)
+        self.space.add(body, shape)
+        return body, None
+
+    def _add_puck(self, pos: np.ndarray, moving: bool) -> pymunk.Body:
+        """A puck: a dynamic disc that robots push and walls stop (its velocity is set
+        every tick: a pushed puck moves only while it is pushed)."""
+        body = pymunk.Body(1.0, math.inf)
+        body.position = (float(pos[0]), float(pos[1]))
+        shape = pymunk.Circle(body, self.cfg.puck_radius)
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=PUCK_CAT, mask=ROBOT_CAT | WALL_CAT)
+        self.space.add(body, shape)
+        return body
+
+    def _random_puck_positions(self, m: int) -> np.ndarray:
+        """Pucks anywhere in the arena but within ``puck_home_clearance`` of home (the
+        forage behaviour would never seek them there)."""
+        c = self.cfg
+        lo = c.puck_radius + 0.05
+        hi = c.arena_size - lo
+        clear = max(c.home_radius + c.puck_radius, c.puck_home_clearance)
+        out = np.empty((m, 2))
+        k = 0
+        while k < m:
+            p = self.rng.uniform(lo, hi, 2)
+            if np.hypot(*(p - self.home)) > clear:
+                out[k] = p
+                k += 1
+        return out
+
+    def _init_kernels(self) -> None:
+        c, cost = self.cfg, self.cost
+        self.body_heading = self.robot_theta.copy()  # the drive's heading; theta is the turret
+        self._touched = np.zeros(self.m, dtype=np.bool_)  # a moving puck touched something
+        self._turn_ticks = max(1, int(round(c.puck_turn_interval_s / c.dt)))
+        max_step = c.max_speed * c.dt
+        # a grid cell holds every robot that can come within 2R (or touch a puck) this tick
+        self._cell = 2.0 * c.robot_radius + 2.0 * max_step + 2.0 * _TOUCH
+        nc = max(1, int(math.ceil(c.arena_size / self._cell)))
+        self._grid_head = np.full(nc * nc, -1, dtype=np.int64)
+        self._grid_next = np.full(self.n, -1, dtype=np.int64)
+        self._consts = np.array([c.robot_radius, c.arena_size, c.max_speed, c.max_turn_rate, c.dt,
+                                 self._cell, float(nc), c.puck_speed, c.puck_radius, _TOUCH])
+        self._actuate_args = (
+            self.robot_pose, self.body_heading, self.fuel, self.fuel_spent, self.signal,
+            self.method, self._coord_rates, self._motion_rate, cost.limited, self.puck_moving,
+            self.puck_state, self.puck_heading, self._walk_u, self._touched, self.robot_vel,
+            self._robot_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG, self._grid_head,
+            self._grid_next, self._consts)
+        self._touch_args = (self.robot_pose, self.puck_pos, self.puck_moving, self.puck_state,
+                            self._touched, self._grid_head, self._grid_next, self._consts)
+
+    # -- state ------------------------------------------------------------------------
+    def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
+        super().place_robot(i, x, y, theta)
+        self.body_heading[i] = self.robot_theta[i]
+
+    # -- dynamics ---------------------------------------------------------------------
+    def step(self, cmd) -> None:
+        c = self.cfg
+        grasping = np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)) if cmd.grasp.any() else None
+        if grasping is not None:
+            self._grasp(grasping)
+        if cmd.drop.any():
+            self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
+        self.rng.random(out=self._walk_u[:self.m])  # new headings for the moving pucks
+        turn_all = (self.tick + 1) % self._turn_ticks == 0
+        _move_robots(cmd.v, cmd.w, cmd.signal, cmd.method, turn_all, *self._actuate_args)
+        pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
+        for _ in range(c.physics_substeps):
+            self.space.step(c.dt / c.physics_substeps)
+        self.tick += 1
+        self._read_state()
+        _touching(*self._touch_args)
+        if grasping is not None:  # trigger mode: the gripper checks again after the move
+            self._grasp(grasping[(self.carrying[grasping] < 0) & self.alive[grasping]])
+
+    def _grasp(self, robots: np.ndarray) -> None:
+        """Each asking robot takes the first free puck within the capture radius of its
+        gripper point, R ahead along its turret (robot order)."""
+        c = self.cfg
+        r2 = c.gripper_capture_radius ** 2
+        for i in robots:
+            th = self.robot_theta[i]
+            gx = self.robot_pos[i, 0] + c.robot_radius * math.cos(th)
+            gy = self.robot_pos[i, 1] + c.robot_radius * math.sin(th)
+            free = np.flatnonzero(self.puck_state == PuckState.FREE)
+            d2 = (self.puck_pos[free, 0] - gx) ** 2 + (self.puck_pos[free, 1] - gy) ** 2
+            ok = np.flatnonzero(d2 < r2)
+            if ok.size:
+                k = int(free[ok[0]])
+                self.puck_state[k] = PuckState.CARRIED
+                self.carrying[i] = k
+                self.puck_bodies[k].position = _PARK
+                self.puck_bodies[k].velocity = (0.0, 0.0)
+                self.puck_pos[k] = self.robot_pos[i]
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@njit(cache=True, inline="always")
+def _turn(frm, to, limit):
+    """TeamBots' ``BestTurnRad`` clamped to +-limit: the turn from ``frm`` toward ``to``."""
+    t = _wrap(to - frm)
+    return min(max(t, -limit), limit)
+
+
+@njit(cache=True)
+def _build_grid(pose, head, nxt, cell, nc):
+    head[:] = -1
+    for i in range(pose.shape[0]):
+        cx = min(max(int(pose[i, 0] / cell), 0), nc - 1)
+        cy = min(max(int(pose[i, 1] / cell), 0), nc - 1)
+        c = cy * nc + cx
+        nxt[i] = head[c]
+        head[c] = i
+
+
+@njit(cache=True)
+def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fuel, fuel_spent,
+                 signal, method, coord_rates, motion_rate, limited, puck_moving, puck_state,
+                 puck_heading, u, touched, robot_vel, robot_rows, puck_rows, set_buf, vel, omg,
+                 grid_head, grid_next, k):
+    """Every robot's TeamBots move, in index order (see the module docstring), written as
+    the velocities of its kinematic body; fuel burn and displayed signals; the moving
+    pucks' velocities (a new heading, from ``u``, every period and after a touch)."""
+    radius, arena, max_speed, max_turn, dt = k[0], k[1], k[2], k[3], k[4]
+    cell, nc, puck_speed = k[5], int(k[6]), k[7]
+    two_r2 = 4.0 * radius * radius
+    limit = max_turn * dt
+    _build_grid(pose, grid_head, grid_next, cell, nc)
+    for i in range(pose.shape[0]):
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        speed = w = 0.0
+        signal[i] = 0.0
+        method[i] = -1
+        if fuel[i] > 0.0 or not limited:
+            speed = min(max(v_cmd[i], 0.0), max_speed)
+            w = w_cmd[i]
+            signal[i] = signal_cmd[i]
+            method[i] = method_cmd[i]
+            if limited:
+                burn = motion_rate * speed * dt + coord_rates[method[i]] * dt
+                burn = min(burn, fuel[i])
+                fuel[i] -= burn
+                fuel_spent[i] += burn
+        nx, ny, nth = x, y, th
+        if speed > 0.0 or w != 0.0:
+            want = _wrap(th + w * dt)  # the wanted heading
+            nth = _wrap(th + _turn(th, want, limit))  # the turret
+            reverse = abs(_wrap(want - body[i])) > math.pi / 2
+            target = _wrap(want + math.pi) if reverse else want
+            body[i] = _wrap(body[i] + _turn(body[i], target, limit))
+            step = -speed * dt if reverse else speed * dt
+            sx, sy = step * math.cos(body[i]), step * math.sin(body[i])
+            px, py = x + sx, y + sy
+            if px + radius > arena:  # walls clamp the position and drop that component
+                x, sx = arena - radius, 0.0
+            elif px - radius < 0.0:
+                x, sx = radius, 0.0
+            if py + radius > arena:
+                y, sy = arena - radius, 0.0
+            elif py - radius < 0.0:
+                y, sy = radius, 0.0
+            px, py = x + sx, y + sy
+            ok = True
+            cx = min(max(int(pose[i, 0] / cell), 0), nc - 1)
+            cy = min(max(int(pose[i, 1] / cell), 0), nc - 1)
+            for gy in range(max(cy - 1, 0), min(cy + 2, nc)):
+                for gx in range(max(cx - 1, 0), min(cx + 2, nc)):
+                    j = grid_head[gy * nc + gx]
+                    while j >= 0 and ok:
+                        if j != i:
+                            dx, dy = px - pose[j, 0], py - pose[j, 1]
+                            if dx * dx + dy * dy < two_r2:
+                                ok = False
+                        j = grid_next[j]
+            if ok:
+                nx, ny = px, py
+            else:
+                nx, ny = x, y
+        # the kinematic body's velocities, and where pymunk will put it (p + v * dt)
+        vx, vy, om = (nx - pose[i, 0]) / dt, (ny - pose[i, 1]) / dt, _wrap(nth - th) / dt
+        r = robot_rows[i]
+        set_buf[r, vel], set_buf[r, vel + 1], set_buf[r, omg] = vx, vy, om
+        robot_vel[i, 0], robot_vel[i, 1], robot_vel[i, 2] = vx, vy, om
+        pose[i, 0], pose[i, 1], pose[i, 2] = pose[i, 0] + vx * dt, pose[i, 1] + vy * dt, th + om * dt
+    for p in range(puck_heading.shape[0]):
+        speed = 0.0
+        if puck_moving[p] and puck_state[p] == 0:
+            if turn_all or touched[p]:
+                puck_heading[p] = (2.0 * u[p] - 1.0) * math.pi
+            speed = puck_speed
+        touched[p] = False
+        r = puck_rows[p]
+        set_buf[r, vel] = speed * math.cos(puck_heading[p])
+        set_buf[r, vel + 1] = speed * math.sin(puck_heading[p])
+        set_buf[r, omg] = 0.0
+
+
+@njit(cache=True)
+def _touching(pose, puck_pos, puck_moving, puck_state, touched, grid_head, grid_next, k):
+    """After the step: which free moving pucks touch a wall or a robot's rim (they take a
+    new heading next tick).  The grid is the one this tick's move was built on; no
+    robot moved more than one step from it."""
+    radius, arena, cell, nc, puck_r, tol = k[0], k[1], k[5], int(k[6]), k[8], k[9]
+    reach2 = (radius + tol) * (radius + tol)
+    for p in range(puck_pos.shape[0]):
+        if not (puck_moving[p] and puck_state[p] == 0):
+            continue
+        x, y = puck_pos[p, 0], puck_pos[p, 1]
+        if x < puck_r + tol or x > arena - puck_r - tol or y < puck_r + tol or y > arena - puck_r - tol:
+            touched[p] = True
+            continue
+        cx = min(max(int(x / cell), 0), nc - 1)
+        cy = min(max(int(y / cell), 0), nc - 1)
+        for gy in range(max(cy - 1, 0), min(cy + 2, nc)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, nc)):
+                j = grid_head[gy * nc + gx]
+                while j >= 0:
+                    dx, dy = x - pose[j, 0], y - pose[j, 1]
+                    if dx * dx + dy * dy < reach2:
+                        touched[p] = True
+                    j = grid_next[j]
