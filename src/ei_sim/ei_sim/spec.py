@@ -52,7 +52,7 @@ COST_SCENARIOS = ("none", "known", "unknown")
 #: Keys allowed at the top level of a spec, and in a ``[[grid]]`` block.
 GRID_KEYS = ("robots", "selectors", "costs")
 TOP_KEYS = ("name", "description", *GRID_KEYS, "trials", "seed_base", "seeds", "duration_s",
-            "checkpoints_s", "world", "config_file", "config", "grid")
+            "checkpoints_s", "world", "config_file", "config", "vary", "grid")
 
 #: Config fields a sweep sets itself; a ``[config]`` table may not set them.
 _RESERVED = {"robots": "list group sizes in 'robots'", "selector": "list them in 'selectors'",
@@ -128,6 +128,9 @@ class SweepSpec:
     acim_hash: str = field(default="")  # of ACIM trials: also covers the thresholds table
     thresholds: object | None = field(default=None, compare=False, repr=False)
     thresholds_digest: str = ""
+    #: the ``[vary]`` axis: every combination of the listed config values, each a base
+    #: config of its own (with its own hashes); empty: ``base`` alone
+    variants: tuple["Variant", ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -145,21 +148,48 @@ class SweepSpec:
         return self.acim_hash if uses_thresholds(selector) else self.config_hash
 
     @property
+    def all_variants(self) -> tuple["Variant", ...]:
+        """The ``[vary]`` variants, or the base config as the only one."""
+        return self.variants or (Variant({}, self.base, self.config_hash, self.acim_hash),)
+
+    @property
     def hashes(self) -> set[str]:
         """Every config hash a trial of this spec can carry."""
-        return {self.hash_for(p.selector) for p in self.points}
+        return {v.acim_hash if uses_thresholds(p.selector) else v.config_hash
+                for v in self.all_variants for p in self.points}
 
-    def config_for(self, point: Point) -> TrialConfig:
-        return replace(self.base, robots=point.robots, selector=point.selector,
-                       cost=replace(self.base.cost, scenario=point.cost))
+    def config_for(self, point: Point, base: TrialConfig | None = None) -> TrialConfig:
+        b = self.base if base is None else base
+        return replace(b, robots=point.robots, selector=point.selector,
+                       cost=replace(b.cost, scenario=point.cost))
 
     def trials(self) -> list[Trial]:
-        """Every trial, in spec order: points as listed, then seeds."""
-        return [Trial(self.config_for(p), s, self.hash_for(p.selector))
-                for p in self.points for s in self.seeds]
+        """Every trial, in spec order: variants, then points as listed, then seeds."""
+        return [Trial(self.config_for(p, v.base), s,
+                      v.acim_hash if uses_thresholds(p.selector) else v.config_hash)
+                for v in self.all_variants for p in self.points for s in self.seeds]
 
     def __len__(self) -> int:
-        return len(self.points) * len(self.seeds)
+        return len(self.all_variants) * len(self.points) * len(self.seeds)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One combination of a sweep's ``[vary]`` values: the dotted fields it sets, and
+    the base config (and hashes) of its trials."""
+
+    values: dict[str, Any]
+    base: TrialConfig
+    config_hash: str
+    acim_hash: str
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{k}={_show(v)}" for k, v in self.values.items()) or "base"
+
+
+def _show(v: Any) -> str:
+    return "[" + ",".join(_show(x) for x in v) + "]" if isinstance(v, (list, tuple)) else f"{v:g}" if isinstance(v, float) else str(v)
 
 
 # ------------------------------------------------------------------------ hashing
@@ -299,22 +329,73 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
     base = replace(base, duration_s=duration, checkpoints_s=checkpoints)
 
     points = _points(data, where)
-    for p in points:  # every point's config must be valid, not just the first
-        try:
-            replace(base, robots=p.robots, selector=p.selector,
-                    cost=replace(base.cost, scenario=p.cost)).validate()
-        except ConfigError as e:
-            raise SpecError(f"{where}: point {p.label}: {e}") from None
+    combos = _vary(data, base, where)
+    for values, vbase in combos or [({}, base)]:  # every point's config must be valid
+        for p in points:
+            try:
+                replace(vbase, robots=p.robots, selector=p.selector,
+                        cost=replace(vbase.cost, scenario=p.cost)).validate()
+            except ConfigError as e:
+                at = f" ({', '.join(f'{k}={_show(v)}' for k, v in values.items())})" if values else ""
+                raise SpecError(f"{where}: point {p.label}{at}: {e}") from None
     table, digest = None, ""
     if any(uses_thresholds(p.selector) for p in points):
         try:
             table, digest = load_acim_thresholds(base)
         except ConfigError as e:
             raise SpecError(f"{where}: {e}") from None
+    variants = tuple(Variant(values, vbase, config_hash(vbase), config_hash(vbase, digest))
+                     for values, vbase in combos)
     return SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
                      base=base, source=source, text=text, fmt=fmt,
                      config_hash=config_hash(base), acim_hash=config_hash(base, digest),
-                     thresholds=table, thresholds_digest=digest)
+                     thresholds=table, thresholds_digest=digest, variants=variants)
+
+
+#: at most this many ``[vary]`` combinations (a product grows fast)
+MAX_VARIANTS = 256
+
+
+def _vary(data: dict, base: TrialConfig, where: str) -> list[tuple[dict[str, Any], TrialConfig]]:
+    """The ``[vary]`` table: dotted config field -> list of values; every combination
+    (in the order written, the last field varying fastest) on top of ``base``."""
+    if "vary" not in data:
+        return []
+    vary = data["vary"]
+    if not isinstance(vary, dict) or not vary:
+        raise SpecError(f"{where}: [vary] must be a table of dotted config fields, each a list of values")
+    axes: list[tuple[str, list]] = []
+    for key, values in vary.items():
+        section, dot, name = str(key).partition(".")
+        if not dot or section not in ("world", "robot", "cost", "learning", "acim"):
+            raise SpecError(f"{where}: [vary] key {key!r} must be SECTION.FIELD of a config section")
+        if key == "cost.scenario":
+            raise SpecError(f"{where}: [vary] must not set cost.scenario: list scenarios in 'costs'")
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"{where}: [vary] {key} must be a non-empty list of values")
+        axes.append((key, values))
+    n = 1
+    for _, values in axes:
+        n *= len(values)
+    if n > MAX_VARIANTS:
+        raise SpecError(f"{where}: [vary] makes {n} combinations; at most {MAX_VARIANTS}")
+    import itertools
+
+    out = []
+    for combo in itertools.product(*(values for _, values in axes)):
+        values = dict(zip((k for k, _ in axes), combo))
+        mapping: dict[str, dict[str, Any]] = {}
+        for k, v in values.items():
+            section, _, name = k.partition(".")
+            mapping.setdefault(section, {})[name] = v
+        try:
+            vbase = from_mapping(mapping, base, where=f"{where} [vary]")
+        except ConfigError as e:
+            raise SpecError(str(e)) from None
+        if any(vbase == b for _, b in out):
+            raise SpecError(f"{where}: [vary] lists the same combination twice")
+        out.append((values, vbase))
+    return out
 
 
 def _default_name(source: str) -> str:

@@ -456,7 +456,7 @@ def plan(spec: SweepSpec, out: Path, resume: bool) -> tuple[list[Trial], int, in
         raise SpecError(f"{path} has other columns than this sweep writes (another version of the "
                         "project or another checkpoint list); choose another --out")
     keys = {row_key(table.header, r) for r in table.rows}
-    ours = {spec.config_hash, spec.acim_hash}
+    ours = {h for v in spec.all_variants for h in (v.config_hash, v.acim_hash)}
     other = {k[4] for k in keys} - ours
     if other:
         raise SpecError(f"{path} holds trials made with other settings (config hash "
@@ -557,6 +557,8 @@ def _execute(spec: SweepSpec, out: Path, executor: "ProcessExecutor | DaskExecut
                  "config_hash": spec.config_hash, "acim_config_hash": spec.acim_hash,
                  "acim_thresholds_digest": spec.thresholds_digest, "planned_trials": len(spec),
                  "points": [p.label for p in spec.points],
+                 "variants": [{"values": v.values, "config_hash": v.config_hash}
+                              for v in spec.variants],
                  "seeds": list(spec.seeds), "duration_s": spec.duration_s,
                  "checkpoints_s": list(spec.checkpoints_s)})
     meta.setdefault("runs", []).append(record)
@@ -693,9 +695,12 @@ def run(args: argparse.Namespace) -> int:
 def describe_plan(spec: SweepSpec, out: Path, todo: int, done_before: int) -> str:
     sizes = sorted({p.robots for p in spec.points})
     lines = [f"sweep {spec.name} ({spec.source}): {spec.description}".rstrip(": "),
-             f"  {len(spec.points)} points x {len(spec.seeds)} seeds = {len(spec)} trials of "
+             f"  {len(spec.points)} points x {len(spec.seeds)} seeds"
+             + (f" x {len(spec.variants)} [vary] combinations" if spec.variants else "")
+             + f" = {len(spec)} trials of "
              f"{spec.duration_s:g} s (checkpoints {', '.join(f'{c:g}' for c in spec.checkpoints_s)} s)",
              f"  group sizes {sizes}; config hash {spec.config_hash}",
+             *([f"  [vary] {', '.join(spec.variants[0].values)}"] if spec.variants else []),
              f"  output {out / RESULTS}: {done_before} done, {todo} to run"]
     by_cost: dict[str, list[str]] = {}
     for p in spec.points:
