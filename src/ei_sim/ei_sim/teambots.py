@@ -44,7 +44,7 @@ import pymunk
 import pymunk.batch as pbatch
 from numba import njit
 
-from .world import _FIELDS_SET, _SOMG, _SVEL, PUCK_CAT, ROBOT_CAT, WALL_CAT, PuckState, World
+from .world import _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL, PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World
 
 _FREE = int(PuckState.FREE)
 _PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
@@ -113,7 +113,9 @@ class TeamBotsWorld(World):
     def _init_kernels(self) -> None:
         c, cost = self.cfg, self.cost
         self.body_heading = self.robot_theta.copy()  # the drive's heading; theta is the turret
-        self._touched = np.zeros(self.m, dtype=np.bool_)  # a moving puck touched something
+        self._touched = np.zeros(self.m, dtype=np.bool_)  # a moving puck touched a wall or robot
+        self._pushed = np.zeros(self.m, dtype=np.bool_)  # a free puck touches a robot's rim
+        self.puck_vel = np.zeros((self.m, 2))  # as pymunk's contact solve left them
         self._turn_ticks = max(1, int(round(c.puck_turn_interval_s / c.dt)))
         max_step = c.max_speed * c.dt
         # a grid cell holds every robot that can come within 2R (or touch a puck) this tick
@@ -126,11 +128,14 @@ class TeamBotsWorld(World):
         self._actuate_args = (
             self.robot_pose, self.body_heading, self.fuel, self.fuel_spent, self.signal,
             self.method, self._coord_rates, self._motion_rate, cost.limited, self.puck_moving,
-            self.puck_state, self.puck_heading, self._walk_u, self._touched, self.robot_vel,
+            self.puck_state, self.puck_heading, self._walk_u, self._touched, self._pushed,
+            self.puck_vel, self.robot_vel,
             self._robot_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG, self._grid_head,
             self._grid_next, self._consts)
         self._touch_args = (self.robot_pose, self.puck_pos, self.puck_moving, self.puck_state,
-                            self._touched, self._grid_head, self._grid_next, self._consts)
+                            self._touched, self._pushed, self._grid_head, self._grid_next,
+                            self._consts)
+        self._vel_args = (self._puck_rows, self.puck_vel, _N_GET, _VEL)
 
     # -- state ------------------------------------------------------------------------
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
@@ -153,9 +158,28 @@ class TeamBotsWorld(World):
             self.space.step(c.dt / c.physics_substeps)
         self.tick += 1
         self._read_state()
+        _puck_velocities(np.frombuffer(self._get.float_buf(), dtype=np.float64), *self._vel_args)
         _touching(*self._touch_args)
         if grasping is not None:  # trigger mode: the gripper checks again after the move
             self._grasp(grasping[(self.carrying[grasping] < 0) & self.alive[grasping]])
+
+    def _drop(self, robots: np.ndarray) -> None:
+        """Release the carried puck: within ``home_radius`` of home it is delivered,
+        elsewhere it is put down at the gripper point, R ahead (``AttractorSim.putDown``)."""
+        c = self.cfg
+        for i in robots:
+            k = int(self.carrying[i])
+            self.carrying[i] = -1
+            if np.hypot(*(self.robot_pos[i] - self.home)) <= c.home_radius:
+                self.puck_state[k] = PuckState.DELIVERED
+                self.deliveries.append(Delivery(self.tick, int(i), k))
+            else:
+                th = self.robot_theta[i]
+                at = (float(self.robot_pos[i, 0] + c.robot_radius * math.cos(th)),
+                      float(self.robot_pos[i, 1] + c.robot_radius * math.sin(th)))
+                self.puck_state[k] = PuckState.FREE
+                self.puck_bodies[k].position = at
+                self.puck_pos[k] = at
 
     def _grasp(self, robots: np.ndarray) -> None:
         """Each asking robot takes the first free puck within the capture radius of its
@@ -204,11 +228,14 @@ def _build_grid(pose, head, nxt, cell, nc):
 @njit(cache=True)
 def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fuel, fuel_spent,
                  signal, method, coord_rates, motion_rate, limited, puck_moving, puck_state,
-                 puck_heading, u, touched, robot_vel, robot_rows, puck_rows, set_buf, vel, omg,
+                 puck_heading, u, touched, pushed, puck_vel, robot_vel, robot_rows, puck_rows,
+                 set_buf, vel, omg,
                  grid_head, grid_next, k):
     """Every robot's TeamBots move, in index order (see the module docstring), written as
-    the velocities of its kinematic body; fuel burn and displayed signals; the moving
-    pucks' velocities (a new heading, from ``u``, every period and after a touch)."""
+    the velocities of its kinematic body; fuel burn and displayed signals; the pucks'
+    velocities: a moving puck's along its heading (a new one, from ``u``, every period and
+    after a touch), a stationary one's what the last contact solve gave it while a robot
+    pushes it (pymunk applies a solved velocity in the next step) and zero otherwise."""
     radius, arena, max_speed, max_turn, dt = k[0], k[1], k[2], k[3], k[4]
     cell, nc, puck_speed = k[5], int(k[6]), k[7]
     two_r2 = 4.0 * radius * radius
@@ -271,32 +298,41 @@ def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fue
         robot_vel[i, 0], robot_vel[i, 1], robot_vel[i, 2] = vx, vy, om
         pose[i, 0], pose[i, 1], pose[i, 2] = pose[i, 0] + vx * dt, pose[i, 1] + vy * dt, th + om * dt
     for p in range(puck_heading.shape[0]):
-        speed = 0.0
-        if puck_moving[p] and puck_state[p] == 0:
-            if turn_all or touched[p]:
-                puck_heading[p] = (2.0 * u[p] - 1.0) * math.pi
-            speed = puck_speed
-        touched[p] = False
         r = puck_rows[p]
-        set_buf[r, vel] = speed * math.cos(puck_heading[p])
-        set_buf[r, vel + 1] = speed * math.sin(puck_heading[p])
-        set_buf[r, omg] = 0.0
+        set_buf[r, vel] = set_buf[r, vel + 1] = set_buf[r, omg] = 0.0
+        if puck_state[p] == 0:
+            if puck_moving[p]:
+                if turn_all or touched[p]:
+                    puck_heading[p] = (2.0 * u[p] - 1.0) * math.pi
+                set_buf[r, vel] = puck_speed * math.cos(puck_heading[p])
+                set_buf[r, vel + 1] = puck_speed * math.sin(puck_heading[p])
+            elif pushed[p]:
+                set_buf[r, vel], set_buf[r, vel + 1] = puck_vel[p, 0], puck_vel[p, 1]
+        touched[p] = pushed[p] = False
 
 
 @njit(cache=True)
-def _touching(pose, puck_pos, puck_moving, puck_state, touched, grid_head, grid_next, k):
-    """After the step: which free moving pucks touch a wall or a robot's rim (they take a
-    new heading next tick).  The grid is the one this tick's move was built on; no
-    robot moved more than one step from it."""
+def _puck_velocities(rec, puck_rows, puck_vel, width, at_vel):
+    """The pucks' velocities out of the pymunk.batch records read after the step."""
+    for p in range(puck_rows.shape[0]):
+        r = puck_rows[p] * width
+        puck_vel[p, 0], puck_vel[p, 1] = rec[r + at_vel], rec[r + at_vel + 1]
+
+
+@njit(cache=True)
+def _touching(pose, puck_pos, puck_moving, puck_state, touched, pushed, grid_head, grid_next, k):
+    """After the step: which free pucks touch a robot's rim (``pushed``), and which moving
+    ones touch a wall or a robot (``touched``: a new heading next tick).  The grid is the
+    one this tick's move was built on; no robot moved more than one step from it."""
     radius, arena, cell, nc, puck_r, tol = k[0], k[1], k[5], int(k[6]), k[8], k[9]
     reach2 = (radius + tol) * (radius + tol)
     for p in range(puck_pos.shape[0]):
-        if not (puck_moving[p] and puck_state[p] == 0):
+        if puck_state[p] != 0:
             continue
         x, y = puck_pos[p, 0], puck_pos[p, 1]
-        if x < puck_r + tol or x > arena - puck_r - tol or y < puck_r + tol or y > arena - puck_r - tol:
+        if puck_moving[p] and (x < puck_r + tol or x > arena - puck_r - tol
+                               or y < puck_r + tol or y > arena - puck_r - tol):
             touched[p] = True
-            continue
         cx = min(max(int(x / cell), 0), nc - 1)
         cy = min(max(int(y / cell), 0), nc - 1)
         for gy in range(max(cy - 1, 0), min(cy + 2, nc)):
@@ -305,5 +341,6 @@ def _touching(pose, puck_pos, puck_moving, puck_state, touched, grid_head, grid_
                 while j >= 0:
                     dx, dy = x - pose[j, 0], y - pose[j, 1]
                     if dx * dx + dy * dy < reach2:
-                        touched[p] = True
+                        pushed[p] = True
+                        touched[p] = touched[p] or puck_moving[p]
                     j = grid_next[j]
