@@ -260,7 +260,7 @@ class TestTrainCli:
         prov = t.provenance
         assert prov["sizes"] == [3, 5] and prov["seeds"] == [7000] and prov["duration_s"] == 30.0
         assert prov["command"] == (f"ei-forage acim-train --sizes 3,5 --seeds 7000 --duration 30 "
-                                   f"--out {out} --workers 1")
+                                   f"--out {out} --workers 1 --world teambots")
         rows = prov["variants"]["fuel_aware"]["results"]
         assert {(r["robots"], r["method"]) for r in rows} == {(s, m.label) for s in (3, 5) for m in Method}
         assert prov["variants"]["fuel_aware"]["cost_scenario"] == "known"

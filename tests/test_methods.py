@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ei_coordination.config import RobotConfig, WorldConfig
+from ei_coordination.config import RobotConfig, WorldConfig, world_config
 from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from ei_coordination.params import as_record
 from ei_msgs_py.records import Command, Method
@@ -13,13 +13,16 @@ from ei_msgs_py.records import Command, Method
 from helpers import observation, polar
 
 RC, WC = RobotConfig(), WorldConfig()
-P = MethodParams.from_config(WC, RC)
+P = MethodParams.from_config(WC, RC)  # the default: the TeamBots world
+SOLVER = world_config("solver")
+P_SOLVER = MethodParams.from_config(SOLVER.world, SOLVER.robot)
 
 
 class Run:
     """Robot 0 coordinating against robot 1; the test says what it sees each tick."""
 
-    def __init__(self, method, u=0.5, tick=100):
+    def __init__(self, method, u=0.5, tick=100, params=P):
+        self.params = params
         self.st = CoordinationState.create(1)
         self.tick = tick
         obs = observation(tick=tick, robots=[(1, *polar(0.6, 0), 0.0)])
@@ -31,14 +34,14 @@ class Run:
         obs = observation(tick=self.tick, pose=pose, robots=robots, fuel=fuel)
         st = self.st
         return advance_one(obs.tick, obs.pose[0], obs.fuel[0], obs.robot_mask[0], obs.robot_ids[0],
-                           obs.robot_signal[0], pending, st.records[0], as_record(P)[0])
+                           obs.robot_signal[0], pending, st.records[0], as_record(self.params)[0])
 
-    def command(self, pose=(1.0, 1.0, 0.0)):
+    def command(self, pose=(1.0, 1.0, 0.0), task_state=0):
         st = self.st
         buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
         out = Command.zeros(1)
-        command_kernel(np.array([pose]), np.array([100.0]), np.array([0]), np.array([0.3]),
-                       np.array([0.0]), np.array([0.0]), st.records, buf, ptr, as_record(P),
+        command_kernel(np.array([pose]), np.array([100.0]), np.array([task_state]), np.array([0.3]),
+                       np.array([0.0]), np.array([0.0]), st.records, buf, ptr, as_record(self.params),
                        out.arrays, np.array([0]))
         return out.v, out.w, out.grasp, out.drop, out.signal
 
@@ -57,7 +60,9 @@ def test_aggression_lower_level_backs_away_then_is_done():
     assert r.st.level[0] == pytest.approx(0.2)
     assert not r.advance(other_signal=0.9)
     v, w, _, _, signal = r.command()
-    assert v[0] < 0 and signal[0] == pytest.approx(0.2)
+    # TeamBots: head straight back (the world's body reverses at once) at the back-off speed
+    assert v[0] == pytest.approx(RC.aggression_backoff_speed * WC.max_speed)
+    assert abs(w[0]) * WC.dt == pytest.approx(math.pi) and signal[0] == pytest.approx(0.2)
     backoff = max(1, round(RC.aggression_backoff_s / WC.dt))
     results = [r.advance(other_signal=0.9) for _ in range(backoff)]
     assert results == [False] * (backoff - 1) + [True]
@@ -71,8 +76,24 @@ def test_aggression_higher_level_goes_on_until_clear():
     assert [r.advance(pending=False, other_signal=0.5) for _ in range(RC.clear_ticks)][-1]
 
 
+def test_solver_world_aggression_reverses_in_place():
+    r = Run(Method.AGGRESSION, u=0.8, params=P_SOLVER)
+    assert not r.advance(other_signal=0.9)
+    v, w, *_ = r.command()
+    assert v[0] < 0 and w[0] == 0.0
+
+
+def test_teambots_repel_heads_away_and_the_gripper_stays_armed_while_approaching():
+    r = Run(Method.REPEL, u=0.5)  # the other robot is straight ahead (+x): away is pi
+    v, w, grasp, *_ = r.command(task_state=1)  # Task.APPROACH
+    assert v[0] == pytest.approx(WC.max_speed) and abs(w[0]) * WC.dt == pytest.approx(math.pi)
+    assert grasp[0]
+    r = Run(Method.REPEL, u=0.5, params=P_SOLVER)
+    assert not r.command(task_state=1)[2][0]  # the solver world grasps only in GRASP
+
+
 def test_repel_moves_away_its_drawn_distance():
-    r = Run(Method.REPEL, u=0.5)  # the other robot is straight ahead (+x)
+    r = Run(Method.REPEL, u=0.5, params=P_SOLVER)  # the other robot is straight ahead (+x)
     target = RC.repel_min_distance + 0.5 * (RC.repel_max_distance - RC.repel_min_distance)
     assert r.st.repel_target[0] == pytest.approx(target)
     v, w, *_ = r.command()

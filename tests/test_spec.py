@@ -154,7 +154,7 @@ def test_a_file_wins_over_a_preset_and_unknown_names_list_presets(tmp_path: Path
     monkeypatch.chdir(tmp_path)
     (tmp_path / "quick").write_text(TINY)
     assert locate("quick")[2] == "quick"
-    with pytest.raises(SpecError, match="presets: fig2a, fig2b, fig2c, quick"):
+    with pytest.raises(SpecError, match="presets: calibrate, fig2a, fig2b, fig2c, quick"):
         locate("no-such-sweep")
 
 
@@ -287,3 +287,28 @@ def test_a_bad_thresholds_file_fails_before_any_trial(tmp_path: Path, capsys):
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 2
     assert "nope.json" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_vary_makes_every_combination_with_its_own_hash():
+    text = TINY + '\n[vary]\n"robot.conflict_range" = [0.6, 1.0]\n"world.home_at" = [[0.5, 0.5], [0.1, 0.1]]\n'
+    spec = parse_spec(text)
+    assert len(spec.variants) == 4 and len(spec) == 4 * len(spec.points) * len(spec.seeds)
+    combos = [(v.base.robot.conflict_range, v.base.world.home_at) for v in spec.variants]
+    assert combos == [(0.6, (0.5, 0.5)), (0.6, (0.1, 0.1)), (1.0, (0.5, 0.5)), (1.0, (0.1, 0.1))]
+    assert len({v.config_hash for v in spec.variants}) == 4
+    trials = spec.trials()
+    assert {t.config_hash for t in trials} == spec.hashes
+    assert {t.cfg.robot.conflict_range for t in trials} == {0.6, 1.0}
+
+
+@pytest.mark.parametrize("vary, needle", [
+    ('"robot.conflict_range" = []', "non-empty list"),
+    ('"conflict_range" = [0.6]', "SECTION.FIELD"),
+    ('"cost.scenario" = ["known"]', "cost.scenario"),
+    ('"robot.no_such" = [1]', "unknown key"),
+    ('"robot.conflict_range" = [-1.0]', "conflict_range"),
+    ('"robot.conflict_range" = [0.6, 0.6]', "twice"),
+])
+def test_bad_vary_tables_are_one_line_errors(vary, needle):
+    with pytest.raises(SpecError, match=needle):
+        parse_spec(TINY + "\n[vary]\n" + vary + "\n")

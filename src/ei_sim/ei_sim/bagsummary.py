@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from ei_coordination.config import ConfigError, TrialConfig, from_mapping
+from ei_coordination.config import ConfigError, TrialConfig, from_mapping, world_config
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import CUSTOM_DATA_RECORD, BagReader, open_bag
 from ei_msgs_py.errors import BagError, MissingTopicsError, TruncatedBagError
@@ -310,7 +310,11 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     config_known = False
     if mapping is not None:
         try:
-            cfg = from_mapping(mapping, TrialConfig(), where=source)
+            # a bag recorded before world models existed has no world.model: the solver world
+            made_before = isinstance(mapping, dict) and not (isinstance(mapping.get("world"), dict)
+                                                            and "model" in mapping["world"])
+            cfg = from_mapping(mapping, world_config("solver") if made_before else TrialConfig(),
+                               where=source)
             config_known = True
         except ConfigError as e:
             notes.append(f"config in {source} unusable ({e}); using defaults")

@@ -1,0 +1,83 @@
+"""Named worlds: ``--world teambots`` (the default) and ``--world solver``, the
+project's first world, which must print exactly what it printed before the TeamBots
+world existed.  The expected outputs below were produced by the code of the last
+commit before the change (6543e6a) and are kept as they came."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from ei_coordination.config import WORLDS, ConfigError, TrialConfig, world_config
+from ei_sim.runner import run_trial
+
+DATA = Path(__file__).parent / "data"
+
+# (selector, cost, robots) -> (pucks, conflicts, events digest) of a 300 s trial, seed 3,
+# printed by `ei-forage sim` at commit 6543e6a
+BEFORE = {
+    ("acim", "unknown", 5): (40, 113, "b6f48a10903f789f77133fa8e715438b748ec777b6e7871d5406e998dd2cae0d"),
+    ("rnd", "known", 39): (37, 612, "dba47cca70db2ab0748af518bcaaf44d7852ae1d41a2ac64628def826919c169"),
+}
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "ei_sim.cli", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_the_issue_command_prints_exactly_what_it_printed_before():
+    r = cli("sim", "--robots", "5", "--selector", "ei", "--duration", "120", "--seed", "0",
+            "--world", "solver", "--json")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == (DATA / "solver_issue_ei_5_120_seed0.json").read_text()
+
+
+@pytest.mark.parametrize("key", sorted(BEFORE))
+def test_solver_world_trials_are_bit_for_bit_the_old_ones(key):
+    selector, cost, robots = key
+    base = world_config("solver")
+    cfg = replace(base, robots=robots, selector=selector, duration_s=300.0,
+                  cost=replace(base.cost, scenario=cost))
+    s = run_trial(cfg, 3).summary  # ACIM: the thresholds shipped for the solver world
+    assert (s["pucks_delivered"], s["conflicts"], s["events_digest"]) == BEFORE[key]
+
+
+def test_teambots_is_the_default_and_differs_from_solver():
+    assert world_config("teambots") == TrialConfig()
+    tb, sv = world_config("teambots"), world_config("solver")
+    assert tb.world.model == "teambots" and sv.world.model == "solver"
+    assert tb.world.max_speed == pytest.approx(0.4 * 0.508) and sv.world.max_speed == 0.508
+    assert (tb.world.puck_radius, tb.world.puck_speed, tb.world.home_radius) == (0.0762, 0.61, 0.4)
+
+
+def test_a_config_still_overrides_a_named_world():
+    r = cli("sim", "--world", "solver", "--robots", "3", "--duration", "5", "--json",
+            "--set", "world.max_speed=0.3", "--selector", "noise")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["robots"] == 3
+
+
+def test_an_unknown_world_is_one_line_and_exit_2():
+    r = cli("sim", "--world", "stage", "--duration", "5")
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unknown world 'stage'" in lines[0]
+    assert all(name in lines[0] for name in WORLDS)
+    with pytest.raises(ConfigError):
+        world_config("stage")
+
+
+def test_a_sweep_spec_names_its_world(tmp_path):
+    from ei_sim.spec import SpecError, parse_spec
+
+    text = 'robots = [3]\nselectors = ["noise"]\ncosts = ["none"]\ntrials = 1\nduration_s = 10\n'
+    assert parse_spec(text + 'world = "solver"\n').base.world.model == "solver"
+    assert parse_spec(text).base.world.model == "teambots"
+    with pytest.raises(SpecError, match="unknown world"):
+        parse_spec(text + 'world = "stage"\n')
