@@ -17,7 +17,14 @@ Prints, for a 39-robot, 20-minute trial (12,000 ticks at 10 Hz):
 and the ratios.  The trial, the replay and the rest are timed in alternating rounds
 (``--repeat``, default 5), so that each sees the same machine; the best of each is
 reported, and the trial/replay ratio of every round too.
-Run: ``.venv/bin/python scripts/bench_headless.py [--robots N]``.
+
+``--world teambots`` (the default) and ``--world solver`` pick the world.  In the
+TeamBots world the physics is more than pymunk: the robots' motion and their contacts
+(TeamBots' cancel-the-move rule) are the world's own compiled kernel, and pymunk moves
+the pucks.  Its replayed baseline is therefore the world itself, ``World.step``,
+handed each tick the commands the trial sent (no sensing, no controllers); the script
+also prints pymunk alone replaying the trial's body velocities, the stricter floor.
+Run: ``.venv/bin/python scripts/bench_headless.py [--robots N] [--world NAME]``.
 """
 
 from __future__ import annotations
@@ -29,13 +36,14 @@ from dataclasses import replace
 import numpy as np
 import pymunk.batch as pbatch
 
-from ei_coordination.config import TrialConfig
+from ei_coordination.config import TrialConfig, world_config
+from ei_msgs_py.records import Command
 from ei_sim import runner, world as world_mod
 
 
-def instrumented_trial(cfg: TrialConfig, seed: int, record: list[bytes]):
+def instrumented_trial(cfg: TrialConfig, seed: int, record: list[bytes], commands: list[tuple]):
     """(time inside Space.step, result) of a trial whose world is wrapped; ``record``
-    gets each tick's velocity buffer."""
+    gets each tick's velocity buffer, ``commands`` each tick's command arrays."""
     inside = [0.0]
 
     def build(cfg_, seed_, thresholds=None, _orig=runner.build):
@@ -50,6 +58,7 @@ def instrumented_trial(cfg: TrialConfig, seed: int, record: list[bytes]):
         world_step = world.step
 
         def recording_step(cmd):
+            commands.append(tuple(a.copy() for a in cmd.arrays))
             world_step(cmd)
             record.append(world._set_buf.tobytes())  # what this tick sent to pymunk
         world.step = recording_step
@@ -79,6 +88,20 @@ def replayed_physics(cfg: TrialConfig, seed: int, sent: list[bytes]):
     return wall, world.robot_pose.copy()
 
 
+def replayed_world(cfg: TrialConfig, seed: int, commands: list[tuple]):
+    """Wall time of a fresh world stepped (``World.step``) with the recorded commands;
+    its final poses."""
+    world, *_ = runner.build(cfg, seed)
+    cmd = Command.zeros(cfg.robots)
+    t0 = time.perf_counter()
+    for arrays in commands:
+        for dst, src in zip(cmd.arrays, arrays):
+            dst[:] = src
+        world.step(cmd)
+    wall = time.perf_counter() - t0
+    return wall, world.robot_pose.copy()
+
+
 def at_rest(cfg: TrialConfig, seed: int) -> float:
     """Wall time of stepping a fresh world with no commands at all."""
     world, *_ = runner.build(cfg, seed)
@@ -96,22 +119,29 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=5,
                     help="rounds of (trial, replay, rest) timed; the best of each is reported")
+    ap.add_argument("--world", default="teambots", help="named world (default teambots)")
     args = ap.parse_args()
-    cfg = TrialConfig(robots=args.robots, selector=args.selector, duration_s=args.duration)
+    cfg = replace(world_config(args.world), robots=args.robots, selector=args.selector,
+                  duration_s=args.duration)
+    teambots = cfg.world.model == "teambots"
     runner.run_trial(replace(cfg, duration_s=10.0), args.seed)  # warm-up: load compiled kernels
 
     sent: list[bytes] = []
-    inside, recorded = instrumented_trial(cfg, args.seed, sent)
+    commands: list[tuple] = []
+    inside, recorded = instrumented_trial(cfg, args.seed, sent, commands)
 
     # the three timings alternate, round by round, so that each sees the same machine
     # (this host is shared: a run of one alone can be 10-30% off a run of another)
-    trials, replays, rests = [], [], []
+    trials, replays, rests, pymunks = [], [], [], []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
         result = runner.run_trial(cfg, args.seed)
         trials.append(time.perf_counter() - t0)
         assert result.summary == recorded.summary
         wall, final = replayed_physics(cfg, args.seed, sent)
+        pymunks.append(wall)
+        if teambots:
+            wall, final = replayed_world(cfg, args.seed, commands)
         replays.append(wall)
         rests.append(at_rest(cfg, args.seed))
     drift = float(np.abs(final - recorded.world.robot_pose).max())
@@ -119,15 +149,22 @@ def main() -> None:
     paired = sorted(t / r for t, r in zip(trials, replays))
 
     s = result.summary
-    print(f"trial: {args.robots} robots, {args.duration:g} s simulated ({cfg.ticks} ticks), "
-          f"selector {args.selector}, seed {args.seed}: {s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
+    print(f"trial: {args.robots} robots, {args.world} world, {args.duration:g} s simulated "
+          f"({cfg.ticks} ticks), selector {args.selector}, seed {args.seed}: "
+          f"{s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
     print(f"  trial wall time (best of {args.repeat}):       {best_trial:7.3f} s")
     print(f"  pymunk Space.step inside a trial:    {inside:7.3f} s")
-    print(f"  bare physics, replayed commands:     {best_replay:7.3f} s   "
+    what = "the world replaying the commands" if teambots else "bare physics, replayed commands"
+    print(f"  {what + ':':<36} {best_replay:7.3f} s   "
           f"(robots end {drift:.1e} m from the trial's poses)")
+    if teambots:
+        print(f"  pymunk alone, replayed velocities:   {min(pymunks):7.3f} s")
     print(f"  bare physics, robots at rest:        {best_rest:7.3f} s")
-    print(f"  trial / bare physics, replayed:      {best_trial / best_replay:7.2f} x   "
+    print(f"  trial / {'world' if teambots else 'bare physics'}, replayed:"
+          f"{'':<{6 if teambots else 0}}      {best_trial / best_replay:7.2f} x   "
           f"(round by round: {' '.join(f'{x:.2f}' for x in paired)})")
+    if teambots:
+        print(f"  trial / pymunk alone, replayed:      {best_trial / min(pymunks):7.2f} x")
     print(f"  trial / physics inside the trial:    {best_trial / inside:7.2f} x")
     print(f"  trial / bare physics at rest:        {best_trial / best_rest:7.2f} x")
     print(f"  real-time factor:                    {args.duration / best_trial:7.0f}")

@@ -46,7 +46,7 @@ from numba import njit
 
 from .world import _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL, PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World
 
-_FREE = int(PuckState.FREE)
+_FREE, _CARRIED = int(PuckState.FREE), int(PuckState.CARRIED)
 _PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
 _WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
 _TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
@@ -136,6 +136,11 @@ class TeamBotsWorld(World):
                             self._touched, self._pushed, self._grid_head, self._grid_next,
                             self._consts)
         self._vel_args = (self._puck_rows, self.puck_vel, _N_GET, _VEL)
+        self._captured = np.zeros(self.n, dtype=np.int64)  # pucks taken by one _capture call
+        self._captured_n = np.zeros(1, dtype=np.int64)
+        self._capture_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
+                              self.puck_pos, self.puck_state, c.robot_radius,
+                              c.gripper_capture_radius ** 2, self._captured, self._captured_n)
 
     # -- state ------------------------------------------------------------------------
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
@@ -145,9 +150,8 @@ class TeamBotsWorld(World):
     # -- dynamics ---------------------------------------------------------------------
     def step(self, cmd) -> None:
         c = self.cfg
-        grasping = np.flatnonzero(cmd.grasp & self.alive & (self.carrying < 0)) if cmd.grasp.any() else None
-        if grasping is not None:
-            self._grasp(grasping)
+        if _capture(cmd.grasp, *self._capture_args):
+            self._park()
         if cmd.drop.any():
             self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
         self.rng.random(out=self._walk_u[:self.m])  # new headings for the moving pucks
@@ -160,8 +164,16 @@ class TeamBotsWorld(World):
         self._read_state()
         _puck_velocities(np.frombuffer(self._get.float_buf(), dtype=np.float64), *self._vel_args)
         _touching(*self._touch_args)
-        if grasping is not None:  # trigger mode: the gripper checks again after the move
-            self._grasp(grasping[(self.carrying[grasping] < 0) & self.alive[grasping]])
+        # trigger mode: the gripper checks again after the move (a robot that took a puck
+        # before it now carries one and is skipped)
+        if _capture(cmd.grasp, *self._capture_args):
+            self._park()
+
+    def _park(self) -> None:
+        """The pucks just taken (``_capture``): their bodies wait outside the walls."""
+        for k in self._captured[:self._captured_n[0]]:
+            self.puck_bodies[k].position = _PARK
+            self.puck_bodies[k].velocity = (0.0, 0.0)
 
     def _drop(self, robots: np.ndarray) -> None:
         """Release the carried puck: within ``home_radius`` of home it is delivered,
@@ -182,24 +194,39 @@ class TeamBotsWorld(World):
                 self.puck_pos[k] = at
 
     def _grasp(self, robots: np.ndarray) -> None:
-        """Each asking robot takes the first free puck within the capture radius of its
-        gripper point, R ahead along its turret (robot order)."""
-        c = self.cfg
-        r2 = c.gripper_capture_radius ** 2
-        for i in robots:
-            th = self.robot_theta[i]
-            gx = self.robot_pos[i, 0] + c.robot_radius * math.cos(th)
-            gy = self.robot_pos[i, 1] + c.robot_radius * math.sin(th)
-            free = np.flatnonzero(self.puck_state == PuckState.FREE)
-            d2 = (self.puck_pos[free, 0] - gx) ** 2 + (self.puck_pos[free, 1] - gy) ** 2
-            ok = np.flatnonzero(d2 < r2)
-            if ok.size:
-                k = int(free[ok[0]])
-                self.puck_state[k] = PuckState.CARRIED
-                self.carrying[i] = k
-                self.puck_bodies[k].position = _PARK
-                self.puck_bodies[k].velocity = (0.0, 0.0)
-                self.puck_pos[k] = self.robot_pos[i]
+        """Each of ``robots`` that asks takes the first free puck within the capture
+        radius of its gripper point (scenario set-up and tests; ``step`` does this)."""
+        ask = np.zeros(self.n, dtype=np.bool_)
+        ask[robots] = True
+        if _capture(ask, *self._capture_args):
+            self._park()
+
+
+@njit(cache=True)
+def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, capture2, taken,
+             n_taken):
+    """Every robot that asks to grasp, can move and carries nothing takes the first free
+    puck (index order) whose centre is within the capture radius of its gripper point,
+    ``offset`` ahead along its turret; robots in index order.  The pucks taken go to
+    ``taken[:n_taken[0]]``; returns their number."""
+    n = 0
+    for i in range(ask.shape[0]):
+        if not ask[i] or carrying[i] >= 0 or (limited and fuel[i] <= 0.0):
+            continue
+        gx = pose[i, 0] + offset * math.cos(pose[i, 2])
+        gy = pose[i, 1] + offset * math.sin(pose[i, 2])
+        for k in range(puck_pos.shape[0]):
+            if puck_state[k] == _FREE:
+                dx, dy = puck_pos[k, 0] - gx, puck_pos[k, 1] - gy
+                if dx * dx + dy * dy < capture2:
+                    puck_state[k] = _CARRIED
+                    carrying[i] = k
+                    puck_pos[k, 0], puck_pos[k, 1] = pose[i, 0], pose[i, 1]
+                    taken[n] = k
+                    n += 1
+                    break
+    n_taken[0] = n
+    return n
 
 
 @njit(cache=True, inline="always")
