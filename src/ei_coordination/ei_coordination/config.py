@@ -63,7 +63,7 @@ class WorldConfig:
     gripper_range: float = 0.35  # m from the robot centre (solver model)
     gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
     home_radius: float = 0.4  # m around the home point: delivery
-    home_at: tuple[float, ...] = (0.5, 0.5)  # the home point, as fractions of the arena side
+    home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (docs/calibration.md)
     puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
     dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
     physics_substeps: int = 1
@@ -271,7 +271,7 @@ WORLDS: dict[str, dict[str, dict[str, Any]]] = {
     "teambots": {},
     "solver": {
         "world": {"model": "solver", "max_speed": 0.508, "puck_radius": 0.04, "puck_speed": 0.1,
-                  "puck_turn_interval_s": 2.0, "home_radius": 0.6},
+                  "puck_turn_interval_s": 2.0, "home_radius": 0.6, "home_at": [0.5, 0.5]},
         "robot": {"ignore_home_radius": 0.6, "drop_fraction": 0.8, "approach_slow_radius": 0.0,
                   "conflict_range": 0.75, "conflict_fov_deg": 180.0, "steer_gain": 2.0,
                   "wander_turn_interval_s": 5.0, "wall_margin": 0.45, "clear_ticks": 3,
