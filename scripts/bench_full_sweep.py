@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--presets", default=",".join(PRESETS), help="default %(default)s")
+    ap.add_argument("--keep", default="", metavar="DIR",
+                    help="write each preset's results to DIR/<preset> (kept) instead of a "
+                         "temporary directory")
     ap.add_argument("--compare", default="docs/results", metavar="DIR",
                     help="committed results to compare the rows with ('' to skip)")
     args = ap.parse_args(argv)
@@ -50,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_full_sweep_") as tmp:
         for name in presets:
             spec = load_spec(name)
-            out = Path(tmp) / name
+            out = Path(args.keep or tmp) / name
             t0 = time.perf_counter()
             run = run_sweep(spec, out, workers=args.workers, progress=False, note=lambda m: None)
             wall = time.perf_counter() - t0
