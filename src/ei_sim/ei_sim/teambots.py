@@ -44,9 +44,11 @@ import pymunk
 import pymunk.batch as pbatch
 from numba import njit
 
-from .world import _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL, PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World
+from .world import (_FIELDS_GET as _FIELDS_GET_ALL, _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL,
+                    PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World, _decode)
 
-_FREE, _CARRIED = int(PuckState.FREE), int(PuckState.CARRIED)
+_FREE, _CARRIED, _DELIVERED = (int(PuckState.FREE), int(PuckState.CARRIED),
+                                int(PuckState.DELIVERED))
 _PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
 _WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
 _TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
@@ -141,6 +143,14 @@ class TeamBotsWorld(World):
         self._capture_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
                               self.puck_pos, self.puck_state, c.robot_radius,
                               c.gripper_capture_radius ** 2, self._captured, self._captured_n)
+        self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
+        self._release_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
+                              self.puck_pos, self.puck_state, self.home, c.home_radius,
+                              c.robot_radius, self._drops)
+        # the compiled halves of a step: before pymunk (grasp, drop, move) and after it
+        # (read the bodies back, touches, grasp again)
+        self._pre_args = (self._capture_args, self._release_args, self._actuate_args)
+        self._post_args = (self._decode_args, self._vel_args, self._touch_args, self._capture_args)
 
     # -- state ------------------------------------------------------------------------
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
@@ -150,24 +160,34 @@ class TeamBotsWorld(World):
     # -- dynamics ---------------------------------------------------------------------
     def step(self, cmd) -> None:
         c = self.cfg
-        if _capture(cmd.grasp, *self._capture_args):
-            self._park()
-        if cmd.drop.any():
-            self._drop(np.flatnonzero(cmd.drop & self.alive & (self.carrying >= 0)))
         self.rng.random(out=self._walk_u[:self.m])  # new headings for the moving pucks
         turn_all = (self.tick + 1) % self._turn_ticks == 0
-        _move_robots(cmd.v, cmd.w, cmd.signal, cmd.method, turn_all, *self._actuate_args)
+        taken, put = _before_step(cmd.grasp, cmd.drop, cmd.v, cmd.w, cmd.signal, cmd.method,
+                                  turn_all, *self._pre_args)
+        if taken:
+            self._park()
+        if put:
+            self._record_drops(put)
         pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
         for _ in range(c.physics_substeps):
             self.space.step(c.dt / c.physics_substeps)
         self.tick += 1
-        self._read_state()
-        _puck_velocities(np.frombuffer(self._get.float_buf(), dtype=np.float64), *self._vel_args)
-        _touching(*self._touch_args)
+        buf = self._get
+        buf.clear()
+        pbatch.get_space_bodies(self.space, _FIELDS_GET_ALL, buf)
         # trigger mode: the gripper checks again after the move (a robot that took a puck
         # before it now carries one and is skipped)
-        if _capture(cmd.grasp, *self._capture_args):
+        if _after_step(np.frombuffer(buf.float_buf(), dtype=np.float64), cmd.grasp, *self._post_args):
             self._park()
+
+    def _record_drops(self, put: int) -> None:
+        """The puck releases ``_before_step`` made: deliveries are recorded, a puck put
+        down elsewhere gets its body back at the gripper point."""
+        for i, k, delivered in self._drops[:put]:
+            if delivered:
+                self.deliveries.append(Delivery(self.tick, int(i), int(k)))
+            else:
+                self.puck_bodies[k].position = (float(self.puck_pos[k, 0]), float(self.puck_pos[k, 1]))
 
     def _park(self) -> None:
         """The pucks just taken (``_capture``): their bodies wait outside the walls."""
@@ -176,22 +196,14 @@ class TeamBotsWorld(World):
             self.puck_bodies[k].velocity = (0.0, 0.0)
 
     def _drop(self, robots: np.ndarray) -> None:
-        """Release the carried puck: within ``home_radius`` of home it is delivered,
-        elsewhere it is put down at the gripper point, R ahead (``AttractorSim.putDown``)."""
-        c = self.cfg
-        for i in robots:
-            k = int(self.carrying[i])
-            self.carrying[i] = -1
-            if np.hypot(*(self.robot_pos[i] - self.home)) <= c.home_radius:
-                self.puck_state[k] = PuckState.DELIVERED
-                self.deliveries.append(Delivery(self.tick, int(i), k))
-            else:
-                th = self.robot_theta[i]
-                at = (float(self.robot_pos[i, 0] + c.robot_radius * math.cos(th)),
-                      float(self.robot_pos[i, 1] + c.robot_radius * math.sin(th)))
-                self.puck_state[k] = PuckState.FREE
-                self.puck_bodies[k].position = at
-                self.puck_pos[k] = at
+        """Release the carried puck of each of ``robots`` (scenario set-up and tests;
+        ``step`` does this): within ``home_radius`` of home it is delivered, elsewhere it
+        is put down at the gripper point, R ahead (``AttractorSim.putDown``)."""
+        ask = np.zeros(self.n, dtype=np.bool_)
+        ask[robots] = True
+        put = _release(ask, *self._release_args)
+        if put:
+            self._record_drops(put)
 
     def _grasp(self, robots: np.ndarray) -> None:
         """Each of ``robots`` that asks takes the first free puck within the capture
@@ -200,6 +212,56 @@ class TeamBotsWorld(World):
         ask[robots] = True
         if _capture(ask, *self._capture_args):
             self._park()
+
+
+@njit(cache=True)
+def _release(ask, fuel, limited, carrying, pose, puck_pos, puck_state, home, home_radius, offset,
+             drops):
+    """Every robot that asks to drop, can move and carries a puck lets it go, in index
+    order: within ``home_radius`` of ``home`` it is delivered, elsewhere it is put down
+    at the gripper point.  The releases go to ``drops`` rows (robot, puck, delivered);
+    returns their number."""
+    n = 0
+    for i in range(ask.shape[0]):
+        if not ask[i] or carrying[i] < 0 or (limited and fuel[i] <= 0.0):
+            continue
+        k = carrying[i]
+        carrying[i] = -1
+        delivered = math.hypot(pose[i, 0] - home[0], pose[i, 1] - home[1]) <= home_radius
+        if delivered:
+            puck_state[k] = _DELIVERED
+        else:
+            puck_state[k] = _FREE
+            puck_pos[k, 0] = pose[i, 0] + offset * math.cos(pose[i, 2])
+            puck_pos[k, 1] = pose[i, 1] + offset * math.sin(pose[i, 2])
+        drops[n, 0], drops[n, 1], drops[n, 2] = i, k, 1 if delivered else 0
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _before_step(grasp, drop, v, w, signal, method, turn_all, capture_args, release_args,
+                 actuate_args):
+    """The compiled part of a step before pymunk's: grasps, releases, the robots' moves
+    and the pucks' velocities.  Returns (pucks taken, releases)."""
+    taken = _capture(grasp, *capture_args)
+    put = 0
+    for i in range(drop.shape[0]):
+        if drop[i]:
+            put = _release(drop, *release_args)
+            break
+    _move_robots(v, w, signal, method, turn_all, *actuate_args)
+    return taken, put
+
+
+@njit(cache=True)
+def _after_step(rec, grasp, decode_args, vel_args, touch_args, capture_args):
+    """The compiled part of a step after pymunk's: the bodies read back, the pucks'
+    touches, and the gripper's second look.  Returns the pucks taken."""
+    _decode(rec, *decode_args)
+    _puck_velocities(rec, *vel_args)
+    _touching(*touch_args)
+    return _capture(grasp, *capture_args)
 
 
 @njit(cache=True)
@@ -231,7 +293,12 @@ def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, c
 
 @njit(cache=True, inline="always")
 def _wrap(a):
-    return math.atan2(math.sin(a), math.cos(a))
+    """An angle to (-pi, pi] (arithmetic: no trigonometry when it already is)."""
+    if -math.pi < a <= math.pi:
+        return a
+    two_pi = 2.0 * math.pi
+    a -= two_pi * math.floor((a + math.pi) / two_pi)  # to [-pi, pi)
+    return math.pi if a <= -math.pi else a
 
 
 @njit(cache=True, inline="always")

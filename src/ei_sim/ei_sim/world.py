@@ -109,9 +109,9 @@ class World:
         self.robot_pos, self.robot_theta = self.robot_pose[:, :2], self.robot_pose[:, 2]
         self.robot_vel = np.zeros((n_robots, 3))  # vx, vy, omega
         self.puck_pos = np.zeros((self.m, 2))  # a carried puck is at its robot's centre
-        self._init_kernels()
         self._decode_args = (self._robot_rows, self._puck_rows, self.carrying, self.robot_pose,
                              self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG, _VEL, _OMG)
+        self._init_kernels()
         self._read_state()
 
     def _init_kernels(self) -> None:
