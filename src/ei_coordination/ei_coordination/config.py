@@ -112,7 +112,7 @@ class CostConfig:
     """
 
     scenario: str = "none"
-    fuel_capacity: float = 100.0  # units per robot: the project's choice, tight enough that the method changes deliveries (README)
+    fuel_capacity: float = 800.0  # units per robot: calibrated (docs/calibration.md, T5); the solver world keeps 100
     motion_rate: float = 0.5  # units per metre driven
     noise_rate: float = 0.5  # nominal units per second of coordinating with Noise
     aggression_rate: float = 1.0
