@@ -95,6 +95,21 @@ def test_launch_across_processes_equals_sim_and_records(token, tmp_path):
     assert all(counts[topics.command(i)] == 300 for i in range(3))
 
 
+def test_solver_world_launch_equals_its_sim(token):
+    """The world model travels with the config into every node: a lockstep run of the
+    solver world prints exactly what `ei-forage sim --world solver` prints."""
+    trial = ["--world", "solver", "--robots", "3", "--selector", "rnd", "--duration", "15",
+             "--seed", "2", "--json"]
+    out = _launch(trial + ["--processes", "1"], token)
+    assert out.returncode == 0, out.stderr
+    sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
+    assert sim.returncode == 0, sim.stderr
+    assert out.stdout == sim.stdout
+    other = subprocess.run(CLI + ["sim"] + trial[2:], capture_output=True, text=True, timeout=120)
+    assert other.stdout != sim.stdout  # the TeamBots world is another world
+    assert _wait_gone(token) == []
+
+
 def test_launch_text_summary_and_one_process(token):
     out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
                    "--no-robot-clock", "--executor", "single"], token)
