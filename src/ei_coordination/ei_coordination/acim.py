@@ -45,7 +45,7 @@ from typing import Any, Sequence
 
 from ei_msgs_py.records import ConflictEvent, Method
 
-from .config import AcimConfig, ConfigError
+from .config import AcimConfig, ConfigError, parse_json, read_bounded_text
 from .ei import Timeline
 
 #: The two tables of a thresholds file, and which selector uses which.
@@ -242,15 +242,16 @@ def load_thresholds(path: str | Path = "", world: str = "teambots") -> AcimTable
             raise ConfigError(f"cannot read the shipped ACIM thresholds: {e}") from None
     else:
         where = str(path)
-        try:
-            text = Path(path).read_text()
-        except OSError as e:
-            raise ConfigError(f"cannot read ACIM thresholds file {where!r}: {e.strerror}") from None
+        text = read_bounded_text(path, "ACIM thresholds file")
     try:
-        data = json.loads(text)
+        data = parse_json(text)
     except json.JSONDecodeError as e:
         raise ConfigError(f"malformed ACIM thresholds file {where!r}: {e.msg} "
                           f"(line {e.lineno}, column {e.colno})") from None
+    except ConfigError as e:
+        raise ConfigError(f"malformed ACIM thresholds file {where!r}: {e}") from None
+    except RecursionError:
+        raise ConfigError(f"malformed ACIM thresholds file {where!r}: nested too deeply") from None
     return parse_thresholds(data, where)
 
 

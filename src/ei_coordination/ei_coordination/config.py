@@ -75,7 +75,7 @@ class WorldConfig:
 
     def validate(self) -> None:
         if self.model not in MODELS:
-            raise ConfigError(f"unknown world.model {self.model!r}; expected one of {', '.join(MODELS)}")
+            raise ConfigError(f"unknown world.model {_excerpt(self.model)}; expected one of {', '.join(MODELS)}")
         _positive(self, "arena_size", "robot_radius", "max_speed", "max_turn_rate", "robot_mass",
                   "puck_radius", "vision_range", "vision_fov_deg", "robot_sense_range",
                   "gripper_range", "gripper_capture_radius", "home_radius", "dt",
@@ -121,7 +121,7 @@ class CostConfig:
 
     def validate(self) -> None:
         if self.scenario not in ("none", "known", "unknown"):
-            raise ConfigError(f"unknown cost scenario {self.scenario!r}; expected none, known or unknown")
+            raise ConfigError(f"unknown cost scenario {_excerpt(self.scenario)}; expected none, known or unknown")
         _positive(self, "fuel_capacity")
         _nonnegative(self, "motion_rate", "noise_rate", "aggression_rate", "repel_rate",
                      "unknown_multiplier")
@@ -234,18 +234,31 @@ class TrialConfig:
 
     def validate(self) -> "TrialConfig":
         if self.robots < 1:
-            raise ConfigError(f"robots must be >= 1, got {self.robots}")
+            raise ConfigError(f"robots must be >= 1, got {_excerpt(self.robots)}")
         if self.selector not in SELECTORS:
-            raise ConfigError(f"unknown selector {self.selector!r}; expected one of {', '.join(SELECTORS)}")
+            raise ConfigError(f"unknown selector {_excerpt(self.selector)}; expected one of {', '.join(SELECTORS)}")
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
-            raise ConfigError(f"duration must be a positive number of seconds, got {self.duration_s}")
-        if any(c < 0 for c in self.checkpoints_s):
+            raise ConfigError(f"duration must be a positive number of seconds, got {_excerpt(self.duration_s)}")
+        if any(not (c >= 0) for c in self.checkpoints_s):
             raise ConfigError("checkpoints must be non-negative seconds")
-        for section in (self.world, self.cost, self.robot, self.learning, self.acim):
+        if len(self.checkpoints_s) > MAX_CHECKPOINTS or any(c > RANGES["duration_s"][1] for c in self.checkpoints_s):
+            raise ConfigError(f"at most {MAX_CHECKPOINTS} checkpoints, each at most {RANGES['duration_s'][1]:g} s")
+        _check_ranges(self, "")
+        for name, section in (("world", self.world), ("cost", self.cost), ("robot", self.robot),
+                              ("learning", self.learning), ("acim", self.acim)):
             section.validate()
+            _check_ranges(section, f"{name}.")
+        if not 1 <= self.ticks <= MAX_TICKS:
+            raise ConfigError(f"a trial of {self.duration_s:g} s at world.dt = {self.world.dt:g} s is "
+                              f"{self.ticks} ticks; it must be 1 to {MAX_TICKS}")
+        n, m = self.robots, self.world.stationary_pucks + self.world.moving_pucks
+        dense = n * m * 17 + n * n * 49  # bytes of one dense all-robot observation
+        if dense > MAX_DENSE_BYTES:
+            raise ConfigError(f"{n} robots and {m} pucks: the all-robot observation would take "
+                              f"{dense / 2 ** 30:.1f} GiB (at most {MAX_DENSE_BYTES >> 30})")
         fit = self.world.max_robots()
         if self.robots > fit:
-            raise ConfigError(f"{self.robots} robots do not fit in a {self.world.arena_size} m arena "
+            raise ConfigError(f"{self.robots} robots do not fit in a {self.world.arena_size:g} m arena "
                               f"(at most {fit} at random start poses)")
         return self
 
@@ -287,7 +300,7 @@ WORLDS: dict[str, dict[str, dict[str, Any]]] = {
 def world_config(name: str, base: TrialConfig | None = None) -> TrialConfig:
     """The named world's defaults (on ``base``, default ``TrialConfig()``)."""
     if name not in WORLDS:
-        raise ConfigError(f"unknown world {name!r}; expected one of {', '.join(WORLDS)}")
+        raise ConfigError(f"unknown world {_excerpt(name)}; expected one of {', '.join(WORLDS)}")
     return from_mapping(WORLDS[name], base or TrialConfig(), where=f"world {name}")
 
 
@@ -300,18 +313,128 @@ SECTIONS = {"world": WorldConfig, "cost": CostConfig, "robot": RobotConfig,
 TOP_LEVEL = {f.name for f in fields(TrialConfig)} - set(SECTIONS)
 
 
+#: Every number's range (inclusive): what the simulation can represent and run, with room
+#: for swarms (issue 16) but not for overflow, a trial that never ends or a world that does
+#: not fit in memory.  Checked after each section's own checks (docs/choices.md).
+RANGES: dict[str, tuple[float, float]] = {
+    "robots": (1, 100_000), "duration_s": (1e-3, 1e7),
+    "world.arena_size": (0.1, 10_000.0), "world.robot_radius": (1e-3, 10.0),
+    "world.max_speed": (1e-6, 100.0), "world.max_turn_rate": (1e-6, 100.0),
+    "world.robot_mass": (1e-6, 1e9), "world.start_clearance": (0.0, 10.0),
+    "world.stationary_pucks": (0, 100_000), "world.moving_pucks": (0, 100_000),
+    "world.puck_radius": (1e-4, 10.0), "world.puck_speed": (0.0, 100.0),
+    "world.puck_turn_interval_s": (1e-3, 1e7), "world.vision_range": (1e-3, 10_000.0),
+    "world.vision_fov_deg": (1e-6, 360.0), "world.robot_sense_range": (1e-3, 10_000.0),
+    "world.gripper_capture_radius": (1e-4, 10.0), "world.gripper_range": (1e-4, 10.0),
+    "world.gripper_fov_deg": (1e-6, 360.0), "world.home_radius": (1e-3, 5_000.0),
+    "world.puck_home_clearance": (0.0, 10_000.0), "world.dt": (1e-4, 10.0),
+    "world.physics_substeps": (1, 1000), "world.physics_iterations": (1, 1000),
+    "cost.fuel_capacity": (1e-9, 1e12), "cost.motion_rate": (0.0, 1e6),
+    "cost.noise_rate": (0.0, 1e6), "cost.aggression_rate": (0.0, 1e6),
+    "cost.repel_rate": (0.0, 1e6), "cost.unknown_multiplier": (0.0, 1e6),
+    "robot.conflict_range": (1e-3, 10_000.0), "robot.conflict_fov_deg": (1e-6, 360.0),
+    "robot.steer_gain": (1e-6, 1e6), "robot.wander_turn_interval_s": (1e-3, 1e7),
+    "robot.wall_margin": (0.0, 10_000.0), "robot.clear_ticks": (1, 1_000_000),
+    "robot.max_coordination_s": (1e-3, 1e7), "robot.noise_angle_deg": (0.0, 360.0),
+    "robot.aggression_backoff_s": (1e-3, 1e7), "robot.aggression_backoff_speed": (1e-6, 1.0),
+    "robot.repel_min_distance": (0.0, 10_000.0), "robot.repel_max_distance": (1e-6, 10_000.0),
+    "robot.ignore_home_radius": (0.0, 10_000.0), "robot.approach_slow_radius": (0.0, 10_000.0),
+    "learning.fuel_weight": (0.0, 1e6), "learning.q_init": (-1e6, 1e6),
+    "acim.window_s": (1e-3, 1e7), "acim.fuel_weight": (0.0, 1e6),
+}
+MAX_TICKS = 100_000_000  # a trial's length in control periods
+MAX_CHECKPOINTS = 100
+MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation (the ROS graph, a trial's end)
+MAX_CONFIG_BYTES = 1 << 20  # a config, spec or thresholds file
+
+
+def _excerpt(v: Any, limit: int = 40) -> str:
+    """``repr(v)``, cut to ``limit`` characters: an error line never quotes a megabyte."""
+    r = repr(v)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
+
+
+def _check_ranges(obj: Any, prefix: str) -> None:
+    for f in fields(obj):
+        key = f"{prefix}{f.name}"
+        if key not in RANGES:
+            continue
+        v = getattr(obj, f.name)
+        lo, hi = RANGES[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
+            raise ConfigError(f"{key} must be a number in [{lo:g}, {hi:g}], got {_excerpt(v)}")
+
+
+def read_bounded_text(path: str | Path, what: str, limit: int = MAX_CONFIG_BYTES) -> str:
+    """A small UTF-8 text file, read at most ``limit`` bytes deep: a device, a huge or a
+    binary file is a one-line :class:`ConfigError`, never a memory blow-up or a traceback."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(limit + 1)
+    except OSError as e:
+        raise ConfigError(f"cannot read {what} {_excerpt(str(path))}: {e.strerror}") from None
+    if len(raw) > limit:
+        raise ConfigError(f"{what} {_excerpt(str(path))} is larger than {limit // 1024} KiB")
+    if b"\0" in raw:
+        raise ConfigError(f"{what} {_excerpt(str(path))} is binary, not text")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{what} {_excerpt(str(path))} is not UTF-8 text (byte {e.start})") from None
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML without anchors, aliases or duplicate keys (an alias bomb of a few hundred
+    bytes can take gigabytes; a duplicate key silently drops a value)."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        def compose_node(self, parent, index):  # noqa: ANN001 (yaml's signature)
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+                raise ConfigError(f"YAML anchors and aliases are not accepted (line {event.start_mark.line + 1})")
+            return super().compose_node(parent, index)
+
+        def construct_mapping(self, node, deep=False):  # noqa: ANN001
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                if key in seen:
+                    raise ConfigError(f"duplicate key {_excerpt(key)} (line {key_node.start_mark.line + 1})")
+                try:
+                    seen.add(key)
+                except TypeError:
+                    raise ConfigError(f"unhashable key (line {key_node.start_mark.line + 1})") from None
+            return super().construct_mapping(node, deep=deep)
+
+    return yaml.load(text, Loader=Loader)  # noqa: S506 (a SafeLoader subclass)
+
+
+def parse_json(text: str) -> Any:
+    """JSON that refuses duplicate keys (``json`` keeps the last one silently)."""
+    def pairs(items: list[tuple[str, Any]]) -> dict:
+        out: dict = {}
+        for k, v in items:
+            if k in out:
+                raise ConfigError(f"duplicate key {_excerpt(k)}")
+            out[k] = v
+        return out
+
+    return json.loads(text, object_pairs_hook=pairs)
+
+
 def _positive(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (v > 0 and math.isfinite(v)):
-            raise ConfigError(f"{_section_of(obj)}.{n} must be > 0, got {v}")
+            raise ConfigError(f"{_section_of(obj)}.{n} must be > 0, got {_excerpt(v)}")
 
 
 def _nonnegative(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (v >= 0 and math.isfinite(v)):
-            raise ConfigError(f"{_section_of(obj)}.{n} must be >= 0, got {v}")
+            raise ConfigError(f"{_section_of(obj)}.{n} must be >= 0, got {_excerpt(v)}")
 
 
 def _section_of(obj: Any) -> str:
@@ -339,11 +462,13 @@ def _coerce(cls: type, name: str, value: Any, where: str) -> Any:
                 raise TypeError
             return value
         if ftype.startswith("tuple"):
-            if not isinstance(value, (list, tuple)):
+            if not isinstance(value, (list, tuple)) or len(value) > MAX_CHECKPOINTS:
+                raise TypeError
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
                 raise TypeError
             return tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{where}: expected {ftype}, got {value!r}") from None
+        raise ConfigError(f"{where}: expected {ftype}, got {_excerpt(value)}") from None
     return value
 
 
@@ -354,7 +479,7 @@ def _apply(cls: type, base: Any, table: Any, where: str) -> Any:
     updates = {}
     for k, v in table.items():
         if k not in known:
-            raise ConfigError(f"{where}: unknown key {k!r}")
+            raise ConfigError(f"{where}: unknown key {_excerpt(k)}")
         updates[k] = _coerce(cls, k, v, f"{where}.{k}")
     return replace(base, **updates)
 
@@ -376,10 +501,10 @@ def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "conf
         elif k in TOP_LEVEL:
             top[k] = v
         else:
-            raise ConfigError(f"{where}: unknown section or key {k!r}")
+            raise ConfigError(f"{where}: unknown section or key {_excerpt(k)}")
     for k in top:
         if k not in TOP_LEVEL:
-            raise ConfigError(f"{where}: unknown key trial.{k!r}")
+            raise ConfigError(f"{where}: unknown key trial.{_excerpt(k)}")
     cfg = _apply(TrialConfig, cfg, top, where) if top else cfg
     for name, table in sections.items():
         cfg = replace(cfg, **{name: _apply(SECTIONS[name], getattr(cfg, name), table, f"{where} [{name}]")})
@@ -389,21 +514,19 @@ def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "conf
 def load_file(path: str | Path, base: TrialConfig | None = None) -> TrialConfig:
     """Load a TOML (.toml) or YAML (.yaml/.yml) or JSON (.json) config file."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise ConfigError(f"cannot read config file {str(p)!r}: {e.strerror}") from None
+    text = read_bounded_text(p, "config file")
     try:
         if p.suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.safe_load(text) or {}
+            data = parse_yaml(text) or {}
         elif p.suffix == ".json":
-            data = json.loads(text)
+            data = parse_json(text)
         else:
             data = tomllib.loads(text)
-    except Exception as e:  # every parser has its own error class; all mean "malformed"
-        raise ConfigError(f"malformed config file {str(p)!r}: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+    except ConfigError as e:
+        raise ConfigError(f"malformed config file {_excerpt(str(p))}: {e}") from None
+    except (Exception, RecursionError) as e:  # every parser has its own error class; all mean "malformed"
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ConfigError(f"malformed config file {_excerpt(str(p))}: {first[:120]}") from None
     return from_mapping(data, base, where=str(p))
 
 

@@ -88,8 +88,8 @@ def _int_list(text: str, positive: bool) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
     if positive and any(v < 1 for v in vals):
         raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
-    if any(v < 0 for v in vals):
-        raise argparse.ArgumentTypeError(f"expected non-negative integers, got {text!r}")
+    if any(not 0 <= v < 2 ** 63 for v in vals):
+        raise argparse.ArgumentTypeError(f"expected integers in [0, 2**63), got {text[:40]!r}")
     if len(set(vals)) != len(vals):
         raise argparse.ArgumentTypeError(f"duplicate values in {text!r}")
     return vals

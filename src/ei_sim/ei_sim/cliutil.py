@@ -20,7 +20,7 @@ def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
                    help="fuel-cost scenario: none, known, unknown (default none)")
     p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
                    help="simulated trial length in seconds (default 1200)")
-    p.add_argument("--seed", type=int, default=0, help="trial seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="trial seed, an integer in [0, 2**63) (default 0)")
     p.add_argument("--world", default="teambots", metavar="NAME",
                    help=f"named world whose defaults the trial starts from: {', '.join(WORLDS)} "
                         "(default teambots; docs/world.md)")
@@ -60,6 +60,18 @@ def config_from_args(args: argparse.Namespace) -> TrialConfig:
     if args.cost is not None:
         cfg = replace(cfg, cost=replace(cfg.cost, scenario=args.cost))
     return cfg.validate()
+
+
+def seed(text: str) -> int:
+    """argparse type: a seed, an integer in [0, 2**63) (what ``SeedSequence`` and the ROS
+    parameters take)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a seed (an integer), got {text[:40]!r}") from None
+    if not 0 <= v < 2 ** 63:
+        raise argparse.ArgumentTypeError(f"a seed must be in [0, 2**63), got {text[:40]}")
+    return v
 
 
 def positive_int(text: str) -> int:

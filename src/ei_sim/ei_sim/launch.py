@@ -390,10 +390,10 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
     if not 1 <= p <= cfg.robots:
         raise ConfigError(f"--processes must be between 1 and the number of robots "
                           f"({cfg.robots}), got {p}")
-    if not args.dead_timeout > 0:
-        raise ConfigError(f"--dead-timeout must be > 0, got {args.dead_timeout}")
-    if not args.graph_timeout > 0:
-        raise ConfigError(f"--graph-timeout must be > 0, got {args.graph_timeout}")
+    if not 0 < args.dead_timeout <= 3600:
+        raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
+    if not 0 < args.graph_timeout <= 3600:
+        raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
     if cfg.selector.startswith("acim"):

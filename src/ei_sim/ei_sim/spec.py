@@ -43,6 +43,8 @@ from ei_coordination.config import (
     flatten,
     from_mapping,
     load_file,
+    parse_yaml,
+    read_bounded_text,
     world_config,
 )
 
@@ -255,9 +257,9 @@ def locate(spec: str) -> tuple[str, str, str, Path | None]:
     p = Path(spec)
     if p.is_file():
         try:
-            text = p.read_text()
-        except OSError as e:
-            raise SpecError(f"cannot read sweep spec {spec!r}: {e.strerror}") from None
+            text = read_bounded_text(p, "sweep spec")
+        except ConfigError as e:
+            raise SpecError(str(e)) from None
         return text, _format_of(p.name), str(p), p.resolve().parent
     if p.exists():
         raise SpecError(f"sweep spec {spec!r} is not a file")
@@ -289,13 +291,11 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
     where = source
     try:
         if fmt == "yaml":
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = parse_yaml(text)
             data = {} if data is None else data
         else:
             data = tomllib.loads(text)
-    except Exception as e:  # each parser has its own error type; all mean "malformed"
+    except (Exception, RecursionError) as e:  # each parser has its own error type; all mean "malformed"
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise SpecError(f"{where}: malformed {fmt.upper()}: {first}") from None
     if not isinstance(data, dict):
@@ -344,6 +344,9 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
             table, digest = load_acim_thresholds(base)
         except ConfigError as e:
             raise SpecError(f"{where}: {e}") from None
+    total = len(points) * len(seeds) * max(1, len(combos))
+    if total > MAX_TRIALS:
+        raise SpecError(f"{where}: {total} trials; a sweep may hold at most {MAX_TRIALS}")
     variants = tuple(Variant(values, vbase, config_hash(vbase), config_hash(vbase, digest))
                      for values, vbase in combos)
     return SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
@@ -354,6 +357,13 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
 
 #: at most this many ``[vary]`` combinations (a product grows fast)
 MAX_VARIANTS = 256
+#: at most this many trials in one sweep (points x seeds x combinations)
+MAX_TRIALS = 1_000_000
+
+
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 40 else r[:37] + "..."
 
 
 def _vary(data: dict, base: TrialConfig, where: str) -> list[tuple[dict[str, Any], TrialConfig]]:
@@ -456,17 +466,17 @@ def _seeds(data: dict, where: str) -> tuple[int, ...]:
         if "seed_base" in data:
             raise SpecError(f"{where}: 'seed_base' goes with 'trials', not with an explicit 'seeds' list")
         seeds = [_int(s, "every seed", where) for s in _list(data, "seeds", where)]
-        if any(s < 0 for s in seeds):
-            raise SpecError(f"{where}: seeds must be >= 0")
+        if any(not 0 <= s < 2 ** 63 for s in seeds):
+            raise SpecError(f"{where}: seeds must be integers in [0, 2**63)")
         return tuple(seeds)
     if not has_trials:
         raise SpecError(f"{where}: missing 'trials' (the number of seeds per point) or 'seeds'")
     k = _int(data["trials"], "trials", where)
-    if k < 1:
-        raise SpecError(f"{where}: trials must be >= 1, got {k}")
+    if not 1 <= k <= MAX_TRIALS:
+        raise SpecError(f"{where}: trials must be in [1, {MAX_TRIALS}], got {_short(k)}")
     base = _int(data.get("seed_base", 0), "seed_base", where)
-    if base < 0:
-        raise SpecError(f"{where}: seed_base must be >= 0, got {base}")
+    if not 0 <= base < 2 ** 63 - k:
+        raise SpecError(f"{where}: seed_base must be in [0, 2**63 - trials), got {_short(base)}")
     return tuple(range(base, base + k))
 
 
