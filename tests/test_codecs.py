@@ -91,7 +91,7 @@ def test_command_round_trip_and_twist_semantics():
 
     cmd = Command(v=np.array([0.25, -0.1]), w=np.array([-0.5, 0.7]),
                   grasp=np.array([True, False]), drop=np.array([False, True]),
-                  signal=np.array([0.0, 3.5]), method=np.array([NO_METHOD, 1]))
+                  signal=np.array([0.0, 0.35]), method=np.array([NO_METHOD, 1]))
     for row, frame in ((0, "robot_0/base_link"), (1, "robot_12/base_link")):
         stamp = 123_400_000_000 + row
         data = codecs.encode_command(cmd, row, stamp, frame)
@@ -208,3 +208,45 @@ def test_the_topic_table_in_docs_is_the_one_topics_py_prints():
     assert topics.table_markdown() in doc
     names = {t.name for t in topics.run_topics(3)}
     assert topics.observation(2) in names and topics.RECORDER_READY not in names
+
+
+def _twist(**fields: float) -> bytes:
+    import struct
+
+    from ei_msgs_py.records import Command
+
+    data = bytearray(codecs.encode_command(Command.zeros(1), 0, 10 ** 8, "r"))
+    rel = 12 + 2
+    rel += (-rel) % 8
+    order = ("vx", "vy", "grip", "signal", "method", "wz")
+    values = list(struct.unpack_from("<6d", data, 4 + rel))
+    for k, v in fields.items():
+        values[order.index(k)] = v
+    struct.pack_into("<6d", data, 4 + rel, *values)
+    return bytes(data)
+
+
+@pytest.mark.parametrize("fields", [dict(vx=float("nan")), dict(wz=float("-inf")), dict(vx=2e6),
+                                    dict(method=float("nan")), dict(method=3.0), dict(method=0.5),
+                                    dict(grip=4.0), dict(grip=float("nan")), dict(signal=1.5)])
+def test_a_command_with_an_impossible_field_is_a_codec_error(fields):
+    assert codecs.decode_command(_twist()).method == -1  # the unchanged message decodes
+    with pytest.raises(codecs.CodecError):
+        codecs.decode_command(_twist(**fields))
+
+
+@pytest.mark.parametrize("head", [[float("nan")] + [0.0] * 14, [-1.0] + [0.0] * 14,
+                                  [1.5] + [0.0] * 14, [1.0, 0, 0, -2, 0] + [0.0] * 10,
+                                  [1.0, 0, 0, 1e300, 0] + [0.0] * 10])
+def test_an_observation_with_an_impossible_head_is_a_codec_error(head):
+    import struct
+
+    obs = next(_observations(n=2, ticks=1))
+    good = bytearray(codecs.encode_observations(obs, final=False, rows=[0])[0])
+    assert codecs.decode_observation(bytes(good))[0].tick == obs.tick  # well formed
+    # the values are the message's last doubles; the head is the first 15 of them
+    total = (len(good) - codecs._OBS_DATA) // 8
+    at = len(good) - 8 * total
+    struct.pack_into("<5d", good, at, *head[:5])
+    with pytest.raises(codecs.CodecError):
+        codecs.decode_observation(bytes(good))

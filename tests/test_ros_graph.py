@@ -209,3 +209,72 @@ def test_config_fields_are_ros_parameters_under_their_dotted_names(ros_domain):
             RobotNode(N, context=context, parameter_overrides=base)
     finally:
         context.try_shutdown()
+
+
+def _twist_bytes(stamp_ns: int, **fields: float) -> bytes:
+    """A TwistStamped as our codec writes it, with any of its six doubles replaced."""
+    import struct
+
+    from ei_msgs_py.records import Command
+
+    frame = topics.robot_frame(1)
+    data = bytearray(codecs.encode_command(Command.zeros(1), 0, stamp_ns, frame))
+    rel = 12 + len(frame.encode()) + 1
+    rel += (-rel) % 8
+    at = 4 + rel
+    order = ("vx", "vy", "grip", "signal", "method", "wz")
+    values = list(struct.unpack_from("<6d", data, at))
+    for k, v in fields.items():
+        values[order.index(k)] = v
+    struct.pack_into("<6d", data, at, *values)
+    return bytes(data)
+
+
+def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
+    """Issue 14's strangers, the malformed kind: NaN and out-of-range commands stamped with
+    the tick being collected, short, NaN and far-future observations.  Each is dropped and
+    counted; no process dies; the run equals the headless one exactly."""
+    import struct
+
+    import rclpy
+
+    from ei_msgs_py.qos import COMMAND, STREAM, to_rclpy
+    from ei_sim.runner import build
+
+    cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
+    with InProcessRun(cfg, 4, domain_id=ros_domain) as run:
+        stranger = rclpy.create_node("stranger", context=run.context)
+        cmd_pub = stranger.create_publisher(topics.message_class(topics.TWIST_TYPE),
+                                            topics.command(1), to_rclpy(COMMAND))
+        arr_t = topics.message_class(topics.ARRAY_TYPE)
+        obs_pub = stranger.create_publisher(arr_t, topics.observation(2), to_rclpy(STREAM))
+        period = codecs.dt_ns(cfg.world.dt)
+        nan = float("nan")
+        world, sensors, *_ = build(cfg, 4)  # a well-formed observation of robot 2, to spoil
+        good_obs = codecs.encode_observations(sensors.observe(world), final=False, rows=[2])[0]
+        n_values = (len(good_obs) - codecs._OBS_DATA) // 8
+
+        def attack():
+            stamp = run.sim.tick * period
+            for bad in (dict(vx=nan), dict(wz=float("inf")), dict(method=nan), dict(method=7.0),
+                        dict(grip=0.5), dict(signal=-3.0), dict(vx=1e300)):
+                cmd_pub.publish(_twist_bytes(stamp, **bad))
+            cmd_pub.publish(b"\x00\x01\x00\x00" + b"\x00" * 8)  # too short
+            msg = arr_t()
+            msg.data = [1.0, 2.0]  # no ei_observation layout
+            obs_pub.publish(msg)
+            for head in ([1e9, 0, 2], [nan, 0, 2], [1.0, 0, 5]):  # far future, NaN, not robot 2's
+                data = bytearray(good_obs)
+                struct.pack_into("<3d", data, len(data) - 8 * n_values, *head)
+                obs_pub.publish(bytes(data))
+
+        stranger.create_timer(0.02, attack)
+        run.executor.add_node(stranger)
+        try:
+            assert run.run(timeout=90), run.sim.error
+        finally:
+            run.executor.remove_node(stranger)
+            stranger.destroy_node()
+        assert run.sim.summary == run_trial(cfg, 4).summary
+        assert run.sim.dropped.get(topics.command(1), 0) >= 8
+        assert run.robots[2].dropped >= 4 and run.sim.dead == set()

@@ -164,6 +164,7 @@ class RobotNode(Node):
         self.last_tick = -1
         self.events_sent = 0
         self.finished = False
+        self.dropped = 0  # malformed or foreign observations dropped
         cmd_t = topics.message_class(topics.TWIST_TYPE)
         arr_t = topics.message_class(topics.ARRAY_TYPE)
         self.command_pub = self.create_publisher(cmd_t, topics.command(i), to_rclpy(COMMAND))
@@ -172,7 +173,12 @@ class RobotNode(Node):
             arr_t, topics.observation(i), self._on_observation, to_rclpy(STREAM), raw=True)
 
     def _on_observation(self, data: bytes) -> None:
-        obs, final = codecs.decode_observation(data)
+        try:
+            obs, final = codecs.decode_observation(data)
+        except codecs.CodecError as e:
+            return self._drop(e)
+        if int(obs.robot_id[0]) != self.robot_id or not 0 <= obs.tick <= self.cfg.ticks:
+            return self._drop(f"robot {int(obs.robot_id[0])}, tick {obs.tick}: not ours")
         if self.finished:
             return
         if final:
@@ -187,6 +193,12 @@ class RobotNode(Node):
         self.command_pub.publish(codecs.encode_command(cmd, 0, obs.tick * self.period_ns, self.frame))
         if closed:
             self._publish_telemetry(obs.tick, closed)
+
+    def _drop(self, why: object) -> None:
+        """A malformed or foreign observation: dropped and counted, logged the first time."""
+        self.dropped += 1
+        if self.dropped == 1:
+            self.get_logger().warning(f"dropped an observation: {why} (further ones are counted)")
 
     def _publish_telemetry(self, tick: int, events, final: bool = False) -> None:
         self.events_sent += len(events)

@@ -423,6 +423,11 @@ def decode_observation(data: bytes) -> tuple[Observation, bool]:
     d = _obs_values(data).copy()  # writable, and independent of the message buffer
     if d.size < OBS_HEAD:
         raise CodecError("observation too short")
+    if not np.isfinite(d).all():
+        raise CodecError("observation holds a value that is not finite")
+    head = d[[0, 1, 2, 3, 4]]
+    if (head < 0).any() or (head != np.floor(head)).any() or (head > 2 ** 53).any():
+        raise CodecError("observation tick, flags, id or counts are not non-negative integers")
     k, l = int(d[3]), int(d[4])
     if d.size != OBS_HEAD + 2 * k + 6 * l:
         raise CodecError(f"observation of {d.size} values does not match K={k}, L={l}")
@@ -494,9 +499,27 @@ def decode_command(data: bytes) -> TwistCommand:
     if 4 + rel + 48 > len(data):
         raise CodecError("TwistStamped ends early")
     vx, _vy, grip, signal, method, wz = _TWIST.unpack_from(data, 4 + rel)
+    # every field checked: a stranger's NaN or out-of-range value is a CodecError (the
+    # receiver drops and counts it), never a crash or a poisoned world
+    if not (math.isfinite(vx) and math.isfinite(wz) and abs(vx) <= MAX_COMMAND
+            and abs(wz) <= MAX_COMMAND):
+        raise CodecError("TwistStamped: linear.x / angular.z not finite or out of range")
+    if grip not in (0.0, 1.0, 2.0, 3.0):
+        raise CodecError("TwistStamped: linear.z (gripper) is not 0-3")
+    if not 0.0 <= signal <= 1.0:
+        raise CodecError("TwistStamped: angular.x (signal) is not in [0, 1]")
+    if method not in _METHOD_CODES:
+        raise CodecError("TwistStamped: angular.y (method) is not a method")
+    if sec < 0:
+        raise CodecError("TwistStamped: negative stamp")
     g = int(grip)
     return TwistCommand(sec * 1_000_000_000 + nsec, vx, wz, bool(g & GRASP_BIT),
                         bool(g & DROP_BIT), signal, int(method))
+
+
+#: commands beyond this are refused (m/s, rad/s): far past any robot, short of overflow
+MAX_COMMAND = 1e6
+_METHOD_CODES = frozenset(float(m) for m in range(-1, 3))  # NO_METHOD and the three methods
 
 
 # ---------------------------------------------------------------- telemetry

@@ -70,6 +70,7 @@ class LaunchResult:
     processes: int
     dead: list[int] = field(default_factory=list)
     late_commands: int = 0
+    dropped: dict[str, int] = field(default_factory=dict)  # malformed messages, per topic
     missing_final: list[int] = field(default_factory=list)
     record: str | None = None
     child_pids: list[int] = field(default_factory=list)
@@ -336,7 +337,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             result = LaunchResult(
                 summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
-                dead=sorted(sim.dead), late_commands=sim.late_commands,
+                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped=dict(sim.dropped),
                 missing_final=sorted(sim.missing_final), record=record,
                 child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s)
         finally:
@@ -442,6 +443,9 @@ def run(args: argparse.Namespace) -> int:
     if result.dead:
         print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
               file=sys.stderr)
+    if result.dropped:
+        print(f"ei-forage: warning: malformed messages dropped (not applied): "
+              + ", ".join(f"{t} {n}" for t, n in sorted(result.dropped.items())), file=sys.stderr)
     if args.json:
         print(to_json(result.summary))
     else:

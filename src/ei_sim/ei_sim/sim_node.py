@@ -119,6 +119,7 @@ class SimNode(Node):
         self.events: list[ConflictEvent] = []
         self.dead: set[int] = set()  # declared unresponsive (lockstep)
         self.late_commands = 0
+        self.dropped: dict[str, int] = {}  # malformed messages dropped, per topic
         self.missing_final: set[int] = set()
         self.telemetry_lost: dict[int, int] = {}
         self.recorder_ready = False
@@ -287,7 +288,11 @@ class SimNode(Node):
     def _on_command(self, i: int, data: bytes) -> None:
         if self.state != RUNNING or i in self.dead:
             return
-        c = codecs.decode_command(data)
+        try:
+            c = codecs.decode_command(data)
+        except codecs.CodecError as e:
+            self._drop(topics.command(i), e)
+            return
         if codecs.stamp_to_tick(c.stamp_ns, self.period_ns) != self.world.tick:
             self.late_commands += 1  # realtime: answered after the step; lockstep: a repeat
             return
@@ -301,6 +306,14 @@ class SimNode(Node):
             self._pending.discard(i)
             if not self._pending:
                 self._advance()
+
+    def _drop(self, topic: str, why: Exception) -> None:
+        """A malformed message: dropped and counted (``dropped``), logged once a topic."""
+        n = self.dropped.get(topic, 0)
+        self.dropped[topic] = n + 1
+        if n == 0:
+            self.get_logger().warning(f"dropped a malformed message on {topic}: {why} "
+                                      "(further ones are counted, not logged)")
 
     def _advance(self) -> None:
         cmd = Command(v=self.v.copy(), w=self.w.copy(), grasp=self.grasp.copy(),
@@ -349,7 +362,7 @@ class SimNode(Node):
         try:
             t = codecs.decode_telemetry(data)
         except codecs.CodecError as e:
-            self.get_logger().error(f"bad telemetry from robot {i}: {e}")
+            self._drop(topics.telemetry(i), e)
             return
         self.events.extend(t.events)
         self._received[i] += len(t.events)
