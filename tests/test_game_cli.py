@@ -168,3 +168,45 @@ def test_python_dash_m(mp_json, tmp_path):
                          capture_output=True, text=True)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.startswith("ei-forage game: error:")
+
+
+# ------------------------------------------------------------ bounded inputs (issue 14)
+
+
+def _game_file(tmp_path, name, content: bytes):
+    f = tmp_path / name
+    f.write_bytes(content)
+    return str(f)
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+    (json.dumps({"row": [[1e308, 0], [0, 1e308]], "col": [[1e308, 0], [0, 1e308]]}).encode(),
+     "beyond +-1e+12"),
+    (json.dumps({"row": np.eye(20).tolist(), "col": np.eye(20).tolist()}).encode(),
+     "at most 10 strategies a side"),
+    (bytes(range(256)) * 4, "binary"),
+])
+def test_hostile_matrices_are_one_line_errors(tmp_path, capsys, content, needle):
+    code, out, err = run_cli(["--matrix", _game_file(tmp_path, "g.json", content)], capsys)
+    assert code == 2 and err.count("\n") == 1 and needle in err, err
+
+
+def test_hostile_events_files_are_one_line_errors(tmp_path, capsys):
+    for content, needle in ((b"\xff\xfe" + b"x" * 100, "not UTF-8 text"),
+                            (b'{"robot": 0' + b" " * 70_000 + b"}\n", "longer than 65536"),
+                            (b"[" * 50_000 + b"\n", "nested too deeply")):
+        code, out, err = run_cli([_game_file(tmp_path, "e.jsonl", content)], capsys)
+        assert code == 2 and err.count("\n") == 1 and needle in err, err
+
+
+@pytest.mark.parametrize("flags, needle", [
+    (["--rounds", str(10 ** 12)], "rounds must be in [1, 1000000]"),
+    (["--population", str(10 ** 9)], "population must be in [2, 100000]"),
+    (["--rounds", "1000000", "--population", "100"], "population x rounds must be at most"),
+    (["--rounds", "200000", "--sweep-seeds", "10"], "agent-rounds in all"),
+    (["--sweep-seeds", "1000"], "--sweep-seeds must be in [1, 100]"),
+])
+def test_matching_runs_are_bounded_before_they_start(mp_json, capsys, flags, needle):
+    code, out, err = run_cli(["--matrix", mp_json] + flags, capsys)
+    assert code == 2 and needle in err, err

@@ -101,6 +101,8 @@ def parse_events(lines: Iterable[str], source: str = "<events>", dt: float = 0.1
             d = json.loads(line)
         except json.JSONDecodeError as exc:
             raise EmpiricalError(f"{source}:{lineno}: not valid JSON ({exc.msg})") from None
+        except RecursionError:
+            raise EmpiricalError(f"{source}:{lineno}: not valid JSON (nested too deeply)") from None
         if not isinstance(d, dict):
             raise EmpiricalError(f"{source}:{lineno}: expected a JSON object per line")
         try:
@@ -124,10 +126,28 @@ def load_events(path: str | Path, dt: float = 0.1, group_size: int | None = None
     size since a robot without any conflict leaves no trace."""
     p = Path(path)
     try:
-        with p.open() as fh:
-            return parse_events(fh, str(p), dt, group_size)
+        if p.stat().st_size > MAX_EVENTS_BYTES:
+            raise EmpiricalError(f"events file {p} is larger than {MAX_EVENTS_BYTES >> 20} MiB")
+        with p.open(encoding="utf-8", errors="strict") as fh:
+            return parse_events(_bounded_lines(fh, str(p)), str(p), dt, group_size)
     except OSError as exc:
         raise EmpiricalError(f"cannot read events file {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise EmpiricalError(f"events file {p} is not UTF-8 text (byte {exc.start})") from None
+
+
+#: an events file of a 20-minute, 39-robot trial is a few MB; a swarm's, tens
+MAX_EVENTS_BYTES = 1 << 30
+MAX_EVENT_LINE = 1 << 16
+
+
+def _bounded_lines(fh, source: str):
+    """The file's lines, each at most ``MAX_EVENT_LINE`` characters and without NUL."""
+    for lineno, line in enumerate(iter(lambda: fh.readline(MAX_EVENT_LINE + 1), ""), start=1):
+        if len(line) > MAX_EVENT_LINE or "\0" in line:
+            raise EmpiricalError(f"{source}:{lineno}: not an events line (binary or longer "
+                                 f"than {MAX_EVENT_LINE} characters)")
+        yield line
 
 
 # ------------------------------------------------------------------------ pairing

@@ -33,6 +33,8 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from .config import ConfigError, read_bounded_text
+
 #: Probabilities within this of each other are the same equilibrium (deduplication).
 DEDUP_TOL = 1e-7
 #: Slack allowed when re-checking that each strategy is a best response.
@@ -46,6 +48,13 @@ class GameError(ValueError):
 # --------------------------------------------------------------------------- games
 
 
+#: payoffs beyond this magnitude overflow the solvers' linear programs
+MAX_PAYOFF = 1e12
+#: strategies a side: vertex enumeration of the best-response polytopes, the solver
+#: beyond ``MAX_SUPPORT_STRATEGIES``, takes seconds up to here and minutes beyond
+MAX_STRATEGIES = 10
+
+
 def _as_matrix(data: object, name: str) -> np.ndarray:
     """A 2-D finite float array from nested lists, or a GameError saying what is wrong."""
     if isinstance(data, np.ndarray):
@@ -54,6 +63,10 @@ def _as_matrix(data: object, name: str) -> np.ndarray:
         rows = data
     if not isinstance(rows, (list, tuple)) or len(rows) == 0:
         raise GameError(f"{name} payoff matrix must be a non-empty list of rows")
+    if len(rows) > MAX_STRATEGIES or any(isinstance(r, (list, tuple)) and len(r) > MAX_STRATEGIES
+                                         for r in rows):
+        raise GameError(f"{name} payoff matrix: at most {MAX_STRATEGIES} strategies a side "
+                        "(the equilibrium search is exponential in the strategies)")
     width = None
     out: list[list[float]] = []
     for r, row in enumerate(rows):
@@ -70,6 +83,9 @@ def _as_matrix(data: object, name: str) -> np.ndarray:
                 raise GameError(f"{name} payoff matrix entry [{r}][{c}] = {v!r} is not a number")
             if not math.isfinite(float(v)):
                 raise GameError(f"{name} payoff matrix entry [{r}][{c}] = {v!r} is not finite")
+            if abs(float(v)) > MAX_PAYOFF:
+                raise GameError(f"{name} payoff matrix entry [{r}][{c}] = {float(v):g} is beyond "
+                                f"+-{MAX_PAYOFF:g} (the solvers' linear programs overflow)")
             vals.append(float(v))
         out.append(vals)
     return np.array(out, dtype=float)
@@ -210,14 +226,16 @@ def load_game(path: str | Path) -> MatrixGame:
     """Read a user's game file: JSON (``.json`` or text starting with ``{``) or CSV."""
     p = Path(path)
     try:
-        text = p.read_text()
-    except OSError as exc:
-        raise GameError(f"cannot read game file {p}: {exc.strerror or exc}") from None
+        text = read_bounded_text(p, "game file")
+    except ConfigError as exc:
+        raise GameError(str(exc)) from None
     if p.suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
             obj = json.loads(text)
         except json.JSONDecodeError as exc:
             raise GameError(f"{p}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
+        except RecursionError:
+            raise GameError(f"{p}: invalid JSON (nested too deeply)") from None
         return game_from_json(obj)
     return game_from_csv(text)
 

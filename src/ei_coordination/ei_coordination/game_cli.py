@@ -136,13 +136,20 @@ def _hicks_symmetric(es: gm.EquilibriumSet) -> list[int]:
 def _matching_part(game: gm.MatrixGame, es: gm.EquilibriumSet, params: mt.MatchingParams,
                    noise, args: argparse.Namespace) -> tuple[dict, mt.MatchingResult, list]:
     """Run the population once (seed) and sweep beta; return the JSON part and data."""
-    result = mt.run_matching(game, params, args.seed, noise, args.matching)
-    comp = mt.compare(result, es)
-    if args.sweep_seeds < 1:
-        raise _BadInput(f"--sweep-seeds must be >= 1, got {args.sweep_seeds}")
+    if not 1 <= args.sweep_seeds <= 100:
+        raise _BadInput(f"--sweep-seeds must be in [1, 100], got {args.sweep_seeds}")
+    if len(args.sweep_betas) > 20:
+        raise _BadInput(f"--sweep-betas: at most 20 values, got {len(args.sweep_betas)}")
     for b in args.sweep_betas:
         if not 0.0 <= b <= 1.0:
             raise _BadInput(f"--sweep-betas values must be in [0, 1], got {b}")
+    runs = 1 + len(args.sweep_betas) * args.sweep_seeds
+    if runs * params.population * params.rounds > mt.MAX_AGENT_ROUNDS:
+        raise _BadInput(f"{runs} matching runs of {params.population} agents x {params.rounds} "
+                        f"rounds exceed {mt.MAX_AGENT_ROUNDS:.0e} agent-rounds in all (about "
+                        "12 s); lower --rounds, --population, --sweep-seeds or --sweep-betas")
+    result = mt.run_matching(game, params, args.seed, noise, args.matching)
+    comp = mt.compare(result, es)
     seeds = [args.seed + 1 + k for k in range(args.sweep_seeds)]
     sweep = mt.exploration_sweep(game, es, params, args.sweep_betas, seeds, noise, args.matching)
     part = {

@@ -47,6 +47,12 @@ import numpy as np
 from .game import Equilibrium, EquilibriumSet, GameError, MatrixGame, symmetric_equilibria
 
 
+#: bounds on a matching run, so that any accepted one ends in seconds and fits in memory
+MAX_POPULATION = 100_000
+MAX_ROUNDS = 1_000_000
+MAX_AGENT_ROUNDS = 20_000_000  # about 12 s here (1.7e6 agent-rounds a second)
+
+
 @dataclass(frozen=True)
 class MatchingParams:
     """Parameters of a matching run.  The paper gives no values; these are ours.
@@ -73,8 +79,12 @@ class MatchingParams:
 
     def __post_init__(self) -> None:
         checks = [
-            (self.population >= 2, f"population must be >= 2, got {self.population}"),
-            (self.rounds >= 1, f"rounds must be >= 1, got {self.rounds}"),
+            (2 <= self.population <= MAX_POPULATION,
+             f"population must be in [2, {MAX_POPULATION}], got {str(self.population)[:40]}"),
+            (1 <= self.rounds <= MAX_ROUNDS,
+             f"rounds must be in [1, {MAX_ROUNDS}], got {str(self.rounds)[:40]}"),
+            (self.population * self.rounds <= MAX_AGENT_ROUNDS,
+             f"population x rounds must be at most {MAX_AGENT_ROUNDS:.0e} (a few seconds)"),
             (0.0 < self.rho <= 1.0, f"rho must be in (0, 1], got {self.rho}"),
             (self.gamma > 0.0, f"gamma must be > 0, got {self.gamma}"),
             (0.0 <= self.beta <= 1.0, f"beta must be in [0, 1], got {self.beta}"),
