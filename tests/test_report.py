@@ -22,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bagmaker  # noqa: E402
 
 from ei_msgs_py.bag import BagWriter, open_bag, qos_profiles_yaml  # noqa: E402
+from ei_msgs_py.errors import BagError  # noqa: E402
 from ei_sim.bagsummary import read_run, recompute_summary  # noqa: E402
 from ei_sim.cli import main  # noqa: E402
 from ei_sim.runner import run_trial  # noqa: E402
@@ -227,3 +228,39 @@ def test_report_needs_no_ros_runtime(recorded, tmp_path):
     assert json.loads(proc.stdout) == run_summary
     for name in PICTURES:
         assert_png(tmp_path / name)
+
+
+# ------------------------------------------------------------ damaged bags (issue 14)
+
+
+def test_flipped_bytes_are_found_by_crc_and_reported_as_damage(headless, tmp_path, capsys):
+    """A chunk whose bytes were flipped fails its CRC: reading stops there, what came before
+    it is reported, and nothing impossible is (never more than the run delivered)."""
+    import random
+
+    bag, summary = headless
+    data = bytearray(bag.read_bytes())
+    rng = random.Random(3)
+    outcomes = []
+    for trial in range(8):
+        damaged = bytearray(data)
+        at = rng.randrange(len(data) // 3, 2 * len(data) // 3)  # inside the chunks
+        for k in range(4):
+            damaged[at + k] ^= 0xFF
+        path = tmp_path / f"flip{trial}.mcap"
+        path.write_bytes(bytes(damaged))
+        code, out, err = report(capsys, path, "--no-plots", "--json")
+        assert "Traceback" not in err and code in (0, 2), err
+        if code == 2:
+            assert err.count("\n") == 1, err
+        else:
+            got = json.loads(out)
+            assert 0 <= got["pucks_delivered"] <= summary["pucks_delivered"]
+            assert got["conflicts"] <= summary["conflicts"]
+            assert "damaged" in err or got == summary, err
+        outcomes.append(code)
+        reader = open_bag(path)
+        n = sum(1 for _ in reader.iter_messages())
+        assert reader.truncated and isinstance(reader.truncation(), BagError)
+        assert "damaged" in str(reader.truncation()) and n < sum(1 for _ in open_bag(bag).iter_messages())
+    assert 0 in outcomes  # at least some damaged bags are still summarized up to the damage

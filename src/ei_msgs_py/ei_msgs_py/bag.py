@@ -53,7 +53,7 @@ from typing import IO, Any, Callable, NamedTuple
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER as _MCAP_LIBRARY
@@ -63,6 +63,7 @@ from mcap.writer import Writer as _McapWriter
 from .errors import (
     BagError,
     BagNotFoundError,
+    DamagedBagError,
     EmptyBagError,
     MissingTopicsError,
     NotMcapError,
@@ -100,7 +101,11 @@ DEFAULT_FLUSH_EVERY_S = 1.0
 # InvalidMagic (all McapError), struct.error when a fixed-size field is cut, and
 # UnicodeDecodeError when a length-prefixed string is.
 _FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, offset, crc
-_CUT_ERRORS: tuple[type[BaseException], ...] = (McapError, struct.error, UnicodeDecodeError)
+_CUT_ERRORS: tuple[type[BaseException], ...] = (McapError, struct.error, UnicodeDecodeError,
+                                                CRCValidationError)
+#: what decoding a damaged record can raise (CRC, lengths, decompression, text)
+_DAMAGE_ERRORS: tuple[type[BaseException], ...] = (*_CUT_ERRORS, ValueError, KeyError, IndexError,
+                                                   EOFError, OverflowError, MemoryError, RuntimeError)
 
 
 # --------------------------------------------------------------------------- QoS YAML
@@ -583,6 +588,7 @@ class _Scan:
     start_ns: int | None = None
     end_ns: int | None = None
     good_end: int = 0
+    damaged: bool = False  # the pass stopped at a damaged record, not at the file's end
     truncated: bool = False
     cause: str = ""
 
@@ -633,6 +639,7 @@ class BagReader:
             self._header = self._read_header(f)
             self._summary = self._read_summary(f)
         self._scan_result: _Scan | None = None
+        self.damage: DamagedBagError | None = None  # a damaged record met while reading
         if self._header.profile != Profile.ROS2:
             self.notes.append(f"header profile is {self._header.profile!r}, not 'ros2'; "
                               "read as a generic MCAP file")
@@ -650,7 +657,7 @@ class BagReader:
         f.seek(0)
         try:
             record = next(StreamReader(f, record_size_limit=self.file_size).records)
-        except (*_CUT_ERRORS, StopIteration):
+        except (*_DAMAGE_ERRORS, StopIteration):
             raise TruncatedBagError(self.path, bytes_read=len(MCAP_MAGIC),
                                     file_size=self.file_size, messages_read=0) from None
         if not isinstance(record, Header):
@@ -667,8 +674,9 @@ class BagReader:
             return None  # not closed: no footer, a kill or a copy of a live file
         f.seek(0)
         try:
-            summary = SeekingReader(f).get_summary()
-        except (*_CUT_ERRORS, OSError) as exc:
+            summary = SeekingReader(f, validate_crcs=True,
+                                    record_size_limit=self.file_size).get_summary()
+        except (*_DAMAGE_ERRORS, OSError) as exc:
             self.notes.append(f"summary unreadable ({exc}); scanned the file instead")
             return None
         if (summary is None or summary.statistics is None
@@ -704,14 +712,20 @@ class BagReader:
 
     @property
     def truncated(self) -> bool:
-        """True when the file ends before its footer (scans the file once if needed)."""
-        return self._summary is None and self._scan().truncated
+        """True when the file ends before its footer, or a record of it is damaged (found
+        so far; scans the file once if needed)."""
+        return self.damage is not None or (self._summary is None and self._scan().truncated)
 
     def truncation(self) -> TruncatedBagError | None:
-        """The truncation, as an error object to report or raise; None if intact."""
+        """The truncation or damage, as an error object to report or raise; None if intact."""
+        if self.damage is not None:
+            return self.damage
         if not self.truncated:
             return None
         scan = self._scan()
+        if scan.damaged:
+            return DamagedBagError(self.path, bytes_read=scan.good_end, file_size=self.file_size,
+                                   messages_read=scan.message_count, cause=scan.cause)
         return TruncatedBagError(self.path, bytes_read=scan.good_end,
                                  file_size=self.file_size, messages_read=scan.message_count)
 
@@ -849,9 +863,21 @@ class BagReader:
         return self._iter_scanned(wanted)
 
     def _iter_indexed(self, topics: list[str] | None) -> Iterator[_Triple]:
-        """The fast path: mcap's own indexed, log-time-ordered reader, on its own handle."""
+        """The fast path: mcap's own indexed, log-time-ordered reader, on its own handle,
+        every chunk's CRC checked.  A damaged chunk ends the stream there (everything
+        before it was yielded), recorded as :attr:`damage`."""
+        count = 0
         with open(self.path, "rb") as f:
-            yield from SeekingReader(f).iter_messages(topics=topics, log_time_order=True)
+            try:
+                for triple in SeekingReader(f, validate_crcs=True, record_size_limit=self.file_size
+                                            ).iter_messages(topics=topics, log_time_order=True):
+                    count += 1
+                    yield triple
+            except _DAMAGE_ERRORS as exc:
+                self.damage = DamagedBagError(self.path, bytes_read=0, file_size=self.file_size,
+                                              messages_read=count, cause=_cause(exc))
+                self.notes.append(str(self.damage))
+                self._report_truncation()
 
     def _iter_scanned(self, topics: list[str] | None) -> Iterator[_Triple]:
         """Sequential read of the records the scan found complete, merged by log time.
@@ -876,7 +902,8 @@ class BagReader:
             for record in StreamReader(f, emit_chunks=True,
                                        record_size_limit=self.file_size).records:
                 if isinstance(record, Chunk):
-                    messages = [r for r in breakup_chunk(record) if isinstance(r, Message)]
+                    messages = [r for r in breakup_chunk(record, validate_crc=True)
+                                if isinstance(r, Message)]
                 elif isinstance(record, Message):
                     messages = [record]
                 else:
@@ -917,14 +944,16 @@ class BagReader:
             return self._scan_result
         scan = _Scan()
         with open(self.path, "rb") as f:
-            records = StreamReader(f, emit_chunks=True, record_size_limit=self.file_size).records
+            records = StreamReader(f, emit_chunks=True, validate_crcs=True,
+                                   record_size_limit=self.file_size).records
             try:
                 for record in records:
-                    scan.good_end = f.tell()
                     self._scan_record(scan, record)
-            except _CUT_ERRORS as exc:
+                    scan.good_end = f.tell()
+            except _DAMAGE_ERRORS as exc:
                 scan.truncated = True
-                scan.cause = type(exc).__name__ + (f": {exc}" if str(exc) else "")
+                scan.damaged = isinstance(exc, CRCValidationError) or f.tell() < self.file_size
+                scan.cause = _cause(exc)
         if scan.truncated and self._summary is None:
             self.notes.append(f"file ends before its footer at byte {scan.good_end} of "
                               f"{self.file_size} ({scan.cause}); read up to there")
@@ -937,7 +966,7 @@ class BagReader:
             scan.add_definition(record)
         elif isinstance(record, Chunk):
             start: int | None = None
-            for inner in breakup_chunk(record):
+            for inner in breakup_chunk(record, validate_crc=True):
                 if isinstance(inner, Message):
                     scan.add_message(inner)
                     start = inner.log_time if start is None else min(start, inner.log_time)
@@ -952,6 +981,12 @@ class BagReader:
             scan.metadata.append(record)
         elif isinstance(record, Footer):
             pass  # the trailing magic is read next; a cut there is still a cut
+
+
+def _cause(exc: BaseException) -> str:
+    """One short line naming what a damaged or cut record raised."""
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return type(exc).__name__ + (f": {text[:100]}" if text else "")
 
 
 def _resolve_bag_path(path: Path) -> Path:

@@ -78,6 +78,22 @@ class TruncatedBagError(BagError):
             f"({file_size - bytes_read} trailing bytes unreadable)")
 
 
+class DamagedBagError(TruncatedBagError):
+    """A record of the bag fails its CRC or cannot be decoded (flipped bytes, a bad copy):
+    reading stops there, as at a cut, and everything before it is still read."""
+
+    def __init__(self, path: str | Path, *, bytes_read: int, file_size: int,
+                 messages_read: int, cause: str):
+        super().__init__(path, bytes_read=bytes_read, file_size=file_size,
+                         messages_read=messages_read)
+        self.cause = cause
+        self.args = (f"bag is damaged: {self.path}: {cause[:120]}; {messages_read} messages "
+                     f"read before the damage",)
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
 class MissingTopicsError(BagError):
     """Topics were asked for that the bag does not contain."""
 

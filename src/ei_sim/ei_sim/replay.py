@@ -155,7 +155,7 @@ def _play(messages: Iterator, pubs: dict, clock_pub, rate: float,
 def run(args: argparse.Namespace) -> int:
     from ei_msgs_py import topics as topic_names
     from ei_msgs_py.bag import open_bag
-    from ei_msgs_py.errors import BagError, TruncatedBagError
+    from ei_msgs_py.errors import BagError, DamagedBagError, TruncatedBagError
 
     from .bagsummary import quiet_bag_log
     from .cli import fail
@@ -192,7 +192,10 @@ def run(args: argparse.Namespace) -> int:
             return fail(f"cannot replay {t}: message type {info[t].type_name!r} is not "
                         "installed in this environment")
     truncation = reader.truncation()
-    if truncation is not None:
+    if isinstance(truncation, DamagedBagError):
+        print(f"ei-forage: warning: {truncation}; replaying what precedes the damage",
+              file=sys.stderr)
+    elif truncation is not None:
         print(f"ei-forage: warning: bag truncated at byte {truncation.bytes_read} of "
               f"{truncation.file_size}: {truncation.messages_read} messages read; replaying "
               "what precedes the cut", file=sys.stderr)

@@ -83,7 +83,7 @@ def _warn(kind: str, message: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_msgs_py.errors import BagError, TruncatedBagError
+    from ei_msgs_py.errors import BagError, DamagedBagError, TruncatedBagError
 
     from .bagsummary import compare_summaries, read_run, recompute_summary
     from .cli import fail
@@ -103,7 +103,11 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"{bag} is a directory without a single .mcap file")
     except OSError as e:
         return fail(f"cannot read {bag}: {e.strerror or e}")
-    if rec.truncation is not None:
+    if isinstance(rec.truncation, DamagedBagError):
+        t = rec.truncation
+        _warn("warning", f"{t} (sim time {max(rec.last_tick, 0) * rec.dt:.1f} s); reporting "
+                         "what precedes the damage")
+    elif rec.truncation is not None:
         t = rec.truncation
         _warn("warning", f"bag truncated at byte {t.bytes_read} of {t.file_size} "
                          f"(sim time {max(rec.last_tick, 0) * rec.dt:.1f} s): "
