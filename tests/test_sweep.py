@@ -292,3 +292,29 @@ def test_the_parents_thresholds_table_is_what_workers_use(tmp_path: Path):
     assert res.ran == 2 and res.failed == 0
     assert {r[columns(spec.base).index("config_hash")] for r in read_table(tmp_path / "out" / RESULTS).rows} \
         == {spec.acim_hash}
+
+
+def test_a_second_writer_of_a_sweep_folder_is_refused(tmp_path, capsys):
+    """Issue 14: two `sweep --resume` on one folder at once both ran the same trials.  The
+    folder is flocked while a sweep writes it: a second writer gets one line and exit 2
+    and writes nothing; once the first is gone the folder is free again."""
+    import fcntl
+
+    spec = tmp_path / "s.toml"
+    spec.write_text('robots = [2]\nselectors = ["noise"]\ncosts = ["none"]\ntrials = 1\n'
+                    'duration_s = 2\ncheckpoints_s = [2]\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    fd = os.open(out, os.O_RDONLY)  # another writer holds the folder
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    try:
+        status = cli.main(["sweep", str(spec), "--out", str(out), "--resume", "--no-progress",
+                           "--no-analyze"])
+        err = capsys.readouterr().err
+        assert status == 2 and err.count("\n") == 1 and "being written by another sweep" in err
+        assert list(out.iterdir()) == []
+    finally:
+        os.close(fd)
+    status = cli.main(["sweep", str(spec), "--out", str(out), "--resume", "--no-progress",
+                       "--no-analyze"])
+    assert status == 0 and (out / "results.csv").read_text().count("\n") == 2

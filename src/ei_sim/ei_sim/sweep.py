@@ -516,6 +516,48 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
     workers = workers or default_workers()
     if workers < 1:
         raise SpecError(f"--workers must be >= 1, got {workers}")
+    with SweepLock(out) as lock:
+        return _run_locked(spec, out, lock, workers, scheduler, resume, progress, command,
+                           connect_timeout_s, say)
+
+
+class SweepLock:
+    """One writer per sweep folder: an exclusive ``flock`` on the folder itself, taken
+    before the table is read (when the folder exists) or as soon as it is made, and held
+    until the sweep ends; a second writer is refused with one line.  The lock dies with
+    its process, so a killed sweep never leaves a stale one."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.fd: int | None = None
+
+    def acquire(self) -> None:
+        if self.fd is not None or not self.out.is_dir():
+            return
+        import fcntl
+
+        fd = os.open(self.out, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise SpecError(f"{self.out} is being written by another sweep right now; wait for "
+                            "it to end, or choose another --out") from None
+        self.fd = fd
+
+    def __enter__(self) -> "SweepLock":
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # closing the descriptor releases the flock
+            self.fd = None
+
+
+def _run_locked(spec: SweepSpec, out: Path, lock: SweepLock, workers: int, scheduler: str | None,
+                resume: bool, progress: bool | None, command: str | None,
+                connect_timeout_s: float, say: Callable[[str], None]) -> SweepRun:
     todo, done_before, extra = plan(spec, out, resume)
     run = SweepRun(planned=len(spec), already_done=done_before, extra_rows=extra)
     if extra:
@@ -531,7 +573,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
 
     try:
         return _execute(spec, out, executor, todo, run, resume=resume, progress=progress,
-                        command=command, say=say)
+                        command=command, say=say, lock=lock)
     finally:
         if isinstance(executor, DaskExecutor):
             executor.close()
@@ -539,10 +581,13 @@ def run_sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, schedul
 
 def _execute(spec: SweepSpec, out: Path, executor: "ProcessExecutor | DaskExecutor",
              todo: list[Trial], run: SweepRun, *, resume: bool, progress: bool | None,
-             command: str | None, say: Callable[[str], None]) -> SweepRun:
+             command: str | None, say: Callable[[str], None],
+             lock: SweepLock | None = None) -> SweepRun:
     """The writing half of :func:`run_sweep`: files, progress bar, executor loop."""
     done_before = run.already_done
     out.mkdir(parents=True, exist_ok=True)
+    if lock is not None:
+        lock.acquire()  # a fresh folder: locked as soon as it exists
     path = out / RESULTS
     cut = _repair_torn(path) if resume else 0
     if cut:
