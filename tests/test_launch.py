@@ -263,6 +263,13 @@ def test_a_killed_robot_process_is_declared_dead(token):
     assert _wait_gone(token) == []
 
 
+def _kill_recorder(token: str) -> None:
+    recorder = [pid for pid in _pids_with(token)
+                if b"recorder_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+    assert len(recorder) == 1
+    os.kill(recorder[0], signal.SIGKILL)
+
+
 def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     bag = tmp_path / "cut.mcap"
     run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag)], token)
@@ -270,21 +277,45 @@ def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
         assert _wait_for(run.running, 60), run.err
         t_up = time.monotonic()
         time.sleep(4.0)
-        recorder = [pid for pid in _pids_with(token)
-                    if b"recorder_node" in Path(f"/proc/{pid}/cmdline").read_bytes()]
-        assert len(recorder) == 1
-        os.kill(recorder[0], signal.SIGKILL)
+        _kill_recorder(token)
         sim_s_at_kill = time.monotonic() - t_up  # realtime: sim time runs with the wall clock
+        # the trial goes on without its recorder (issue 14): stop it by hand after a while
+        assert _wait_for(lambda: any("recorder exited" in line for line in run.err), 10)
+        time.sleep(1.0)
+        assert run.p.poll() is None
+        run.p.send_signal(signal.SIGINT)
         out, err = run.finish(60)
     finally:
         run.kill()
-    assert run.p.returncode == 1 and "recorder exited" in err, err
+    assert run.p.returncode == 130 and "trial goes on unrecorded" in err, err
     assert _wait_gone(token) == []
     reader = open_bag(bag)
     assert reader.truncated  # no footer: it was killed
     first, last = reader.time_range_ns
     assert last / 1e9 >= sim_s_at_kill - 2.0, (last / 1e9, sim_s_at_kill, err)
     assert reader.topics()[topics.CLOCK][1] >= 10 * (sim_s_at_kill - 2.0)
+
+
+def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
+    """The run finishes, prints exactly the headless summary and exits 3 (recording
+    incomplete); the bag holds what was written before the recorder died."""
+    bag = tmp_path / "part.mcap"
+    trial = ["--robots", "3", "--selector", "rnd", "--duration", "400", "--seed", "2", "--json"]
+    run = _Run(trial + ["--processes", "1", "--record", str(bag)], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(2.0)
+        _kill_recorder(token)
+        out, err = run.finish(180)
+    finally:
+        run.kill()
+    assert run.p.returncode == 3, err
+    assert "recording incomplete" in err and "Traceback" not in err
+    sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
+    assert out == sim.stdout
+    assert _wait_gone(token) == []
+    reader = open_bag(bag)
+    assert reader.truncated and 0 < reader.time_range_ns[1] / 1e9 < 400
 
 
 def test_two_runs_in_one_domain_are_refused(token):

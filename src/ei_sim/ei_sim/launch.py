@@ -75,6 +75,7 @@ class LaunchResult:
     record: str | None = None
     child_pids: list[int] = field(default_factory=list)
     throttled_s: float = 0.0  # lockstep: wall time spent waiting for the recorder
+    recording_incomplete: bool = False  # the recorder died during the trial (exit status 3)
 
     @property
     def real_time_factor(self) -> float:
@@ -296,6 +297,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             say(f"domain {domain}: started {len(children.all)} processes "
                 f"({', '.join(str(p.pid) for p in children.all)}); waiting for the graph")
             announced = [False]
+            recording_lost: list[int | None] = [None]  # the recorder's exit status, if it died
 
             def watch() -> None:
                 nonlocal failure
@@ -311,8 +313,15 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                     if who in reported:
                         continue
                     reported.add(who)
-                    if sim.state == "waiting" or who == "recorder":
+                    if sim.state == "waiting":
                         failure = f"the {who} exited with status {code} before the trial ended"
+                    elif who == "recorder":
+                        # the trial goes on; the bag keeps what was written (truncated)
+                        recording_lost[0] = code
+                        print(f"ei-forage: warning: the recorder exited with status {code}; "
+                              "the trial goes on unrecorded (the bag keeps what it wrote)",
+                              file=sys.stderr)
+                        sim.recorder_lost()
                     else:
                         print(f"ei-forage: warning: the {who} exited with status {code}; "
                               "its robots will be declared dead", file=sys.stderr)
@@ -329,7 +338,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
             say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
                 + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))
-            if not children.wait_recorder(RECORDER_FINISH_S, lambda: bool(stop)):
+            if recording_lost[0] is None and not children.wait_recorder(RECORDER_FINISH_S,
+                                                                         lambda: bool(stop)):
                 if stop:
                     raise LaunchInterrupted()
                 print("ei-forage: warning: the recorder did not finish in time; stopping it",
@@ -339,7 +349,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
                 dead=sorted(sim.dead), late_commands=sim.late_commands, dropped=dict(sim.dropped),
                 missing_final=sorted(sim.missing_final), record=record,
-                child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s)
+                child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
+                recording_incomplete=recording_lost[0] is not None)
         finally:
             children.stop()
             if sim is not None:
@@ -347,7 +358,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             if context is not None:
                 context.try_shutdown()
             remove_segments(shm_before)
-    if record is not None and children.recorder is not None and children.recorder.returncode not in (0, None):
+    if (record is not None and not result.recording_incomplete and children.recorder is not None
+            and children.recorder.returncode not in (0, None)):
         raise LaunchError(f"the recorder failed (status {children.recorder.returncode}); "
                           f"the bag {record} may be incomplete")
     result.total_wall_s = time.monotonic() - t_start
@@ -454,4 +466,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"  ROS 2 graph: {mode}, {processes} robot processes, {result.wall_s:.2f} s wall "
               f"({result.real_time_factor:.1f}x real time){extra}"
               + (f"\n  recorded to {record}" if record else ""))
+    if result.recording_incomplete:
+        print(f"ei-forage: warning: recording incomplete: {record} holds the run up to the "
+              "recorder's death (read it as a truncated bag); exit status 3", file=sys.stderr)
+        return EXIT_RECORDING_INCOMPLETE
     return 0
+
+
+#: the trial ran to its end and its summary was printed, but the recorder died during it
+EXIT_RECORDING_INCOMPLETE = 3

@@ -341,6 +341,13 @@ class SimNode(Node):
                 and self.recorder_tick >= self.world.tick - self.record_window):
             self._resume()
 
+    def recorder_lost(self) -> None:
+        """The recorder died: stop pacing the run by it (the trial goes on unrecorded)."""
+        self.record_window = 0
+        self.wait_for_recorder = False
+        if self._throttled_since is not None:
+            self._resume()
+
     def _resume(self) -> None:
         self.throttled_s += time.monotonic() - self._throttled_since
         self._throttled_since = None
