@@ -184,7 +184,7 @@ def _game_file(tmp_path, name, content: bytes):
     (json.dumps({"row": [[1e308, 0], [0, 1e308]], "col": [[1e308, 0], [0, 1e308]]}).encode(),
      "beyond +-1e+12"),
     (json.dumps({"row": np.eye(20).tolist(), "col": np.eye(20).tolist()}).encode(),
-     "at most 10 strategies a side"),
+     "at most 8 strategies a side"),
     (bytes(range(256)) * 4, "binary"),
 ])
 def test_hostile_matrices_are_one_line_errors(tmp_path, capsys, content, needle):

@@ -50,9 +50,10 @@ class GameError(ValueError):
 
 #: payoffs beyond this magnitude overflow the solvers' linear programs
 MAX_PAYOFF = 1e12
-#: strategies a side: vertex enumeration of the best-response polytopes, the solver
-#: beyond ``MAX_SUPPORT_STRATEGIES``, takes seconds up to here and minutes beyond
-MAX_STRATEGIES = 10
+#: strategies a side.  All equilibria are enumerated (support and vertex enumeration);
+#: both are exponential in the strategies: on random payoffs here 8 x 8 took 6.8 s, 9 x 9
+#: 13.5 s and 10 x 10 over 100 s (found by scripts/fuzz.py), so 8 is the limit
+MAX_STRATEGIES = 8
 
 
 def _as_matrix(data: object, name: str) -> np.ndarray:

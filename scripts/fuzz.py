@@ -1,0 +1,267 @@
+#!/usr/bin/env python3
+"""Fuzzing the inputs a user or a stranger controls: configs and ``--set`` values, bags
+(byte flips and cuts), game files.  Every case must end with exit status 0 and a possible
+result, or exit status 2 and exactly one line on stderr, never a traceback, within a time
+bound.  Seeded: the same ``--seed`` tries the same cases.
+
+    .venv/bin/python scripts/fuzz.py --cases 500          # the longer run (minutes)
+    .venv/bin/python scripts/fuzz.py --cases 20 --only config
+
+``tests/test_fuzz.py`` runs a few cases of each category in ``make test``.  Prints, per
+category, the cases tried and how they ended.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+import random
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+CASE_SECONDS = 30.0  # no accepted case may take longer
+
+
+@dataclass
+class Tally:
+    tried: int = 0
+    ok: int = 0
+    refused: int = 0
+    failures: list[str] = field(default_factory=list)
+
+    def line(self, name: str) -> str:
+        return (f"{name}: {self.tried} cases, {self.ok} ran (exit 0), {self.refused} refused "
+                f"(exit 2, one line), {len(self.failures)} failed")
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str, float]:
+    """``ei-forage ARGV`` in this process: (status, stdout, stderr, seconds)."""
+    from ei_sim import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    t = time.monotonic()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = cli.main(argv)
+        except SystemExit as e:  # argparse
+            status = int(e.code or 0)
+    return status, out.getvalue(), err.getvalue(), time.monotonic() - t
+
+
+def judge(tally: Tally, case: str, status: int, out: str, err: str, seconds: float,
+          check_ok) -> None:
+    tally.tried += 1
+    problem = None
+    if "Traceback" in err:
+        problem = "traceback"
+    elif seconds > CASE_SECONDS:
+        problem = f"took {seconds:.1f} s"
+    elif status == 2:
+        if err.count("\n") != 1 or out:
+            problem = f"exit 2 with {err.count(chr(10))} stderr lines"
+    elif status == 0:
+        problem = check_ok(out)
+    else:
+        problem = f"exit status {status}"
+    if problem is None:
+        if status == 0:
+            tally.ok += 1
+        else:
+            tally.refused += 1
+    else:
+        tally.failures.append(f"{case}: {problem}: {err.strip()[-300:]}")
+
+
+# ------------------------------------------------------------------------ configs
+
+FIELDS = ["world.dt", "world.arena_size", "world.robot_radius", "world.max_speed",
+          "world.stationary_pucks", "world.moving_pucks", "world.puck_radius",
+          "world.vision_range", "world.home_radius", "world.home_at", "world.model",
+          "robot.conflict_range", "robot.clear_ticks", "robot.noise_angle_deg",
+          "robot.repel_max_distance", "cost.fuel_capacity", "learning.rho", "learning.beta",
+          "acim.window_s", "checkpoints_s", "robots", "selector", "duration_s", "no.such"]
+VALUES = ["0", "-1", "1", "0.5", "3", "1e-300", "1e308", "-1e308", "nan", "inf", "-inf",
+          str(2 ** 70), "1000000000", "true", '"text"', '"' + "x" * 500 + '"', "[1, 2]",
+          "[nan]", "[]", "[0.5, 0.5]", "{a = 1}", "0.1", "12", '"solver"', '"ei"']
+
+
+def config_case(rng: random.Random) -> list[str]:
+    argv = ["sim", "--duration", str(rng.choice([0.5, 1, 2])), "--json", "--no-progress",
+            "--robots", str(rng.choice([1, 2, 3, 5]))]
+    if rng.random() < 0.3:
+        argv += ["--world", rng.choice(["teambots", "solver", "stage", ""])]
+    if rng.random() < 0.2:
+        argv += ["--seed", rng.choice(["0", "-1", "7", str(2 ** 64), "x"])]
+    for _ in range(rng.randint(1, 3)):
+        name = rng.choice(FIELDS)
+        value = rng.choice(VALUES) if rng.random() < 0.5 else PLAUSIBLE.get(name, rng.choice(VALUES))
+        if callable(value):
+            value = value(rng)
+        argv += ["--set", f"{name}={value}"]
+    return argv
+
+
+#: values inside each field's range, so that half the cases run a trial
+PLAUSIBLE = {
+    "world.dt": lambda r: f"{r.uniform(0.01, 0.5):.4f}",
+    "world.arena_size": lambda r: f"{r.uniform(3.0, 50.0):.3f}",
+    "world.robot_radius": lambda r: f"{r.uniform(0.05, 0.4):.3f}",
+    "world.max_speed": lambda r: f"{r.uniform(0.01, 2.0):.3f}",
+    "world.stationary_pucks": lambda r: str(r.randint(0, 200)),
+    "world.moving_pucks": lambda r: str(r.randint(0, 200)),
+    "world.puck_radius": lambda r: f"{r.uniform(0.01, 0.2):.3f}",
+    "world.vision_range": lambda r: f"{r.uniform(0.1, 10.0):.3f}",
+    "world.home_at": lambda r: f"[{r.random():.3f}, {r.random():.3f}]",
+    "world.model": lambda r: r.choice(['"teambots"', '"solver"']),
+    "robot.conflict_range": lambda r: f"{r.uniform(0.3, 3.0):.3f}",
+    "robot.clear_ticks": lambda r: str(r.randint(1, 50)),
+    "robot.noise_angle_deg": lambda r: f"{r.uniform(0, 360):.1f}",
+    "robot.repel_max_distance": lambda r: f"{r.uniform(0.3, 5):.3f}",
+    "cost.fuel_capacity": lambda r: f"{r.uniform(1, 1000):.1f}",
+    "learning.rho": lambda r: f"{r.uniform(0.01, 1):.3f}",
+    "learning.beta": lambda r: f"{r.random():.3f}",
+    "acim.window_s": lambda r: f"{r.uniform(1, 100):.1f}",
+    "checkpoints_s": lambda r: f"[{r.uniform(0, 2):.2f}]",
+    "selector": lambda r: '"' + r.choice(["ei", "rnd", "noise", "repel", "acim", "ei-nofuel"]) + '"',
+}
+
+
+def _sim_ok(out: str):
+    try:
+        s = json.loads(out)
+    except json.JSONDecodeError:
+        return "exit 0 without a JSON summary"
+    if not 0 <= s["pucks_delivered"]:
+        return "negative deliveries"
+    return None
+
+
+def fuzz_configs(rng: random.Random, cases: int, tally: Tally) -> None:
+    for _ in range(cases):
+        argv = config_case(rng)
+        status, out, err, secs = run_cli(argv)
+        judge(tally, " ".join(argv), status, out, err, secs, _sim_ok)
+
+
+# --------------------------------------------------------------------------- bags
+
+
+def fuzz_bags(rng: random.Random, cases: int, tally: Tally, bag: Path, delivered: int,
+              workdir: Path) -> None:
+    data = bag.read_bytes()
+    for k in range(cases):
+        damaged = bytearray(data)
+        if rng.random() < 0.3:
+            damaged = damaged[:rng.randrange(0, len(data))]
+            what = f"cut at {len(damaged)}"
+        else:
+            spots = [rng.randrange(len(data)) for _ in range(rng.randint(1, 8))]
+            for at in spots:
+                damaged[at] ^= rng.randrange(1, 256)
+            what = f"flipped {spots}"
+        path = workdir / f"fuzz{k}.mcap"
+        path.write_bytes(bytes(damaged))
+
+        def ok(out: str, delivered=delivered):
+            try:
+                s = json.loads(out)
+            except json.JSONDecodeError:
+                return "exit 0 without a JSON summary"
+            if not 0 <= s["pucks_delivered"] <= delivered:
+                return f"{s['pucks_delivered']} pucks delivered (the run delivered {delivered})"
+            return None
+
+        status, out, err, secs = run_cli(["report", str(path), "--no-plots", "--json",
+                                          "--out", str(workdir / f"r{k}")])
+        judge(tally, what, status, out, err, secs, ok)
+
+
+# --------------------------------------------------------------------------- games
+
+CELLS = [0, 1, -1, 0.5, 1e12, 1e308, float("nan"), float("inf"), "x", None, True, [1]]
+
+
+def fuzz_games(rng: random.Random, cases: int, tally: Tally, workdir: Path) -> None:
+    for k in range(cases):
+        m, n = rng.randint(1, 10), rng.randint(1, 10)
+        hostile = rng.random() < 0.5
+
+        def cell():
+            return rng.choice(CELLS) if hostile and rng.random() < 0.1 else rng.uniform(-5, 5)
+        game = {"row": [[cell() for _ in range(n)] for _ in range(m)],
+                "col": [[cell() for _ in range(n)] for _ in range(m)]}
+        if hostile and rng.random() < 0.3:
+            game["row"] = game["row"][:-1]
+        path = workdir / f"game{k}.json"
+        text = json.dumps(game, allow_nan=True)
+        if hostile and rng.random() < 0.3:
+            text = text[:rng.randrange(len(text) + 1)]
+        path.write_text(text)
+        argv = ["game", "--matrix", str(path), "--json", "--rounds", str(rng.choice([10, 500, 2000])),
+                "--sweep-betas", "none"]
+        status, out, err, secs = run_cli(argv)
+
+        def ok(out: str):
+            try:
+                json.loads(out)
+            except json.JSONDecodeError:
+                return "exit 0 without JSON"
+            return None
+
+        judge(tally, f"{m}x{n} game", status, out, err, secs, ok)
+
+
+def make_bag(workdir: Path) -> tuple[Path, int]:
+    """A small bag of a headless trial (the tests' bag maker)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import bagmaker
+
+    cfg = bagmaker.small_config(robots=3, duration_s=10.0, selector="ei", cost="known")
+    path = workdir / "fuzz_base.mcap"
+    summary = bagmaker.make_bag(path, cfg, seed=1)
+    return path, int(summary["pucks_delivered"])
+
+
+def run(cases: int, seed: int, only: set[str] | None = None) -> dict[str, Tally]:
+    rng = random.Random(seed)
+    tallies: dict[str, Tally] = {}
+    with tempfile.TemporaryDirectory(prefix="ei_fuzz_") as tmp:
+        work = Path(tmp)
+        if only is None or "config" in only:
+            fuzz_configs(rng, cases, tallies.setdefault("config", Tally()))
+        if only is None or "bag" in only:
+            bag, delivered = make_bag(work)
+            fuzz_bags(rng, cases, tallies.setdefault("bag", Tally()), bag, delivered, work)
+        if only is None or "game" in only:
+            fuzz_games(rng, cases, tallies.setdefault("game", Tally()), work)
+    return tallies
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", type=int, default=100, help="cases per category (default 100)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--only", default="", help="comma-separated categories: config,bag,game")
+    args = ap.parse_args()
+    import logging
+
+    logging.disable(logging.WARNING)  # the bag reader's own truncation warnings
+    only = set(args.only.split(",")) if args.only else None
+    t = time.monotonic()
+    tallies = run(args.cases, args.seed, only)
+    for name, tally in tallies.items():
+        print(tally.line(name))
+        for f in tally.failures[:10]:
+            print("   ", f)
+    print(f"fuzz: seed {args.seed}, {time.monotonic() - t:.0f} s")
+    return 0 if all(not t.failures for t in tallies.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""A few seeded fuzz cases of each category in every test run (issue 14): random configs
+and --set values, byte flips and cuts of a real bag, random game files.  Each must end in
+exit 0 with a possible result or exit 2 with one line, never a traceback, within
+``fuzz.CASE_SECONDS``.  The longer run: ``.venv/bin/python scripts/fuzz.py --cases 500``."""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "fuzz.py"
+
+
+@pytest.fixture(scope="module")
+def fuzz():
+    spec = importlib.util.spec_from_file_location("ei_fuzz", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["ei_fuzz"] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("category, cases", [("config", 40), ("bag", 30), ("game", 20)])
+def test_fuzz_cases_end_in_a_result_or_one_line(fuzz, category, cases):
+    logging.disable(logging.WARNING)
+    try:
+        tally = fuzz.run(cases, seed=11, only={category})[category]
+    finally:
+        logging.disable(logging.NOTSET)
+    assert tally.tried == cases and not tally.failures, tally.failures
+    assert tally.ok > 0 and tally.refused > 0  # both outcomes are exercised
