@@ -51,6 +51,11 @@ def run_cli(argv: list[str]) -> tuple[int, str, str, float]:
             status = cli.main(argv)
         except SystemExit as e:  # argparse
             status = int(e.code or 0)
+        except Exception:  # noqa: BLE001  (a crash is what the fuzzer looks for: record it)
+            import traceback
+
+            err.write(traceback.format_exc())
+            status = 1
     return status, out.getvalue(), err.getvalue(), time.monotonic() - t
 
 

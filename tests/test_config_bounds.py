@@ -121,3 +121,18 @@ def test_a_sweep_of_a_trillion_trials_is_refused_before_it_is_listed(tmp_path, c
                     'trials = 100000\n')
     status, err = run_main(["sweep", str(spec), "--dry-run"], capsys)
     assert status == 2 and "1200000 trials; a sweep may hold at most 1000000" in err
+
+
+@pytest.mark.parametrize("settings, needle", [
+    # found by scripts/fuzz.py: numpy's "high - low < 0" from the puck placement
+    (["world.arena_size=0.9", "world.puck_radius=0.4"], "has no room for robots"),
+    # and a rejection sampling that could never succeed (it looped for ever)
+    (["world.puck_home_clearance=50"], "no room for pucks"),
+    (["world.model=\"solver\"", "world.home_at=[0.5, 0.5]", "world.home_radius=2.4", "world.puck_radius=1.0"], "no room for pucks"),
+])
+def test_worlds_with_no_room_are_refused(settings, needle, capsys):
+    argv = list(SIM)
+    for s in settings:
+        argv += ["--set", s]
+    status, err = run_main(argv, capsys)
+    assert status == 2 and err.count("\n") == 1 and needle in err, err

@@ -87,7 +87,21 @@ class WorldConfig:
         if self.home_radius * 2 >= self.arena_size:
             raise ConfigError("world.home_radius must leave room in the arena")
         if len(self.home_at) != 2 or not all(0.0 <= f <= 1.0 for f in self.home_at):
-            raise ConfigError(f"world.home_at must be two fractions of the arena side in [0, 1], got {list(self.home_at)}")
+            raise ConfigError(f"world.home_at must be two fractions of the arena side in [0, 1], got {list(self.home_at)[:4]}")
+        if self.arena_size <= 2 * (self.puck_radius + 0.05) or \
+                self.arena_size <= 2 * (self.robot_radius + self.start_clearance):
+            raise ConfigError(f"a {self.arena_size:g} m arena has no room for robots of radius "
+                              f"{self.robot_radius:g} m and pucks of radius {self.puck_radius:g} m")
+        # pucks start outside a clearance disc round home: some of the arena must be left
+        lo, hi = self.puck_radius + 0.05, self.arena_size - self.puck_radius - 0.05
+        hx, hy = (self.arena_size * f for f in self.home_at)
+        far = max(math.hypot(x - hx, y - hy) for x in (lo, hi) for y in (lo, hi))
+        clear = self.home_radius + self.puck_radius
+        if self.model == "teambots":
+            clear = max(clear, self.puck_home_clearance)
+        if (self.stationary_pucks + self.moving_pucks) and far <= clear * 1.05:
+            raise ConfigError(f"no room for pucks: they start more than {clear:g} m from home, "
+                              f"and no point of the {self.arena_size:g} m arena is")
         if not 0 < self.vision_fov_deg <= 360:
             raise ConfigError("world.vision_fov_deg must be in (0, 360]")
 

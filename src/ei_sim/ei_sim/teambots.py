@@ -44,6 +44,8 @@ import pymunk
 import pymunk.batch as pbatch
 from numba import njit
 
+from ei_coordination.config import ConfigError
+
 from .world import (_FIELDS_GET as _FIELDS_GET_ALL, _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL,
                     PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World, _decode)
 
@@ -104,8 +106,12 @@ class TeamBotsWorld(World):
         hi = c.arena_size - lo
         clear = max(c.home_radius + c.puck_radius, c.puck_home_clearance)
         out = np.empty((m, 2))
-        k = 0
+        k = tries = 0
         while k < m:
+            tries += 1
+            if tries > 1000 * m + 100_000:  # rejection sampling that cannot succeed
+                raise ConfigError(f"could not place {m} pucks away from home in a "
+                                  f"{c.arena_size:g} m arena (placed {k})")
             p = self.rng.uniform(lo, hi, 2)
             if np.hypot(*(p - self.home)) > clear:
                 out[k] = p

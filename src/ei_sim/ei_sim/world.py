@@ -196,8 +196,12 @@ class World:
         lo = c.puck_radius + 0.05
         hi = c.arena_size - lo
         out = np.empty((m, 2))
-        k = 0
+        k = tries = 0
         while k < m:
+            tries += 1
+            if tries > 1000 * m + 100_000:  # rejection sampling that cannot succeed
+                raise ConfigError(f"could not place {m} pucks away from home in a "
+                                  f"{c.arena_size:g} m arena (placed {k})")
             p = self.rng.uniform(lo, hi, 2)
             if np.hypot(*(p - self.home)) > c.home_radius + c.puck_radius:
                 out[k] = p
