@@ -73,9 +73,22 @@ class WorldConfig:
     def teambots(self) -> bool:
         return self.model == "teambots"
 
+    @property
+    def puck_margin(self) -> float:
+        """How far from the walls a puck's centre starts (m)."""
+        return self.puck_radius + 0.05
+
+    @property
+    def puck_clearance(self) -> float:
+        """How far from home a puck's centre starts at least (m): outside the home region,
+        and in the TeamBots world outside ``puck_home_clearance`` too (the forage
+        behaviour would never seek a puck there)."""
+        clear = self.home_radius + self.puck_radius
+        return max(clear, self.puck_home_clearance) if self.teambots else clear
+
     def validate(self) -> None:
         if self.model not in MODELS:
-            raise ConfigError(f"unknown world.model {_excerpt(self.model)}; expected one of {', '.join(MODELS)}")
+            raise ConfigError(f"unknown world.model {excerpt(self.model)}; expected one of {', '.join(MODELS)}")
         _positive(self, "arena_size", "robot_radius", "max_speed", "max_turn_rate", "robot_mass",
                   "puck_radius", "vision_range", "vision_fov_deg", "robot_sense_range",
                   "gripper_range", "gripper_capture_radius", "home_radius", "dt",
@@ -88,17 +101,15 @@ class WorldConfig:
             raise ConfigError("world.home_radius must leave room in the arena")
         if len(self.home_at) != 2 or not all(0.0 <= f <= 1.0 for f in self.home_at):
             raise ConfigError(f"world.home_at must be two fractions of the arena side in [0, 1], got {list(self.home_at)[:4]}")
-        if self.arena_size <= 2 * (self.puck_radius + 0.05) or \
+        if self.arena_size <= 2 * self.puck_margin or \
                 self.arena_size <= 2 * (self.robot_radius + self.start_clearance):
             raise ConfigError(f"a {self.arena_size:g} m arena has no room for robots of radius "
                               f"{self.robot_radius:g} m and pucks of radius {self.puck_radius:g} m")
         # pucks start outside a clearance disc round home: some of the arena must be left
-        lo, hi = self.puck_radius + 0.05, self.arena_size - self.puck_radius - 0.05
+        lo, hi = self.puck_margin, self.arena_size - self.puck_margin
         hx, hy = (self.arena_size * f for f in self.home_at)
         far = max(math.hypot(x - hx, y - hy) for x in (lo, hi) for y in (lo, hi))
-        clear = self.home_radius + self.puck_radius
-        if self.model == "teambots":
-            clear = max(clear, self.puck_home_clearance)
+        clear = self.puck_clearance
         if (self.stationary_pucks + self.moving_pucks) and far <= clear * 1.05:
             raise ConfigError(f"no room for pucks: they start more than {clear:g} m from home, "
                               f"and no point of the {self.arena_size:g} m arena is")
@@ -135,7 +146,7 @@ class CostConfig:
 
     def validate(self) -> None:
         if self.scenario not in ("none", "known", "unknown"):
-            raise ConfigError(f"unknown cost scenario {_excerpt(self.scenario)}; expected none, known or unknown")
+            raise ConfigError(f"unknown cost scenario {excerpt(self.scenario)}; expected none, known or unknown")
         _positive(self, "fuel_capacity")
         _nonnegative(self, "motion_rate", "noise_rate", "aggression_rate", "repel_rate",
                      "unknown_multiplier")
@@ -248,11 +259,11 @@ class TrialConfig:
 
     def validate(self) -> "TrialConfig":
         if self.robots < 1:
-            raise ConfigError(f"robots must be >= 1, got {_excerpt(self.robots)}")
+            raise ConfigError(f"robots must be >= 1, got {excerpt(self.robots)}")
         if self.selector not in SELECTORS:
-            raise ConfigError(f"unknown selector {_excerpt(self.selector)}; expected one of {', '.join(SELECTORS)}")
+            raise ConfigError(f"unknown selector {excerpt(self.selector)}; expected one of {', '.join(SELECTORS)}")
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
-            raise ConfigError(f"duration must be a positive number of seconds, got {_excerpt(self.duration_s)}")
+            raise ConfigError(f"duration must be a positive number of seconds, got {excerpt(self.duration_s)}")
         if any(not (c >= 0) for c in self.checkpoints_s):
             raise ConfigError("checkpoints must be non-negative seconds")
         if len(self.checkpoints_s) > MAX_CHECKPOINTS or any(c > RANGES["duration_s"][1] for c in self.checkpoints_s):
@@ -314,7 +325,7 @@ WORLDS: dict[str, dict[str, dict[str, Any]]] = {
 def world_config(name: str, base: TrialConfig | None = None) -> TrialConfig:
     """The named world's defaults (on ``base``, default ``TrialConfig()``)."""
     if name not in WORLDS:
-        raise ConfigError(f"unknown world {_excerpt(name)}; expected one of {', '.join(WORLDS)}")
+        raise ConfigError(f"unknown world {excerpt(name)}; expected one of {', '.join(WORLDS)}")
     return from_mapping(WORLDS[name], base or TrialConfig(), where=f"world {name}")
 
 
@@ -362,7 +373,7 @@ MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation (the ROS graph, a t
 MAX_CONFIG_BYTES = 1 << 20  # a config, spec or thresholds file
 
 
-def _excerpt(v: Any, limit: int = 40) -> str:
+def excerpt(v: Any, limit: int = 40) -> str:
     """``repr(v)``, cut to ``limit`` characters: an error line never quotes a megabyte."""
     r = repr(v)
     return r if len(r) <= limit else r[:limit - 3] + "..."
@@ -376,7 +387,7 @@ def _check_ranges(obj: Any, prefix: str) -> None:
         v = getattr(obj, f.name)
         lo, hi = RANGES[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
-            raise ConfigError(f"{key} must be a number in [{lo:g}, {hi:g}], got {_excerpt(v)}")
+            raise ConfigError(f"{key} must be a number in [{lo:g}, {hi:g}], got {excerpt(v)}")
 
 
 def read_bounded_text(path: str | Path, what: str, limit: int = MAX_CONFIG_BYTES) -> str:
@@ -386,15 +397,15 @@ def read_bounded_text(path: str | Path, what: str, limit: int = MAX_CONFIG_BYTES
         with open(path, "rb") as f:
             raw = f.read(limit + 1)
     except OSError as e:
-        raise ConfigError(f"cannot read {what} {_excerpt(str(path))}: {e.strerror}") from None
+        raise ConfigError(f"cannot read {what} {excerpt(str(path))}: {e.strerror}") from None
     if len(raw) > limit:
-        raise ConfigError(f"{what} {_excerpt(str(path))} is larger than {limit // 1024} KiB")
+        raise ConfigError(f"{what} {excerpt(str(path))} is larger than {limit // 1024} KiB")
     if b"\0" in raw:
-        raise ConfigError(f"{what} {_excerpt(str(path))} is binary, not text")
+        raise ConfigError(f"{what} {excerpt(str(path))} is binary, not text")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ConfigError(f"{what} {_excerpt(str(path))} is not UTF-8 text (byte {e.start})") from None
+        raise ConfigError(f"{what} {excerpt(str(path))} is not UTF-8 text (byte {e.start})") from None
 
 
 def parse_yaml(text: str) -> Any:
@@ -414,7 +425,7 @@ def parse_yaml(text: str) -> Any:
             for key_node, _ in node.value:
                 key = self.construct_object(key_node, deep=deep)
                 if key in seen:
-                    raise ConfigError(f"duplicate key {_excerpt(key)} (line {key_node.start_mark.line + 1})")
+                    raise ConfigError(f"duplicate key {excerpt(key)} (line {key_node.start_mark.line + 1})")
                 try:
                     seen.add(key)
                 except TypeError:
@@ -430,7 +441,7 @@ def parse_json(text: str) -> Any:
         out: dict = {}
         for k, v in items:
             if k in out:
-                raise ConfigError(f"duplicate key {_excerpt(k)}")
+                raise ConfigError(f"duplicate key {excerpt(k)}")
             out[k] = v
         return out
 
@@ -441,14 +452,14 @@ def _positive(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (v > 0 and math.isfinite(v)):
-            raise ConfigError(f"{_section_of(obj)}.{n} must be > 0, got {_excerpt(v)}")
+            raise ConfigError(f"{_section_of(obj)}.{n} must be > 0, got {excerpt(v)}")
 
 
 def _nonnegative(obj: Any, *names: str) -> None:
     for n in names:
         v = getattr(obj, n)
         if not (v >= 0 and math.isfinite(v)):
-            raise ConfigError(f"{_section_of(obj)}.{n} must be >= 0, got {_excerpt(v)}")
+            raise ConfigError(f"{_section_of(obj)}.{n} must be >= 0, got {excerpt(v)}")
 
 
 def _section_of(obj: Any) -> str:
@@ -482,7 +493,7 @@ def _coerce(cls: type, name: str, value: Any, where: str) -> Any:
                 raise TypeError
             return tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{where}: expected {ftype}, got {_excerpt(value)}") from None
+        raise ConfigError(f"{where}: expected {ftype}, got {excerpt(value)}") from None
     return value
 
 
@@ -493,7 +504,7 @@ def _apply(cls: type, base: Any, table: Any, where: str) -> Any:
     updates = {}
     for k, v in table.items():
         if k not in known:
-            raise ConfigError(f"{where}: unknown key {_excerpt(k)}")
+            raise ConfigError(f"{where}: unknown key {excerpt(k)}")
         updates[k] = _coerce(cls, k, v, f"{where}.{k}")
     return replace(base, **updates)
 
@@ -515,10 +526,10 @@ def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "conf
         elif k in TOP_LEVEL:
             top[k] = v
         else:
-            raise ConfigError(f"{where}: unknown section or key {_excerpt(k)}")
+            raise ConfigError(f"{where}: unknown section or key {excerpt(k)}")
     for k in top:
         if k not in TOP_LEVEL:
-            raise ConfigError(f"{where}: unknown key trial.{_excerpt(k)}")
+            raise ConfigError(f"{where}: unknown key trial.{excerpt(k)}")
     cfg = _apply(TrialConfig, cfg, top, where) if top else cfg
     for name, table in sections.items():
         cfg = replace(cfg, **{name: _apply(SECTIONS[name], getattr(cfg, name), table, f"{where} [{name}]")})
@@ -537,10 +548,10 @@ def load_file(path: str | Path, base: TrialConfig | None = None) -> TrialConfig:
         else:
             data = tomllib.loads(text)
     except ConfigError as e:
-        raise ConfigError(f"malformed config file {_excerpt(str(p))}: {e}") from None
+        raise ConfigError(f"malformed config file {excerpt(str(p))}: {e}") from None
     except (Exception, RecursionError) as e:  # every parser has its own error class; all mean "malformed"
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise ConfigError(f"malformed config file {_excerpt(str(p))}: {first[:120]}") from None
+        raise ConfigError(f"malformed config file {excerpt(str(p))}: {first[:120]}") from None
     return from_mapping(data, base, where=str(p))
 
 

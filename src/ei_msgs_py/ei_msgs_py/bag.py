@@ -101,11 +101,10 @@ DEFAULT_FLUSH_EVERY_S = 1.0
 # InvalidMagic (all McapError), struct.error when a fixed-size field is cut, and
 # UnicodeDecodeError when a length-prefixed string is.
 _FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, offset, crc
-_CUT_ERRORS: tuple[type[BaseException], ...] = (McapError, struct.error, UnicodeDecodeError,
-                                                CRCValidationError)
-#: what decoding a damaged record can raise (CRC, lengths, decompression, text)
-_DAMAGE_ERRORS: tuple[type[BaseException], ...] = (*_CUT_ERRORS, ValueError, KeyError, IndexError,
-                                                   EOFError, OverflowError, MemoryError, RuntimeError)
+#: what reading a cut or damaged record can raise (lengths, CRC, decompression, text)
+_DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
+    McapError, struct.error, UnicodeDecodeError, CRCValidationError, ValueError, KeyError,
+    IndexError, EOFError, OverflowError, MemoryError, RuntimeError)
 
 
 # --------------------------------------------------------------------------- QoS YAML

@@ -42,6 +42,7 @@ from ei_coordination.config import (
     TrialConfig,
     flatten,
     from_mapping,
+    excerpt,
     load_file,
     parse_yaml,
     read_bounded_text,
@@ -146,9 +147,6 @@ class SweepSpec:
     def selectors(self) -> tuple[str, ...]:
         return tuple(dict.fromkeys(p.selector for p in self.points))
 
-    def hash_for(self, selector: str) -> str:
-        return self.acim_hash if uses_thresholds(selector) else self.config_hash
-
     @property
     def all_variants(self) -> tuple["Variant", ...]:
         """The ``[vary]`` variants, or the base config as the only one."""
@@ -157,8 +155,7 @@ class SweepSpec:
     @property
     def hashes(self) -> set[str]:
         """Every config hash a trial of this spec can carry."""
-        return {v.acim_hash if uses_thresholds(p.selector) else v.config_hash
-                for v in self.all_variants for p in self.points}
+        return {v.hash_for(p.selector) for v in self.all_variants for p in self.points}
 
     def config_for(self, point: Point, base: TrialConfig | None = None) -> TrialConfig:
         b = self.base if base is None else base
@@ -167,8 +164,7 @@ class SweepSpec:
 
     def trials(self) -> list[Trial]:
         """Every trial, in spec order: variants, then points as listed, then seeds."""
-        return [Trial(self.config_for(p, v.base), s,
-                      v.acim_hash if uses_thresholds(p.selector) else v.config_hash)
+        return [Trial(self.config_for(p, v.base), s, v.hash_for(p.selector))
                 for v in self.all_variants for p in self.points for s in self.seeds]
 
     def __len__(self) -> int:
@@ -185,9 +181,16 @@ class Variant:
     config_hash: str
     acim_hash: str
 
+    def hash_for(self, selector: str) -> str:
+        return self.acim_hash if uses_thresholds(selector) else self.config_hash
+
     @property
     def label(self) -> str:
-        return ", ".join(f"{k}={_show(v)}" for k, v in self.values.items()) or "base"
+        return _values_label(self.values) or "base"
+
+
+def _values_label(values: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={_show(v)}" for k, v in values.items())
 
 
 def _show(v: Any) -> str:
@@ -336,7 +339,7 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
                 replace(vbase, robots=p.robots, selector=p.selector,
                         cost=replace(vbase.cost, scenario=p.cost)).validate()
             except ConfigError as e:
-                at = f" ({', '.join(f'{k}={_show(v)}' for k, v in values.items())})" if values else ""
+                at = f" ({_values_label(values)})" if values else ""
                 raise SpecError(f"{where}: point {p.label}{at}: {e}") from None
     table, digest = None, ""
     if any(uses_thresholds(p.selector) for p in points):
@@ -359,11 +362,6 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
 MAX_VARIANTS = 256
 #: at most this many trials in one sweep (points x seeds x combinations)
 MAX_TRIALS = 1_000_000
-
-
-def _short(v: Any) -> str:
-    r = repr(v)
-    return r if len(r) <= 40 else r[:37] + "..."
 
 
 def _vary(data: dict, base: TrialConfig, where: str) -> list[tuple[dict[str, Any], TrialConfig]]:
@@ -473,10 +471,10 @@ def _seeds(data: dict, where: str) -> tuple[int, ...]:
         raise SpecError(f"{where}: missing 'trials' (the number of seeds per point) or 'seeds'")
     k = _int(data["trials"], "trials", where)
     if not 1 <= k <= MAX_TRIALS:
-        raise SpecError(f"{where}: trials must be in [1, {MAX_TRIALS}], got {_short(k)}")
+        raise SpecError(f"{where}: trials must be in [1, {MAX_TRIALS}], got {excerpt(k)}")
     base = _int(data.get("seed_base", 0), "seed_base", where)
     if not 0 <= base < 2 ** 63 - k:
-        raise SpecError(f"{where}: seed_base must be in [0, 2**63 - trials), got {_short(base)}")
+        raise SpecError(f"{where}: seed_base must be in [0, 2**63 - trials), got {excerpt(base)}")
     return tuple(range(base, base + k))
 
 

@@ -44,8 +44,6 @@ import pymunk
 import pymunk.batch as pbatch
 from numba import njit
 
-from ei_coordination.config import ConfigError
-
 from .world import (_FIELDS_GET as _FIELDS_GET_ALL, _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL,
                     PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World, _decode)
 
@@ -97,26 +95,6 @@ class TeamBotsWorld(World):
         shape.filter = pymunk.ShapeFilter(categories=PUCK_CAT, mask=ROBOT_CAT | WALL_CAT)
         self.space.add(body, shape)
         return body
-
-    def _random_puck_positions(self, m: int) -> np.ndarray:
-        """Pucks anywhere in the arena but within ``puck_home_clearance`` of home (the
-        forage behaviour would never seek them there)."""
-        c = self.cfg
-        lo = c.puck_radius + 0.05
-        hi = c.arena_size - lo
-        clear = max(c.home_radius + c.puck_radius, c.puck_home_clearance)
-        out = np.empty((m, 2))
-        k = tries = 0
-        while k < m:
-            tries += 1
-            if tries > 1000 * m + 100_000:  # rejection sampling that cannot succeed
-                raise ConfigError(f"could not place {m} pucks away from home in a "
-                                  f"{c.arena_size:g} m arena (placed {k})")
-            p = self.rng.uniform(lo, hi, 2)
-            if np.hypot(*(p - self.home)) > clear:
-                out[k] = p
-                k += 1
-        return out
 
     def _init_kernels(self) -> None:
         c, cost = self.cfg, self.cost

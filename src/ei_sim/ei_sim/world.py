@@ -191,10 +191,11 @@ class World:
         return list(zip(placed, thetas))
 
     def _random_puck_positions(self, m: int) -> np.ndarray:
-        """Pucks anywhere in the arena but inside the home region."""
+        """Pucks anywhere in the arena but within ``puck_clearance`` of home."""
         c = self.cfg
-        lo = c.puck_radius + 0.05
+        lo = c.puck_margin
         hi = c.arena_size - lo
+        clear = c.puck_clearance
         out = np.empty((m, 2))
         k = tries = 0
         while k < m:
@@ -203,7 +204,7 @@ class World:
                 raise ConfigError(f"could not place {m} pucks away from home in a "
                                   f"{c.arena_size:g} m arena (placed {k})")
             p = self.rng.uniform(lo, hi, 2)
-            if np.hypot(*(p - self.home)) > c.home_radius + c.puck_radius:
+            if np.hypot(*(p - self.home)) > clear:
                 out[k] = p
                 k += 1
         return out
