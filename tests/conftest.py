@@ -20,3 +20,15 @@ def ros_domain(monkeypatch):
     before = fastdds_segments()
     yield domain
     remove_segments(before)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_shared_memory_left():
+    """The whole run's net: Fast DDS shared-memory files that appeared during the test
+    session and that no live process uses are removed at its end (the replay and report
+    tests' recorded bags and replays run ROS 2 outside ``ros_domain``)."""
+    from ei_sim.graph import fastdds_segments, remove_segments
+
+    before = fastdds_segments()
+    yield
+    remove_segments(before)

@@ -9,7 +9,7 @@ CORE = [
     "ei_coordination.fsm", "ei_coordination.detector", "ei_coordination.methods",
     "ei_coordination.ei", "ei_coordination.learning", "ei_coordination.selectors",
     "ei_coordination.controller", "ei_coordination.acim",
-    "ei_sim.world", "ei_sim.sensing", "ei_sim.runner", "ei_sim.summary",
+    "ei_sim.world", "ei_sim.teambots", "ei_sim.sensing", "ei_sim.runner", "ei_sim.summary",
 ]
 
 
