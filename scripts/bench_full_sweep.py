@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 import tempfile
 import time
@@ -55,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
             spec = load_spec(name)
             out = Path(args.keep or tmp) / name
             t0 = time.perf_counter()
-            run = run_sweep(spec, out, workers=args.workers, progress=False, note=lambda m: None)
+            run = run_sweep(spec, out, workers=args.workers, progress=False, note=lambda m: None,
+                            command=shlex.join(["python", "scripts/bench_full_sweep.py", *sys.argv[1:]]))
             wall = time.perf_counter() - t0
             total_s += wall
             total_trials += run.ran

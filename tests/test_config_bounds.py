@@ -136,3 +136,9 @@ def test_worlds_with_no_room_are_refused(settings, needle, capsys):
         argv += ["--set", s]
     status, err = run_main(argv, capsys)
     assert status == 2 and err.count("\n") == 1 and needle in err, err
+
+
+@pytest.mark.parametrize("value", ["[2.0, 0.5]", "[0.5]", "[0.5, 0.5, 0.5]", "[-0.1, 0.5]", '"corner"'])
+def test_a_bad_home_point_is_refused(value, capsys):
+    status, err = run_main(SIM + ["--set", f"world.home_at={value}"], capsys)
+    assert status == 2 and err.count("\n") == 1 and "home_at" in err, err

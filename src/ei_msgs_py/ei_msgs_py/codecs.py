@@ -423,10 +423,13 @@ def decode_observation(data: bytes) -> tuple[Observation, bool]:
     d = _obs_values(data).copy()  # writable, and independent of the message buffer
     if d.size < OBS_HEAD:
         raise CodecError("observation too short")
-    if not np.isfinite(d).all():
+    # the same checks as np.isfinite(d).all() and five array comparisons, at a third of
+    # their cost on a robot's message (finite * 0 is 0; inf * 0 and nan * 0 are nan)
+    with np.errstate(invalid="ignore"):
+        spoiled = not math.isfinite(float(np.dot(d, np.zeros(d.size))))
+    if spoiled:
         raise CodecError("observation holds a value that is not finite")
-    head = d[[0, 1, 2, 3, 4]]
-    if (head < 0).any() or (head != np.floor(head)).any() or (head > 2 ** 53).any():
+    if not all(0.0 <= v <= 2 ** 53 and v == math.floor(v) for v in d[:5].tolist()):
         raise CodecError("observation tick, flags, id or counts are not non-negative integers")
     k, l = int(d[3]), int(d[4])
     if d.size != OBS_HEAD + 2 * k + 6 * l:
