@@ -24,6 +24,38 @@ def test_digest_follows_every_source_byte(tmp_path):
     assert kernel_cache.source_digest([a, b]) != first
 
 
+def test_digest_follows_modules_in_subpackages(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "world" / "kernels").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "world" / "kernels" / "contacts.py").write_text("R = 0.1\n")
+    first = kernel_cache.source_digest([pkg])
+    (pkg / "world" / "kernels" / "contacts.py").write_text("R = 0.2\n")
+    assert kernel_cache.source_digest([pkg]) != first
+    (pkg / "world" / "kernels" / "contacts.py").write_text("R = 0.1\n")
+    assert kernel_cache.source_digest([pkg]) == first
+    # a move between subpackages is a change of the key too (a module's path is hashed)
+    (pkg / "world" / "kernels" / "contacts.py").rename(pkg / "world" / "contacts.py")
+    assert kernel_cache.source_digest([pkg]) != first
+    (pkg / "__pycache__").mkdir()
+    (pkg / "__pycache__" / "stale.py").write_text("not source")
+    moved = kernel_cache.source_digest([pkg])
+    (pkg / "__pycache__" / "stale.py").write_text("still not source")
+    assert kernel_cache.source_digest([pkg]) == moved
+
+
+def test_the_cache_is_in_the_users_cache_folder_not_the_package(tmp_path):
+    code = ("import json, os, ei_sim, ei_coordination\n"
+            "print(json.dumps([os.environ['NUMBA_CACHE_DIR'], os.path.dirname(ei_coordination.__file__)]))")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    cache, package = json.loads(out)
+    assert cache.startswith(str(tmp_path / "ei-foraging" / "numba"))
+    assert not cache.startswith(package)
+
+
 def test_kernels_are_cached_under_the_digest_of_all_three_packages():
     code = ("import json, os, ei_sim.runner as r, ei_coordination.controller as c\n"
             "from ei_coordination import kernel_cache as k\n"

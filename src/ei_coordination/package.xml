@@ -9,6 +9,12 @@
 
   <exec_depend>ei_msgs_py</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-nashpy-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -5,8 +5,14 @@ that calls a compiled function from another module (the headless loop calls
 ``controller.perceive_one``, which inlines ``fsm.task_one``, ...) keeps its old machine
 code when only that other module changes, and numba then runs the old logic without a
 word.  So the cache directory is named by a digest of every module of the three
-packages: any edit of any of them starts a fresh cache (the kernels compile once, a few
-seconds), and the directories of other digests are removed once they are an hour old.
+packages, in every subpackage (the walk is recursive, so moving a module into a
+subpackage cannot hide it from the key): any edit of any of them starts a fresh cache
+(the kernels compile once, a few seconds), and the directories of other digests are
+removed once they are an hour old.
+
+The cache lives in the user's cache folder (``$XDG_CACHE_HOME/ei-foraging/numba``, by
+default ``~/.cache/ei-foraging/numba``), never inside the installed package: a
+site-packages may be read-only, and importing a library should not write into it.
 
 Called once from ``ei_coordination/__init__.py``, before any kernel is decorated.  It
 sets ``NUMBA_CACHE_DIR`` in the environment (numba re-reads its configuration from the
@@ -42,23 +48,31 @@ def package_dirs() -> list[Path]:
 
 
 def source_digest(dirs: list[Path]) -> str:
-    """sha256 over the names and bytes of every ``*.py`` file in ``dirs`` (sorted)."""
+    """sha256 over the relative paths and bytes of every ``*.py`` file under ``dirs``,
+    subpackages included (sorted; ``__pycache__`` is not source)."""
     h = hashlib.sha256()
     for d in dirs:
-        for path in sorted(d.glob("*.py")):
-            h.update(path.name.encode())
+        paths = (p for p in d.rglob("*.py") if "__pycache__" not in p.parts)
+        for path in sorted(paths, key=lambda p: p.relative_to(d).as_posix()):
+            h.update(f"{d.name}/{path.relative_to(d).as_posix()}".encode())
             h.update(b"\0")
             h.update(path.read_bytes())
             h.update(b"\0")
     return h.hexdigest()[:16]
 
 
+def cache_root() -> Path:
+    """``$XDG_CACHE_HOME/ei-foraging/numba`` (``~/.cache/...`` when it is unset)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "ei-foraging" / "numba"
+
+
 def configure() -> Path | None:
-    """Point numba's cache at ``__pycache__/numba/<digest>`` of this package; returns it
-    (None when the user chose ``NUMBA_CACHE_DIR`` or the directory cannot be made)."""
+    """Point numba's cache at ``cache_root()/<digest>``; returns it (None when the user
+    chose ``NUMBA_CACHE_DIR`` or the directory cannot be made)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
-    root = Path(__file__).parent / "__pycache__" / "numba"
+    root = cache_root()
     target = root / source_digest(package_dirs())
     try:
         target.mkdir(parents=True, exist_ok=True)
