@@ -25,8 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ei_sim.spec import load_spec
-from ei_sim.sweep import RESULTS, read_table, run_sweep
+from ei_sim.experiments.spec import load_spec
+from ei_sim.experiments.sweep import RESULTS, read_table, run_sweep
 
 PRESETS = ("fig2a", "fig2b", "fig2c")
 TARGET_S = 15 * 60

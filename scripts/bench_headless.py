@@ -38,7 +38,8 @@ import pymunk.batch as pbatch
 
 from ei_coordination.config import TrialConfig, world_config
 from ei_msgs_py.records import Command
-from ei_sim import runner, world as world_mod
+from ei_sim.world import runner
+from ei_sim.world import solver as world_mod
 
 
 def instrumented_trial(cfg: TrialConfig, seed: int, record: list[bytes], commands: list[tuple]):

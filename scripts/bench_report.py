@@ -66,13 +66,13 @@ def ours_iterate(path: Path) -> int:
 
 
 def summary_only(path: Path) -> dict:
-    from ei_sim.bagsummary import read_run, recompute_summary
+    from ei_sim.bags.summary import read_run, recompute_summary
 
     return recompute_summary(read_run(path))
 
 
 def report_cli(path: Path, out: Path, plots: bool) -> int:
-    from ei_sim.cli import main
+    from ei_sim.cli.main import main
 
     argv = ["report", str(path), "--out", str(out), "--json"] + ([] if plots else ["--no-plots"])
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):

@@ -2,7 +2,7 @@
 """Benchmark: a lockstep ROS 2 run against the headless run of the same trial.
 
 For each P (robot processes) it runs ``ei-forage launch`` in lockstep (via
-:func:`ei_sim.launch.launch_trial`, the same code path), checks that the summary equals
+:func:`ei_sim.ros.launch.launch_trial`, the same code path), checks that the summary equals
 the headless one, and reports the wall time of the trial (tick 0 to the summary; start-up
 and shutdown separately), the real-time factor (simulated seconds per wall second) and
 the CPU seconds each process spent during the trial (read from /proc between tick 1 and
@@ -27,8 +27,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from ei_coordination.config import TrialConfig
-from ei_sim.launch import launch_trial
-from ei_sim.runner import run_trial
+from ei_sim.ros.launch import launch_trial
+from ei_sim.world.runner import run_trial
 
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 

@@ -30,8 +30,8 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from ei_sim.spec import load_spec, parse_spec
-from ei_sim.sweep import RESULTS, default_workers, read_table, run_sweep
+from ei_sim.experiments.spec import load_spec, parse_spec
+from ei_sim.experiments.sweep import RESULTS, default_workers, read_table, run_sweep
 
 #: (cost scenario, selector) pairs of the subset: one of each kind of trial.
 DEFAULT_KINDS = ("none:ei", "none:repel", "known:acim-nofuel", "unknown:acim")
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     # Warm-up in this process: compiles (or loads) the numba kernels into their on-disk
     # cache, so that no measured worker pays a first-time compilation after a code change.
     from ei_coordination.config import TrialConfig
-    from ei_sim.runner import run_trial
+    from ei_sim.world.runner import run_trial
 
     t0 = time.perf_counter()
     run_trial(TrialConfig(robots=3, selector="ei", duration_s=5.0, checkpoints_s=(5.0,)), 0)

@@ -31,7 +31,7 @@ SEEDS = (1000, 1001, 1002)
 def death_times(job: tuple[float, str, int, int]) -> tuple[tuple[float, str, int, int], list[float], int]:
     """(job, each robot's time of running dry in seconds, deliveries) of one trial."""
     from ei_coordination.config import world_config
-    from ei_sim.runner import HeadlessLoop, build
+    from ei_sim.world.runner import HeadlessLoop, build
 
     capacity, method, n, seed = job
     base = world_config("teambots")

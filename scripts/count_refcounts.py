@@ -45,7 +45,7 @@ nrtdynmod._define_atomic_inc_dec = _counting(nrtdynmod._define_atomic_inc_dec)
 
 from ei_coordination.config import TrialConfig  # noqa: E402  (after the patch, on purpose)
 from ei_coordination.controller import KERNEL_DRAWS  # noqa: E402
-from ei_sim import runner  # noqa: E402
+from ei_sim.world import runner  # noqa: E402
 
 
 def main() -> None:

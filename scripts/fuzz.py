@@ -17,7 +17,6 @@ import argparse
 import contextlib
 import io
 import json
-import math
 import random
 import sys
 import tempfile
@@ -42,7 +41,7 @@ class Tally:
 
 def run_cli(argv: list[str]) -> tuple[int, str, str, float]:
     """``ei-forage ARGV`` in this process: (status, stdout, stderr, seconds)."""
-    from ei_sim import cli
+    from ei_sim.cli import main as cli
 
     out, err = io.StringIO(), io.StringIO()
     t = time.monotonic()

@@ -2,7 +2,7 @@
 
 Why this exists: the replay/report tests need bags whose content is known exactly
 (the summary of the very trial that produced them), cheaply and without a ROS graph.
-This runs the headless runner's loop (``ei_sim.runner.build`` + the controller) and
+This runs the headless runner's loop (``ei_sim.world.runner.build`` + the controller) and
 writes, tick by tick, the messages the ROS graph publishes on the same topics, with the
 same types, QoS metadata and codecs, in the order the simulator and robots emit them:
 
@@ -57,8 +57,8 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
     ``summary_override`` alters the published ``/trial/summary`` only (a bag whose
     summary message disagrees with its per-tick messages).
     """
-    from ei_sim.runner import build
-    from ei_sim.summary import summarize
+    from ei_sim.world.runner import build
+    from ei_sim.world.summary import summarize
 
     cfg.validate()
     world, sensors, ctrl, batch = build(cfg, seed)
@@ -147,7 +147,7 @@ def free_domain() -> int:
     """A ROS domain id in 160-170 that no participant on this machine uses (this
     project's test range for the replay/report tests; the launcher's default range is
     wider)."""
-    from ei_sim.graph import pick_domain_id
+    from ei_sim.ros.graph import pick_domain_id
 
     return pick_domain_id(160, 170)
 
@@ -175,7 +175,7 @@ def recorded_bag(robots: int = 3, duration_s: float = 20.0, seed: int = 1,
     bag = tmp / "run.mcap"
     domain = free_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    cmd = [sys.executable, "-m", "ei_sim.cli", "launch", "--robots", str(robots),
+    cmd = [sys.executable, "-m", "ei_sim.cli.main", "launch", "--robots", str(robots),
            "--duration", str(duration_s), "--seed", str(seed), "--selector", selector,
            "--cost", cost, "--set", f"checkpoints_s=[{duration_s / 2}, {duration_s}]",
            "--record", str(bag), "--json", "--no-progress", "--domain-id", str(domain)]

@@ -10,7 +10,7 @@ import pytest
 
 @pytest.fixture
 def ros_domain(monkeypatch):
-    from ei_sim.graph import fastdds_segments, pick_domain_id, remove_segments
+    from ei_sim.ros.graph import fastdds_segments, pick_domain_id, remove_segments
 
     domain = pick_domain_id()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
@@ -27,7 +27,7 @@ def no_shared_memory_left():
     """The whole run's net: Fast DDS shared-memory files that appeared during the test
     session and that no live process uses are removed at its end (the replay and report
     tests' recorded bags and replays run ROS 2 outside ``ros_domain``)."""
-    from ei_sim.graph import fastdds_segments, remove_segments
+    from ei_sim.ros.graph import fastdds_segments, remove_segments
 
     before = fastdds_segments()
     yield

@@ -14,8 +14,8 @@ from ei_coordination.acim import (AcimSelector, Thresholds, decision_costs, load
 from ei_coordination.config import AcimConfig, ConfigError
 from ei_coordination.ei import Timeline
 from ei_msgs_py.records import Method
-from ei_sim.acim_train import best_method, learn_thresholds
-from ei_sim.cli import main
+from ei_sim.experiments.acim_train import best_method, learn_thresholds
+from ei_sim.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 0.1
@@ -247,7 +247,7 @@ def train(tmp_path: Path, name: str, *extra: str) -> tuple[int, Path]:
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ei_sim.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ei_sim.cli.main", *args], capture_output=True,
                           text=True, cwd=ROOT, timeout=300)
 
 

@@ -17,10 +17,10 @@ import pytest
 from scipy import stats
 
 from ei_coordination.config import TrialConfig
-from ei_sim import cli
-from ei_sim.analyze import analyze_dirs, describe, welch
-from ei_sim.spec import config_hash
-from ei_sim.sweep import RESULTS, ResultsWriter, columns, make_row
+from ei_sim.cli import main as cli
+from ei_sim.experiments.analyze import analyze_dirs, describe, welch
+from ei_sim.experiments.spec import config_hash
+from ei_sim.experiments.sweep import RESULTS, ResultsWriter, columns, make_row
 
 BASE = TrialConfig(duration_s=1200.0, checkpoints_s=(600.0, 1200.0))
 HASH = config_hash(BASE)

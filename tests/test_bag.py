@@ -22,7 +22,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 
-from ei_msgs_py import msgdefs
+from ei_msgs_py.codecs import msgdefs
 from ei_msgs_py.bag import (
     CUSTOM_DATA_RECORD,
     BagWriter,
@@ -31,7 +31,7 @@ from ei_msgs_py.bag import (
     open_bag,
     qos_profiles_yaml,
 )
-from ei_msgs_py.errors import (
+from ei_msgs_py.bag.errors import (
     BagError,
     BagNotFoundError,
     EmptyBagError,
@@ -40,7 +40,7 @@ from ei_msgs_py.errors import (
     TruncatedBagError,
     UnknownTopicError,
 )
-from ei_msgs_py.msgdefs import DEFINITION_SEPARATOR, message_definition, type_hash
+from ei_msgs_py.codecs.msgdefs import DEFINITION_SEPARATOR, message_definition, type_hash
 
 SHARE = Path(sys.prefix) / "share"
 MS = 1_000_000
@@ -575,10 +575,10 @@ def test_library_imports_and_reads_without_rclpy(tmp_path) -> None:
     script = f"""
 import sys
 sys.modules["rclpy"] = None
-import ei_msgs_py.bag, ei_msgs_py.errors, ei_msgs_py.msgdefs
+import ei_msgs_py.bag, ei_msgs_py.bag.errors, ei_msgs_py.codecs.msgdefs
 bag = ei_msgs_py.bag.open_bag({str(path)!r})
 print([m.message.data for m in bag.iter_decoded()])
-text = ei_msgs_py.msgdefs.message_definition("geometry_msgs/msg/PoseArray")
+text = ei_msgs_py.codecs.msgdefs.message_definition("geometry_msgs/msg/PoseArray")
 assert "MSG: std_msgs/Header" in text
 ros = sorted(m for m in sys.modules if m.endswith("_msgs") or m.startswith("rclpy."))
 print(ros)

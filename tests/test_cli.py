@@ -7,7 +7,7 @@ import pytest
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "ei_sim.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ei_sim.cli.main", *args], capture_output=True,
                           text=True, timeout=120, cwd=cwd)
 
 

@@ -11,9 +11,9 @@ import pytest
 
 from ei_coordination.config import TrialConfig
 from ei_msgs_py import codecs
-from ei_msgs_py.msgdefs import message_definition
+from ei_msgs_py.codecs.msgdefs import message_definition
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method
-from ei_sim.runner import build
+from ei_sim.world.runner import build
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
@@ -245,7 +245,7 @@ def test_an_observation_with_an_impossible_head_is_a_codec_error(head):
     good = bytearray(codecs.encode_observations(obs, final=False, rows=[0])[0])
     assert codecs.decode_observation(bytes(good))[0].tick == obs.tick  # well formed
     # the values are the message's last doubles; the head is the first 15 of them
-    total = (len(good) - codecs._OBS_DATA) // 8
+    total = (len(good) - codecs.OBS_DATA_OFFSET) // 8
     at = len(good) - 8 * total
     struct.pack_into("<5d", good, at, *head[:5])
     with pytest.raises(codecs.CodecError):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ei_sim import cli
+from ei_sim.cli import main as cli
 
 SIM = ["sim", "--duration", "5", "--json", "--no-progress"]
 
@@ -55,7 +55,7 @@ def test_memory_that_cannot_exist_is_refused_before_anything_is_built(capsys):
 
 @pytest.mark.parametrize("seed", ["-1", str(2 ** 63), "1e3"])
 def test_seeds_are_non_negative_integers_below_2_63(seed):
-    r = subprocess.run([sys.executable, "-m", "ei_sim.cli", "sim", "--seed", seed, "--duration", "5"],
+    r = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "sim", "--seed", seed, "--duration", "5"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
 

@@ -4,12 +4,12 @@ import subprocess
 import sys
 
 CORE = [
-    "ei_msgs_py.records", "ei_msgs_py.bag", "ei_msgs_py.msgdefs", "ei_msgs_py.errors",
+    "ei_msgs_py.records", "ei_msgs_py.bag", "ei_msgs_py.codecs.msgdefs", "ei_msgs_py.bag.errors",
     "ei_coordination.config", "ei_coordination.rng", "ei_coordination.geometry",
     "ei_coordination.fsm", "ei_coordination.detector", "ei_coordination.methods",
     "ei_coordination.ei", "ei_coordination.learning", "ei_coordination.selectors",
     "ei_coordination.controller", "ei_coordination.acim",
-    "ei_sim.world", "ei_sim.teambots", "ei_sim.sensing", "ei_sim.runner", "ei_sim.summary",
+    "ei_sim.world.solver", "ei_sim.world.teambots", "ei_sim.world.sensing", "ei_sim.world.runner", "ei_sim.world.summary",
 ]
 
 
@@ -26,7 +26,7 @@ def test_core_imports_without_rclpy():
 
 def test_core_runs_a_trial_without_rclpy():
     code = ("import sys\nsys.modules['rclpy'] = None\n"
-            "from ei_coordination.config import TrialConfig\nfrom ei_sim.runner import run_trial\n"
+            "from ei_coordination.config import TrialConfig\nfrom ei_sim.world.runner import run_trial\n"
             "r = run_trial(TrialConfig(robots=3, duration_s=5.0), 1)\nprint(r.summary['robots'])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

@@ -2,7 +2,7 @@
 as the group grows (robots interfere, and there are only 40 pucks)."""
 
 from ei_coordination.config import TrialConfig
-from ei_sim.runner import run_trial
+from ei_sim.world.runner import run_trial
 
 
 def test_deliveries_per_robot_fall_with_group_size():

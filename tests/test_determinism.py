@@ -9,14 +9,14 @@ from ei_coordination.config import TrialConfig
 from ei_coordination.controller import Controller, RobotBatch
 from ei_coordination.rng import robot_generator, robot_generators
 from ei_msgs_py.records import Command
-from ei_sim.runner import run_trial
-from ei_sim.sensing import Sensors
-from ei_sim.summary import summarize
-from ei_sim.world import World, make_world
+from ei_sim.world.runner import run_trial
+from ei_sim.world.sensing import Sensors
+from ei_sim.world.summary import summarize
+from ei_sim.world.solver import make_world
 
 
 def sim_json(*args):
-    out = subprocess.run([sys.executable, "-m", "ei_sim.cli", "sim", "--json", *args],
+    out = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "sim", "--json", *args],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     return out.stdout

@@ -12,7 +12,7 @@ from ei_coordination.config import LearningConfig
 
 def run_events(tmp_path, *args):
     path = tmp_path / "events.jsonl"
-    out = subprocess.run([sys.executable, "-m", "ei_sim.cli", "sim", "--events", str(path), "--json",
+    out = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "sim", "--events", str(path), "--json",
                           *args], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout), [json.loads(line) for line in path.read_text().splitlines()]

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from ei_coordination import game as gm
+from ei_coordination.game import matrix as gm
 
 PD = gm.MatrixGame([[3, 0], [5, 1]], [[3, 5], [0, 1]], ("cooperate", "defect"),
                    ("cooperate", "defect"))
@@ -296,8 +296,8 @@ def test_pure_modules_do_not_import_ros_or_matplotlib():
     import subprocess
 
     code = ("import sys; sys.modules['rclpy'] = None; "
-            "import ei_coordination.game, ei_coordination.empirical, ei_coordination.matching, "
-            "ei_coordination.game_cli; "
+            "import ei_coordination.game.matrix, ei_coordination.game.empirical, ei_coordination.game.matching, "
+            "ei_sim.cli.game; "
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'; "
             "assert not any(m.endswith('_msgs') for m in sys.modules)")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from ei_coordination import empirical as emp
-from ei_coordination import game_cli
+from ei_coordination.game import empirical as emp
+from ei_sim.cli import game as game_cli
 
 FAST = ["--rounds", "600", "--population", "40", "--sweep-betas", "0.02,0.3",
         "--sweep-seeds", "1"]
@@ -158,13 +158,13 @@ def test_registers_as_subcommand(mp_json, capsys):
 
 
 def test_python_dash_m(mp_json, tmp_path):
-    ok = subprocess.run([sys.executable, "-m", "ei_coordination.game_cli", "--matrix",
+    ok = subprocess.run([sys.executable, "-m", "ei_sim.cli.game", "--matrix",
                          str(mp_json), "--json", *FAST], capture_output=True, text=True)
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["equilibria"][0]["row"] == pytest.approx([0.5, 0.5])
     bad = tmp_path / "bad.json"
     bad.write_text('{"row": [[1, 2], [3]], "col": [[1, 2], [3, 4]]}')
-    res = subprocess.run([sys.executable, "-m", "ei_coordination.game_cli", "--matrix", str(bad)],
+    res = subprocess.run([sys.executable, "-m", "ei_sim.cli.game", "--matrix", str(bad)],
                          capture_output=True, text=True)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.startswith("ei-forage game: error:")

@@ -57,7 +57,7 @@ def test_the_cache_is_in_the_users_cache_folder_not_the_package(tmp_path):
 
 
 def test_kernels_are_cached_under_the_digest_of_all_three_packages():
-    code = ("import json, os, ei_sim.runner as r, ei_coordination.controller as c\n"
+    code = ("import json, os, ei_sim.world.runner as r, ei_coordination.controller as c\n"
             "from ei_coordination import kernel_cache as k\n"
             "print(json.dumps([os.environ['NUMBA_CACHE_DIR'], r._sense_and_perceive._cache._cache_path,"
             " c._perceive._cache._cache_path, [str(d) for d in k.package_dirs()],"
@@ -72,7 +72,7 @@ def test_kernels_are_cached_under_the_digest_of_all_three_packages():
 
 
 def test_a_cache_dir_the_user_chose_is_kept(tmp_path):
-    code = "import os, ei_sim.runner; print(os.environ['NUMBA_CACHE_DIR'])"
+    code = "import os, ei_sim.world.runner; print(os.environ['NUMBA_CACHE_DIR'])"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=120, check=True).stdout

@@ -24,7 +24,7 @@ pytest.importorskip("rclpy")
 from ei_msgs_py import topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
 
-CLI = [sys.executable, "-m", "ei_sim.cli"]
+CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 
 
 def _env(token: str) -> dict[str, str]:
@@ -151,10 +151,10 @@ def test_bad_input_one_line_exit_2_nothing_left(token, tmp_path):
 
 
 @pytest.mark.parametrize("module, params, expected", [
-    ("ei_sim.sim_node", ["selector:=bogus"], "sim_node: error: unknown selector 'bogus'"),
-    ("ei_coordination.robot_node", ["robots:=0"], "robot_node: error: "),
-    ("ei_sim.recorder_node", [], "recorder_node: error: recorder: parameter path"),
-    ("ei_sim.recorder_node", ["path:={missing}/x.mcap"],
+    ("ei_sim.ros.sim_node", ["selector:=bogus"], "sim_node: error: unknown selector 'bogus'"),
+    ("ei_coordination.ros.robot_node", ["robots:=0"], "robot_node: error: "),
+    ("ei_sim.ros.recorder_node", [], "recorder_node: error: recorder: parameter path"),
+    ("ei_sim.ros.recorder_node", ["path:={missing}/x.mcap"],
      "recorder_node: error: cannot write bag: No such file or directory: {missing}/x.mcap"),
 ])
 def test_standalone_nodes_bad_input_one_line_exit_2(ros_domain, tmp_path, module, params, expected):
@@ -245,7 +245,7 @@ def test_a_killed_robot_process_is_declared_dead(token):
             out = []
             for pid in _pids_with(token):
                 try:
-                    if b"ei_sim.container" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    if b"ei_sim.ros.container" in Path(f"/proc/{pid}/cmdline").read_bytes():
                         out.append(pid)
                 except OSError:
                     pass
@@ -319,7 +319,7 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
 
 
 def test_two_runs_in_one_domain_are_refused(token):
-    from ei_sim.graph import pick_domain_id
+    from ei_sim.ros.graph import pick_domain_id
 
     domain = str(pick_domain_id())
     args = CLI + ["launch", "--robots", "2", "--duration", "30", "--domain-id", domain]

@@ -25,7 +25,7 @@ import bagmaker  # noqa: E402
 
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
-from ei_sim.cli import main  # noqa: E402
+from ei_sim.cli.main import main  # noqa: E402
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -97,7 +97,7 @@ class Listener:
 
 def start_replay(bag: Path, domain: int, *args: str) -> subprocess.Popen:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen([sys.executable, "-m", "ei_sim.cli", "replay", str(bag), *args],
+    return subprocess.Popen([sys.executable, "-m", "ei_sim.cli.main", "replay", str(bag), *args],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -4,7 +4,7 @@ is written, and damaged input is reported, never a traceback.
 The main bag is recorded by the project's own recorder (``ei-forage launch --record``,
 :func:`bagmaker.recorded_bag`), and its run's ``--json`` summary is the reference.  The
 headless bags of :func:`bagmaker.make_bag` stand in where a test needs a bag it controls
-(a second configuration, damage).  Reports run in-process through ``ei_sim.cli.main``
+(a second configuration, damage).  Reports run in-process through ``ei_sim.cli.main.main``
 (no ROS needed: that is the point), plus one subprocess to see the real stderr.
 """
 
@@ -22,10 +22,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 import bagmaker  # noqa: E402
 
 from ei_msgs_py.bag import BagWriter, open_bag, qos_profiles_yaml  # noqa: E402
-from ei_msgs_py.errors import BagError  # noqa: E402
-from ei_sim.bagsummary import read_run, recompute_summary  # noqa: E402
-from ei_sim.cli import main  # noqa: E402
-from ei_sim.runner import run_trial  # noqa: E402
+from ei_msgs_py.bag.errors import BagError  # noqa: E402
+from ei_sim.bags.summary import read_run, recompute_summary  # noqa: E402
+from ei_sim.cli.main import main  # noqa: E402
+from ei_sim.world.runner import run_trial  # noqa: E402
 
 PICTURES = ("deliveries.png", "methods.png", "ei_q.png", "method_share.png", "fuel.png")
 
@@ -190,7 +190,7 @@ def test_unusable_input_is_one_error_line_and_exit_2(recorded, tmp_path, capsys,
 def test_errors_in_a_real_process_have_no_traceback(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"SQLite format 3\x00" + bytes(100))
-    proc = subprocess.run([sys.executable, "-m", "ei_sim.cli", "report", str(bad)],
+    proc = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "report", str(bad)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.startswith("ei-forage: error: not an MCAP file") and "SQLite" in proc.stderr
@@ -220,7 +220,7 @@ def test_report_needs_no_ros_runtime(recorded, tmp_path):
             "for name in ('rclpy', 'std_msgs', 'geometry_msgs', 'rosgraph_msgs',\n"
             "             'visualization_msgs', 'builtin_interfaces', 'mcap_ros2'):\n"
             "    sys.modules[name] = None\n"
-            "from ei_sim.cli import main\n"
+            "from ei_sim.cli.main import main\n"
             f"sys.exit(main(['report', {str(bag)!r}, '--out', {str(tmp_path)!r}, '--json']))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

@@ -18,9 +18,9 @@ pytest.importorskip("rclpy")
 from ei_coordination.config import TrialConfig  # noqa: E402
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
-from ei_sim.graph import InProcessRun, fastdds_segments, pick_domain_id, remove_segments, spin_until  # noqa: E402
-from ei_sim.runner import run_trial  # noqa: E402
-from ei_sim.summary import events_digest  # noqa: E402
+from ei_sim.ros.graph import InProcessRun, fastdds_segments, pick_domain_id, remove_segments, spin_until  # noqa: E402
+from ei_sim.world.runner import run_trial  # noqa: E402
+from ei_sim.world.summary import events_digest  # noqa: E402
 
 N, DURATION, SEED = 4, 30.0, 11
 CFG = TrialConfig(robots=N, selector="ei", duration_s=DURATION).validate()
@@ -189,7 +189,7 @@ def test_config_fields_are_ros_parameters_under_their_dotted_names(ros_domain):
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.robot_node import RobotNode, trial_parameters
+    from ei_coordination.ros.robot_node import RobotNode, trial_parameters
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)
@@ -239,7 +239,7 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
     import rclpy
 
     from ei_msgs_py.qos import COMMAND, STREAM, to_rclpy
-    from ei_sim.runner import build
+    from ei_sim.world.runner import build
 
     cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
     with InProcessRun(cfg, 4, domain_id=ros_domain) as run:
@@ -252,7 +252,7 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
         nan = float("nan")
         world, sensors, *_ = build(cfg, 4)  # a well-formed observation of robot 2, to spoil
         good_obs = codecs.encode_observations(sensors.observe(world), final=False, rows=[2])[0]
-        n_values = (len(good_obs) - codecs._OBS_DATA) // 8
+        n_values = (len(good_obs) - codecs.OBS_DATA_OFFSET) // 8
 
         def attack():
             stamp = run.sim.tick * period

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ei_msgs_py.records import Command
-from ei_sim.sensing import Sensors
+from ei_sim.world.sensing import Sensors
 
 from helpers import empty_world, polar
 

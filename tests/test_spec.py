@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from ei_coordination.config import SELECTORS
-from ei_sim import cli
-from ei_sim.spec import SpecError, config_hash, load_spec, locate, parse_spec, preset_names
+from ei_sim.cli import main as cli
+from ei_sim.experiments.spec import SpecError, config_hash, load_spec, locate, parse_spec, preset_names
 
 TINY = """
 name = "tiny"

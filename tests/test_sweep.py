@@ -24,10 +24,10 @@ from pathlib import Path
 import pytest
 
 from ei_coordination.config import TrialConfig, flatten
-from ei_sim import cli
-from ei_sim.runner import run_trial
-from ei_sim.spec import Point, SpecError, load_spec, parse_spec
-from ei_sim.sweep import (
+from ei_sim.cli import main as cli
+from ei_sim.world.runner import run_trial
+from ei_sim.experiments.spec import Point, SpecError, load_spec, parse_spec
+from ei_sim.experiments.sweep import (
     RESULTS,
     ResultsWriter,
     cell,
@@ -222,7 +222,7 @@ def test_sigkill_loses_no_finished_trial_and_resume_completes_it(tmp_path: Path)
     reference = sorted_rows(ref)
 
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "ei_sim.cli", "sweep", str(spec), "--out", str(out),
+    cmd = [sys.executable, "-m", "ei_sim.cli.main", "sweep", str(spec), "--out", str(out),
            "--workers", "2", "--no-analyze", "--no-progress"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)

@@ -1,4 +1,4 @@
-"""TeamBots' world model (``world.model = "teambots"``, ei_sim.teambots.TeamBotsWorld):
+"""TeamBots' world model (``world.model = "teambots"``, ei_sim.world.teambots.TeamBotsWorld):
 robots moved in index order with cancelled moves and clamping walls, a turret and a body
 that reverses, pushed and running pucks, the capture-point gripper, home delivery."""
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ei_msgs_py.records import Command
-from ei_sim.teambots import TeamBotsWorld
-from ei_sim.world import PuckState
+from ei_sim.world.teambots import TeamBotsWorld
+from ei_sim.world.solver import PuckState
 
 from helpers import empty_world
 

@@ -7,7 +7,7 @@ import pytest
 
 from ei_coordination.config import ConfigError
 from ei_msgs_py.records import Command, Method
-from ei_sim.world import PuckState
+from ei_sim.world.solver import PuckState
 
 from helpers import empty_world
 

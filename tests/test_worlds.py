@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from ei_coordination.config import WORLDS, ConfigError, TrialConfig, world_config
-from ei_sim.runner import run_trial
+from ei_sim.world.runner import run_trial
 
 DATA = Path(__file__).parent / "data"
 
@@ -27,7 +27,7 @@ BEFORE = {
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "ei_sim.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ei_sim.cli.main", *args], capture_output=True,
                           text=True, timeout=300)
 
 
@@ -74,7 +74,7 @@ def test_an_unknown_world_is_one_line_and_exit_2():
 
 
 def test_a_sweep_spec_names_its_world(tmp_path):
-    from ei_sim.spec import SpecError, parse_spec
+    from ei_sim.experiments.spec import SpecError, parse_spec
 
     text = 'robots = [3]\nselectors = ["noise"]\ncosts = ["none"]\ntrials = 1\nduration_s = 10\n'
     assert parse_spec(text + 'world = "solver"\n').base.world.model == "solver"

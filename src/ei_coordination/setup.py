@@ -20,7 +20,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'robot_node = ei_coordination.robot_node:main',
+            'robot_node = ei_coordination.ros.robot_node:main',
         ],
     },
 )

@@ -20,10 +20,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sim_node = ei_sim.sim_node:main',
-            'recorder_node = ei_sim.recorder_node:main',
-            'robot_container = ei_sim.container:main',
-            'ei-forage = ei_sim.cli:main',
+            'sim_node = ei_sim.ros.sim_node:main',
+            'recorder_node = ei_sim.ros.recorder_node:main',
+            'robot_container = ei_sim.ros.container:main',
+            'ei-forage = ei_sim.cli.main:main',
         ],
     },
 )

@@ -29,7 +29,7 @@ so, like every selector, ACIM uses only what the robot itself knows.
 The thresholds table (one per variant) is an ordered list of CCC bounds
 ``b_1 < ... < b_{n-1}`` and n methods: a CCC below ``b_1`` selects ``methods[0]``,
 a CCC in ``[b_k, b_{k+1})`` selects ``methods[k]``, and a CCC at or above the last
-bound selects the last method.  ``ei-forage acim-train`` (``ei_sim.acim_train``)
+bound selects the last method.  ``ei-forage acim-train`` (``ei_sim.experiments.acim_train``)
 learns it; ``docs/acim.md`` gives the rule and the shipped file's provenance.
 """
 
@@ -45,8 +45,8 @@ from typing import Any, Sequence
 
 from ei_msgs_py.records import ConflictEvent, Method
 
-from .config import AcimConfig, ConfigError, parse_json, read_bounded_text
-from .ei import Timeline
+from ei_coordination.config import AcimConfig, ConfigError, parse_json, read_bounded_text
+from ei_coordination.ei import Timeline
 
 #: The two tables of a thresholds file, and which selector uses which.
 VARIANTS: dict[str, str] = {"acim": "fuel_aware", "acim-nofuel": "fuel_unaware"}

@@ -9,7 +9,7 @@ robots at once, the ROS 2 robot node a batch of one.  Per tick:
    running method's progress (``methods.advance_one``; a method that completes ends
    there, and the robot's memory keeps where its active interval ended).
    ``Controller.step`` runs it over an :class:`Observation` batch; the headless runner
-   calls it from a kernel that senses each robot's row in place (``ei_sim.runner``),
+   calls it from a kernel that senses each robot's row in place (``ei_sim.world.runner``),
    the same function on the same numbers;
 2. Python, only where a conflict begins (``Controller.handle_events``): the robot
    closes its previous event (its EI is now known and the selector learns from it),
@@ -30,15 +30,15 @@ from numba import njit
 
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
 
-from . import fsm, methods
-from .config import TrialConfig
-from .detector import DetectParams, detect_one
-from .ei import Timeline
-from .fsm import TaskParams, task_one, wander_one
-from .methods import CoordinationState, MethodParams, advance_one, begin, command_kernel, end_one
-from .params import as_record
-from .rng import UniformStreams
-from .selectors import Selector, make_selector
+from ei_coordination import fsm, methods
+from ei_coordination.config import TrialConfig
+from ei_coordination.detector import DetectParams, detect_one
+from ei_coordination.ei import Timeline
+from ei_coordination.fsm import TaskParams, task_one, wander_one
+from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel, end_one
+from ei_coordination.params import as_record
+from ei_coordination.rng import UniformStreams
+from ei_coordination.selectors import Selector, make_selector
 
 # numbers a robot may read inside the compiled kernels in one tick: two in perceive_one
 # (wander heading and timer), one in command_kernel (Noise)

@@ -27,7 +27,7 @@ from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
 
-from .geometry import head_for, steer
+from ei_coordination.geometry import head_for, steer
 
 
 class Task(IntEnum):

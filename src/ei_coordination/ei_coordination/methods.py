@@ -28,8 +28,8 @@ from numba import njit
 from ei_coordination.config import RobotConfig, WorldConfig
 from ei_msgs_py.records import NO_METHOD, Method
 
-from .fsm import Task
-from .geometry import head_for, steer, steer_either_way
+from ei_coordination.fsm import Task
+from ei_coordination.geometry import head_for, steer, steer_either_way
 
 _NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Method.REPEL)
 _NO_METHOD = int(NO_METHOD)

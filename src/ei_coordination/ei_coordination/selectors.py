@@ -16,9 +16,9 @@ from typing import Callable, Protocol
 
 from ei_msgs_py.records import ConflictEvent, Method
 
-from .config import TrialConfig, selector_method
-from .ei import Timeline
-from .learning import StatelessQ
+from ei_coordination.config import TrialConfig, selector_method
+from ei_coordination.ei import Timeline
+from ei_coordination.learning import StatelessQ
 
 Draw = Callable[[], float]
 METHODS = tuple(Method)
@@ -88,7 +88,7 @@ def make_selector(cfg: TrialConfig, thresholds: "object | None" = None) -> Selec
         lc = cfg.learning
         return EISelector(name, lc.rho, lc.gamma, lc.beta, lc.q_init)
     if name in ("acim", "acim-nofuel"):
-        from .acim import AcimSelector, load_thresholds
+        from ei_coordination.acim import AcimSelector, load_thresholds
 
         table = thresholds if thresholds is not None else load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
         return AcimSelector(name, table, cfg.acim, cfg.world.dt)

@@ -66,7 +66,7 @@ def to_rclpy(q: Qos):
 
 def to_bag_yaml(q: Qos) -> str:
     """The ``offered_qos_profiles`` channel metadata for one publisher offering ``q``."""
-    from .bag import qos_profiles_yaml
+    from ei_msgs_py.bag import qos_profiles_yaml
 
     return qos_profiles_yaml(reliability=q.reliability, durability=q.durability,
                              history=q.history, depth=q.depth)

@@ -1,7 +1,7 @@
 """The records that cross the robot/simulator boundary, as pure dataclasses.
 
 This module is the project's interface definition, the way a ``*_msgs`` package is
-in ROS 2: the pure core (``ei_coordination``, ``ei_sim.world``) builds and consumes
+in ROS 2: the pure core (``ei_coordination``, ``ei_sim.world.solver``) builds and consumes
 these records; the codecs in :mod:`ei_msgs_py.codecs` turn them into ROS messages.
 Nothing here imports rclpy or any message package.
 

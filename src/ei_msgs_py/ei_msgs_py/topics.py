@@ -14,9 +14,9 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from .qos import CLOCK as CLOCK_QOS
-from .qos import COMMAND as COMMAND_QOS
-from .qos import LATCHED, STREAM, TELEMETRY as TELEMETRY_QOS, Qos
+from ei_msgs_py.qos import CLOCK as CLOCK_QOS
+from ei_msgs_py.qos import COMMAND as COMMAND_QOS
+from ei_msgs_py.qos import LATCHED, STREAM, TELEMETRY as TELEMETRY_QOS, Qos
 
 __all__ = ["CLOCK", "ROBOT_POSES", "PUCK_POSES", "MARKERS", "SUMMARY", "RECORDER_READY",
            "RECORDER_PROGRESS",

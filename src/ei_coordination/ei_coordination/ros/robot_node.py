@@ -1,0 +1,318 @@
+"""The robot node: one robot = the headless runner's controller behind topics.
+
+Wiring only (DESIGN.md, style 1).  The node subscribes to its own observation topic
+and nothing else (plus ``/clock``, through rclpy's time source when ``use_sim_time``
+is true); it publishes its command and its telemetry.  On each observation it
+decodes the message into a batch of one (:func:`ei_msgs_py.codecs.decode_observation`
+rebuilds exactly ``Observation.row(i)`` of the simulator's batch, float64 values bit
+for bit, column order = simulator index order), runs the *same*
+:class:`~ei_coordination.controller.Controller` the headless runner runs, with robot
+i's own generator ``robot_generator(seed, i, n)``, and answers with one command whose
+stamp is the observation's tick.  That is why a lockstep run reproduces the headless
+trial exactly.  Events the controller closes go out on telemetry at once; the final
+observation (flagged final) makes the node call ``Controller.finish`` and publish the
+last events with the final flag.
+
+Everything happens inside the subscription callback: no thread of ours ever publishes
+(rclpy's EventsExecutor, which the launcher uses, hangs when another thread publishes
+while it spins).
+
+Parameters: ``robot_id``, ``seed``, ``robots`` (group size), ``selector``, ``config``
+(the whole trial config as a JSON string, :func:`config_json`) or ``config_file`` (a
+TOML/YAML/JSON file), and every config field under its dotted name
+(``learning.rho``, ``world.dt``, ...); see :func:`trial_config_from_parameters`.
+``use_sim_time`` should be true (the launcher sets it); the node's own logic never
+reads the clock, the tick comes with each observation.
+
+Standalone (one node per process, e.g. under ``ros2 run``)::
+
+    robot_node --ros-args -r __node:=robot_3 -p robot_id:=3 -p robots:=5 \\
+        -p selector:=ei -p seed:=7 -p use_sim_time:=true
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from typing import Callable
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ei_msgs_py import codecs, topics
+from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
+from ei_msgs_py.records import Observation
+
+from ei_coordination.config import ConfigError, TrialConfig, flatten, from_mapping, load_file, to_mapping
+from ei_coordination.controller import Controller, RobotBatch
+from ei_coordination.rng import robot_generator
+
+__all__ = ["NODE_OPTIONS", "RobotNode", "config_json", "declare_trial_parameters",
+           "load_selector_thresholds", "main", "trial_config_from_parameters",
+           "trial_parameters"]
+
+# Cheaper nodes: no parameter services (6 services each) and no /rosout publisher.
+NODE_OPTIONS = dict(start_parameter_services=False, enable_rosout=False)
+
+_TRIAL_PARAMETERS = (("seed", 0), ("robots", 0), ("selector", ""), ("config", ""),
+                     ("config_file", ""))
+
+
+def config_json(cfg: TrialConfig) -> str:
+    """The trial config as the JSON text of the ``config`` parameter (exact floats)."""
+    return json.dumps(to_mapping(cfg), sort_keys=True)
+
+
+def trial_parameters(cfg: TrialConfig, seed: int) -> list[Parameter]:
+    """The parameters that give a node of the graph this trial."""
+    return [Parameter("seed", value=int(seed)), Parameter("robots", value=int(cfg.robots)),
+            Parameter("selector", value=cfg.selector), Parameter("config", value=config_json(cfg))]
+
+
+def declare_trial_parameters(node: Node) -> None:
+    for name, default in _TRIAL_PARAMETERS:
+        if not node.has_parameter(name):
+            node.declare_parameter(name, default)
+
+
+def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
+    """(config, seed) from the node's parameters; raises ConfigError when unusable.
+
+    Precedence: defaults, ``config_file``, ``config`` (JSON), then any config field given
+    as a dotted parameter (``-p learning.rho:=0.5``, the names of
+    :func:`~ei_coordination.config.flatten`, DESIGN.md: config fields are ROS
+    parameters), then ``robots`` and ``selector``.
+    """
+    p = {name: node.get_parameter(name).value for name, _ in _TRIAL_PARAMETERS}
+    cfg = TrialConfig()
+    if p["config_file"]:
+        cfg = load_file(p["config_file"], cfg)
+    if p["config"]:
+        try:
+            data = json.loads(p["config"])
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"parameter config is not JSON: {e.msg}") from None
+        cfg = from_mapping(data, cfg, where="parameter config")
+    cfg = _apply_dotted_parameters(node, cfg)
+    if p["robots"]:
+        cfg = replace(cfg, robots=int(p["robots"]))
+    if p["selector"]:
+        cfg = replace(cfg, selector=str(p["selector"]))
+    return cfg.validate(), int(p["seed"])
+
+
+def _apply_dotted_parameters(node: Node, cfg: TrialConfig) -> TrialConfig:
+    """Declare every config field as a parameter (default: its value so far) and apply
+    the ones the node was given a different value for."""
+    from rclpy.exceptions import InvalidParameterTypeException
+
+    flat = flatten(cfg)
+    changed: dict = {}
+    for name, value in flat.items():
+        if name in ("robots", "selector") or value == []:
+            continue  # separate parameters / no type to declare an empty list with
+        default = [float(v) for v in value] if isinstance(value, list) else value
+        try:
+            got = (node.get_parameter(name).value if node.has_parameter(name)
+                   else node.declare_parameter(name, default).value)
+        except InvalidParameterTypeException as e:
+            raise ConfigError(f"parameter {name}: expected {type(default).__name__}: {e}") from None
+        if not isinstance(got, (str, int, float, bool)):
+            got = [float(v) for v in got]
+        if got != default:
+            section, _, key = name.rpartition(".")
+            (changed.setdefault(section, {}) if section else changed)[key] = got
+    return from_mapping(changed, cfg, where="parameters") if changed else cfg
+
+
+def load_selector_thresholds(cfg: TrialConfig):
+    """ACIM's threshold table when the selector needs one (imported lazily), else None."""
+    if not cfg.selector.startswith("acim"):
+        return None
+    from ei_coordination.acim import load_thresholds
+
+    return load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
+
+
+class RobotNode(Node):
+    """Robot ``robot_id`` of the trial given by the parameters."""
+
+    def __init__(self, robot_id: int | None = None, *, parameter_overrides=None, context=None,
+                 node_name: str | None = None, warm_up: bool = True):
+        overrides = list(parameter_overrides or [])
+        if robot_id is not None:
+            overrides.append(Parameter("robot_id", value=int(robot_id)))
+        name = node_name or (topics.robot_node_name(robot_id) if robot_id is not None else "robot")
+        super().__init__(name, context=context, parameter_overrides=overrides, **NODE_OPTIONS)
+        self.declare_parameter("robot_id", -1)
+        declare_trial_parameters(self)
+        self.cfg, self.seed = trial_config_from_parameters(self)
+        i = int(self.get_parameter("robot_id").value)
+        if not 0 <= i < self.cfg.robots:
+            raise ConfigError(f"robot_id must be in [0, {self.cfg.robots}), got {i}")
+        self.robot_id = i
+        thresholds = load_selector_thresholds(self.cfg)
+        self.controller = Controller(self.cfg)
+        self.batch = RobotBatch.create(self.cfg, [i], [robot_generator(self.seed, i, self.cfg.robots)],
+                                       thresholds)
+        if warm_up:
+            _warm_up(self.cfg, thresholds)
+        self.period_ns = codecs.dt_ns(self.cfg.world.dt)
+        self.frame = topics.robot_frame(i)
+        self.last_tick = -1
+        self.events_sent = 0
+        self.finished = False
+        self.dropped = 0  # malformed or foreign observations dropped
+        cmd_t = topics.message_class(topics.TWIST_TYPE)
+        arr_t = topics.message_class(topics.ARRAY_TYPE)
+        self.command_pub = self.create_publisher(cmd_t, topics.command(i), to_rclpy(COMMAND))
+        self.telemetry_pub = self.create_publisher(arr_t, topics.telemetry(i), to_rclpy(TELEMETRY))
+        self.observation_sub = self.create_subscription(
+            arr_t, topics.observation(i), self._on_observation, to_rclpy(STREAM), raw=True)
+
+    def _on_observation(self, data: bytes) -> None:
+        try:
+            obs, final = codecs.decode_observation(data)
+        except codecs.CodecError as e:
+            return self._drop(e)
+        if int(obs.robot_id[0]) != self.robot_id or not 0 <= obs.tick <= self.cfg.ticks:
+            return self._drop(f"robot {int(obs.robot_id[0])}, tick {obs.tick}: not ours")
+        if self.finished:
+            return
+        if final:
+            self.finished = True
+            events = self.controller.finish(obs, self.batch)
+            self._publish_telemetry(obs.tick, events, final=True)
+            return
+        if obs.tick <= self.last_tick:  # a repeat (transient delivery); answered already
+            return
+        self.last_tick = obs.tick
+        cmd, closed = self.controller.step(obs, self.batch)
+        self.command_pub.publish(codecs.encode_command(cmd, 0, obs.tick * self.period_ns, self.frame))
+        if closed:
+            self._publish_telemetry(obs.tick, closed)
+
+    def _drop(self, why: object) -> None:
+        """A malformed or foreign observation: dropped and counted, logged the first time."""
+        self.dropped += 1
+        if self.dropped == 1:
+            self.get_logger().warning(f"dropped an observation: {why} (further ones are counted)")
+
+    def _publish_telemetry(self, tick: int, events, final: bool = False) -> None:
+        self.events_sent += len(events)
+        self.telemetry_pub.publish(codecs.encode_telemetry(
+            self.robot_id, tick, events, total=self.events_sent, selector=self.cfg.selector,
+            final=final))
+
+
+def _warm_up(cfg: TrialConfig, thresholds) -> None:
+    """Run a throwaway controller a few ticks so that lazy compilation and imports
+    happen before the graph is up, not at tick 0 (where a slow first answer would eat
+    into the dead-robot timeout).  Its state and generator are discarded; the robot's
+    own batch and generator are untouched."""
+    ctrl = Controller(cfg)
+    batch = RobotBatch.create(cfg, [0], [np.random.default_rng(12345)], thresholds)
+    r = cfg.world.robot_radius
+    for tick in range(3):
+        obs = Observation(
+            tick=tick, robot_id=np.array([0]), pose=np.array([[1.0, 1.0, 0.0]]),
+            velocity=np.zeros((1, 3)), fuel=np.array([cfg.cost.fuel_capacity]),
+            carrying=np.array([False]), home=np.array([[1.5, 1.5]]),
+            puck_offset=np.array([[[0.5, 0.1]]]), puck_mask=np.ones((1, 1), dtype=bool),
+            robot_offset=np.array([[[3 * r, 0.0]]]), robot_velocity=np.zeros((1, 1, 2)),
+            robot_signal=np.zeros((1, 1)), robot_ids=np.array([[1]]),
+            robot_mask=np.ones((1, 1), dtype=bool))
+        ctrl.step(obs, batch)
+    ctrl.finish(obs, batch)
+    assert math.isfinite(float(batch.wander_heading[0]))
+
+
+class StopFlag:
+    """SIGINT/SIGTERM handlers that only set a flag, for a spin loop to check.
+
+    Why not rclpy's own handlers: they shut the context down from the signal, and a
+    callback the executor has already queued then runs against the dead context (its
+    publish raises "publisher's context is invalid").  With a flag, the loop stops
+    between two ``spin_once`` calls, and the nodes and the context are torn down in
+    order after it.  Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, object] = {}
+
+    def __enter__(self) -> "StopFlag":
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
+        return self
+
+    def _handler(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+
+def serve(name: str, make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None,
+          *, args: list[str] | None = None, executor: Callable[[], object] | None = None,
+          step: float = 0.2, finish: Callable[[Node], None] | None = None) -> tuple[Node | None, bool]:
+    """One node alone in its process: the body of a ``ros2 run`` entry point.
+
+    rclpy with SIGINT/SIGTERM as a :class:`StopFlag`; the node from ``make_node()`` (an
+    unusable config is one line on stderr, ``<name>: error: ...``); spun on
+    ``executor()`` (default: a single-threaded executor) until ``until(node)``, a signal
+    or the context's shutdown; then ``finish(node)``, the node and the context torn down
+    in that order.  Returns (the node, or None when it could not be made; whether a
+    signal stopped it).
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    with StopFlag() as stop:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            try:
+                node = make_node()
+            except ConfigError as e:
+                print(f"{name}: error: {e}", file=sys.stderr)
+                return None, bool(stop)
+            spinner = (executor or SingleThreadedExecutor)()
+            spinner.add_node(node)
+            try:
+                while not (stop or (until is not None and until(node))) and rclpy.ok():
+                    spinner.spin_once(timeout_sec=step)
+            except ExternalShutdownException:
+                pass
+            finally:
+                if finish is not None:
+                    finish(node)
+                node.destroy_node()
+            return node, bool(stop)
+        finally:
+            rclpy.try_shutdown()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
+    node, _ = serve("robot_node", RobotNode, args=args)
+    return 2 if node is None else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

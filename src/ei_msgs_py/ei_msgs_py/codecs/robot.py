@@ -1,0 +1,353 @@
+"""The project's own message layouts
+-------------------------------------
+
+**Observation** (``/robot_<i>/observation``, ``std_msgs/msg/Float64MultiArray``).
+``layout.dim`` = one dimension, label ``ei_observation.v1``, size = stride = number of
+values; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact)::
+
+    [0] tick       [1] flags (bit 0: final observation, the trial has ended)
+    [2] robot id   [3] K = pucks seen   [4] L = robots seen
+    [5:8]   pose x, y, theta          [8:11] velocity vx, vy, omega
+    [11]    fuel gauge                [12]   carrying (0/1)
+    [13:15] offset to the home centre dx, dy
+    then K x (dx, dy)   offsets of the pucks seen, in puck index order
+    then L x (dx, dy)   offsets of the robots seen, in robot index order
+    then L x (vx, vy)   their velocities
+    then L             their displayed signals
+    then L             their robot ids
+
+That is :meth:`Observation.row` of the simulator's batch, padding dropped, column
+order kept; :func:`decode_observation` rebuilds exactly that batch of one.
+
+**Command** (``/robot_<i>/command``, ``geometry_msgs/msg/TwistStamped``).
+``header.stamp`` = the sim time of the observation it answers (tick x dt: the
+simulator matches replies by it); ``header.frame_id`` = ``robot_<i>/base_link``.
+A unicycle uses ``twist.linear.x`` (forward speed, m/s) and ``twist.angular.z`` (turn
+rate, rad/s), with the usual meaning, so any Twist consumer reads the motion
+correctly.  The axes a planar unicycle cannot use carry the rest of the command:
+``linear.y`` = 0, ``linear.z`` = gripper (bit 0: grasp, bit 1: drop), ``angular.x`` =
+displayed signal (the aggression level, 0 = none), ``angular.y`` = coordination method
+(-1 none, 0 noise, 1 aggression, 2 repel).  One message per robot per tick.
+
+**Telemetry** (``/robot_<i>/telemetry``, ``std_msgs/msg/Float64MultiArray``): the
+conflict events the robot closed at one tick.  ``layout.dim[0]``: label
+``ei_telemetry.v1/<selector>``, size = number of events E, stride = E x C;
+``layout.dim[1]``: label = the C column names joined by commas, size = stride = C;
+``layout.data_offset`` = 5, the preamble ``[tick, flags (bit 0: final), robot id, E,
+events published so far including these]``; then E rows of C values.  The columns are
+``robot, index, method, other, start_tick, active_end_tick, next_start_tick, fuel, c,
+dt, ei, reward`` and one ``q.<name>`` per Q-value (NaN where an event has none).
+
+**Poses** (``geometry_msgs/msg/PoseArray``, frame ``world``): robots in index order,
+yaw as a quaternion about z.  Pucks in index order with ``position.z`` = puck state
+(0 free, 1 carried, 2 delivered; a delivered puck lies where the world parks it).
+
+"""
+
+
+import math
+import struct
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ei_msgs_py.codecs.cdr import ENCAPSULATION, CodecError, _split_ns
+from ei_msgs_py.codecs.standard import (
+    _label_block,
+    decode_float64_array,
+    encode_float64_array,
+)
+from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
+
+OBSERVATION_LABEL = "ei_observation.v1"
+TELEMETRY_LABEL = "ei_telemetry.v1"
+OBS_HEAD = 15  # fixed fields before the variable blocks
+TELEMETRY_PREAMBLE = 5
+EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
+                 "next_start_tick", "fuel", "c", "dt", "ei", "reward")
+GRASP_BIT, DROP_BIT = 1, 2
+FINAL_FLAG = 1
+class _ObsPrefix:
+    """Cached byte prefix of an observation message of n values (everything before data)."""
+
+    def __init__(self) -> None:
+        self._label = _label_block(OBSERVATION_LABEL)
+        # after the encapsulation: dim count (4) + label block + size, stride (8)
+        # + data_offset (4) + data length (4), then padding to 8.
+        head = 4 + len(self._label) + 8 + 4 + 4
+        self._pad = b"\x00" * ((-head) % 8)
+        self._cache: dict[int, bytes] = {}
+
+    def __call__(self, n: int) -> bytes:
+        p = self._cache.get(n)
+        if p is None:
+            p = (ENCAPSULATION + struct.pack("<I", 1) + self._label
+                 + struct.pack("<IIII", n, n, 0, n) + self._pad)
+            self._cache[n] = p
+        return p
+
+
+_obs_prefix = _ObsPrefix()
+
+
+def encode_observations(obs: Observation, final: bool = False,
+                        rows: Iterable[int] | None = None) -> list[bytes]:
+    """One observation message per robot of the batch (or of ``rows``), in batch order.
+
+    Row i carries exactly :meth:`Observation.row(i) <Observation.row>`: the masked
+    columns, in column (= simulator index) order.
+    """
+    n = obs.size
+    idx = range(n) if rows is None else rows
+    pk_n = obs.puck_mask.sum(axis=1)
+    rk_n = obs.robot_mask.sum(axis=1)
+    head = np.empty((n, OBS_HEAD))
+    head[:, 0] = obs.tick
+    head[:, 1] = FINAL_FLAG if final else 0
+    head[:, 2] = obs.robot_id
+    head[:, 3] = pk_n
+    head[:, 4] = rk_n
+    head[:, 5:8] = obs.pose
+    head[:, 8:11] = obs.velocity
+    head[:, 11] = obs.fuel
+    head[:, 12] = obs.carrying
+    head[:, 13:15] = obs.home
+    # every robot's visible columns at once, row-major (= per robot, in column order)
+    pr, pc = np.nonzero(obs.puck_mask)
+    rr, rc = np.nonzero(obs.robot_mask)
+    pucks = obs.puck_offset[pr, pc]  # (sum K, 2)
+    roff = obs.robot_offset[rr, rc]
+    rvel = obs.robot_velocity[rr, rc]
+    rsig = obs.robot_signal[rr, rc]
+    rids = obs.robot_ids[rr, rc]
+    p_end = np.cumsum(pk_n)
+    r_end = np.cumsum(rk_n)
+    out = []
+    for i in idx:
+        p1, r1 = int(p_end[i]), int(r_end[i])
+        p0, r0 = p1 - int(pk_n[i]), r1 - int(rk_n[i])
+        parts = np.concatenate((head[i], pucks[p0:p1].ravel(), roff[r0:r1].ravel(),
+                                rvel[r0:r1].ravel(), rsig[r0:r1], rids[r0:r1]),
+                               dtype=np.float64)
+        out.append(_obs_prefix(parts.size) + parts.tobytes())
+    return out
+
+
+_OBS_MAGIC = ENCAPSULATION + struct.pack("<I", 1) + _label_block(OBSERVATION_LABEL)
+#: byte offset of data[0] in an observation from our encoder (magic, size, stride, data_offset, length)
+OBS_DATA_OFFSET = len(_OBS_MAGIC) + 16
+OBS_DATA_OFFSET += (-(OBS_DATA_OFFSET - 4)) % 8
+_TRUE_ROWS: dict[int, np.ndarray] = {}
+
+
+def _ones(k: int) -> np.ndarray:
+    """A (1, k) all-true mask (a fresh copy of a cached one: callers may write to it)."""
+    m = _TRUE_ROWS.get(k)
+    if m is None:
+        m = _TRUE_ROWS[k] = np.ones((1, k), dtype=bool)
+    return m.copy()
+
+
+def _obs_values(data: bytes) -> np.ndarray:
+    if data.startswith(_OBS_MAGIC) and len(data) >= OBS_DATA_OFFSET:  # our own encoder's layout
+        size, _, offset, n = struct.unpack_from("<IIII", data, len(_OBS_MAGIC))
+        if offset == 0 and size == n and len(data) == OBS_DATA_OFFSET + 8 * n:
+            return np.frombuffer(data, dtype="<f8", count=n, offset=OBS_DATA_OFFSET)
+    dims, _, values = decode_float64_array(data)  # any other valid encoding of it
+    if not dims or dims[0][0] != OBSERVATION_LABEL:
+        raise CodecError(f"not an {OBSERVATION_LABEL} message (dims {dims!r})")
+    return values
+
+
+def observation_tick(data: bytes) -> int:
+    """The tick of an observation message (cheap: reads one value)."""
+    return int(_obs_values(data)[0])
+
+
+def decode_observation(data: bytes) -> tuple[Observation, bool]:
+    """A robot's observation message -> (its batch of one, final flag).
+
+    The arrays have the dtypes :meth:`Observation.row` gives (int64 ids, bool masks
+    and carrying, float64 values), so the controller sees the identical batch.
+    """
+    d = _obs_values(data).copy()  # writable, and independent of the message buffer
+    if d.size < OBS_HEAD:
+        raise CodecError("observation too short")
+    # the same checks as np.isfinite(d).all() and five array comparisons, at a third of
+    # their cost on a robot's message (finite * 0 is 0; inf * 0 and nan * 0 are nan)
+    with np.errstate(invalid="ignore"):
+        spoiled = not math.isfinite(float(np.dot(d, np.zeros(d.size))))
+    if spoiled:
+        raise CodecError("observation holds a value that is not finite")
+    if not all(0.0 <= v <= 2 ** 53 and v == math.floor(v) for v in d[:5].tolist()):
+        raise CodecError("observation tick, flags, id or counts are not non-negative integers")
+    k, l = int(d[3]), int(d[4])
+    if d.size != OBS_HEAD + 2 * k + 6 * l:
+        raise CodecError(f"observation of {d.size} values does not match K={k}, L={l}")
+    a = OBS_HEAD
+    puck = d[a:a + 2 * k].reshape(1, k, 2)
+    a += 2 * k
+    roff = d[a:a + 2 * l].reshape(1, l, 2)
+    a += 2 * l
+    rvel = d[a:a + 2 * l].reshape(1, l, 2)
+    a += 2 * l
+    rsig = d[a:a + l].reshape(1, l)
+    a += l
+    rids = d[a:a + l].astype(np.int64).reshape(1, l)
+    obs = Observation(
+        tick=int(d[0]),
+        robot_id=np.array([int(d[2])], dtype=np.int64),
+        pose=d[5:8].reshape(1, 3),
+        velocity=d[8:11].reshape(1, 3),
+        fuel=d[11:12],
+        carrying=np.array([d[12] != 0.0]),
+        home=d[13:15].reshape(1, 2),
+        puck_offset=puck,
+        puck_mask=_ones(k),
+        robot_offset=roff,
+        robot_velocity=rvel,
+        robot_signal=rsig,
+        robot_ids=rids,
+        robot_mask=_ones(l),
+    )
+    return obs, bool(int(d[1]) & FINAL_FLAG)
+
+
+# ------------------------------------------------------------------ command
+
+_TWIST = struct.Struct("<6d")
+
+
+@dataclass(frozen=True)
+class TwistCommand:
+    """One robot's decoded command message."""
+
+    stamp_ns: int
+    v: float
+    w: float
+    grasp: bool
+    drop: bool
+    signal: float
+    method: int
+
+
+def encode_command(cmd: Command, row: int, stamp_ns: int, frame_id: str) -> bytes:
+    """Row ``row`` of a Command batch as a ``geometry_msgs/msg/TwistStamped``."""
+    grip = (GRASP_BIT if cmd.grasp[row] else 0) | (DROP_BIT if cmd.drop[row] else 0)
+    sec, nsec = _split_ns(stamp_ns)
+    fid = frame_id.encode("utf-8") + b"\x00"
+    rel = 12 + len(fid)  # stamp (8) + length (4) + chars, relative to the payload
+    pad = b"\x00" * ((-rel) % 8)
+    return (ENCAPSULATION + struct.pack("<iII", sec, nsec, len(fid)) + fid + pad
+            + _TWIST.pack(float(cmd.v[row]), 0.0, float(grip), float(cmd.signal[row]),
+                          float(cmd.method[row]), float(cmd.w[row])))
+
+
+def decode_command(data: bytes) -> TwistCommand:
+    if len(data) < 16:
+        raise CodecError("TwistStamped ends early")
+    sec, nsec, n = struct.unpack_from("<iII", data, 4)
+    rel = 12 + n
+    rel += (-rel) % 8
+    if 4 + rel + 48 > len(data):
+        raise CodecError("TwistStamped ends early")
+    vx, _vy, grip, signal, method, wz = _TWIST.unpack_from(data, 4 + rel)
+    # every field checked: a stranger's NaN or out-of-range value is a CodecError (the
+    # receiver drops and counts it), never a crash or a poisoned world
+    if not (math.isfinite(vx) and math.isfinite(wz) and abs(vx) <= MAX_COMMAND
+            and abs(wz) <= MAX_COMMAND):
+        raise CodecError("TwistStamped: linear.x / angular.z not finite or out of range")
+    if grip not in (0.0, 1.0, 2.0, 3.0):
+        raise CodecError("TwistStamped: linear.z (gripper) is not 0-3")
+    if not 0.0 <= signal <= 1.0:
+        raise CodecError("TwistStamped: angular.x (signal) is not in [0, 1]")
+    if method not in _METHOD_CODES:
+        raise CodecError("TwistStamped: angular.y (method) is not a method")
+    if sec < 0:
+        raise CodecError("TwistStamped: negative stamp")
+    g = int(grip)
+    return TwistCommand(sec * 1_000_000_000 + nsec, vx, wz, bool(g & GRASP_BIT),
+                        bool(g & DROP_BIT), signal, int(method))
+
+
+#: commands beyond this are refused (m/s, rad/s): far past any robot, short of overflow
+MAX_COMMAND = 1e6
+_METHOD_CODES = frozenset(float(m) for m in range(-1, 3))  # NO_METHOD and the three methods
+
+
+# ---------------------------------------------------------------- telemetry
+
+
+@dataclass
+class Telemetry:
+    """One decoded telemetry message."""
+
+    robot: int
+    tick: int
+    final: bool
+    total: int  # events this robot has published so far, these included
+    selector: str
+    events: list[ConflictEvent]
+
+
+def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, total: int,
+                     selector: str, final: bool = False) -> bytes:
+    qkeys: list[str] = []
+    for e in events:
+        for k in e.q:
+            if k not in qkeys:
+                qkeys.append(k)
+    columns = list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys]
+    c = len(columns)
+    rows = np.full((len(events), c), np.nan)
+    for j, e in enumerate(events):
+        rows[j, :12] = (e.robot, e.index, int(e.method), e.other, e.start_tick,
+                        e.active_end_tick, e.next_start_tick, e.fuel, e.c, e.dt, e.ei,
+                        e.reward)
+        for m, k in enumerate(qkeys):
+            if k in e.q:
+                rows[j, 12 + m] = e.q[k]
+    pre = np.array([tick, FINAL_FLAG if final else 0, robot, len(events), total], dtype=float)
+    dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
+            (",".join(columns), c, c)]
+    return encode_float64_array(np.concatenate([pre, rows.ravel()]), dims,
+                                data_offset=TELEMETRY_PREAMBLE)
+
+
+def _telemetry_parts(data: bytes):
+    dims, offset, values = decode_float64_array(data)
+    if len(dims) != 2 or not dims[0][0].startswith(TELEMETRY_LABEL + "/"):
+        raise CodecError(f"not an {TELEMETRY_LABEL} message (dims {dims!r})")
+    if offset != TELEMETRY_PREAMBLE or values.size < offset:
+        raise CodecError("telemetry preamble missing")
+    return dims, values
+
+
+def telemetry_tick(data: bytes) -> int:
+    return int(_telemetry_parts(data)[1][0])
+
+
+def decode_telemetry(data: bytes) -> Telemetry:
+    dims, values = _telemetry_parts(data)
+    selector = dims[0][0][len(TELEMETRY_LABEL) + 1:]
+    columns = dims[1][0].split(",")
+    c = len(columns)
+    n = int(values[3])
+    if values.size != TELEMETRY_PREAMBLE + n * c or columns[:12] != list(EVENT_COLUMNS):
+        raise CodecError("telemetry table does not match its layout")
+    rows = values[TELEMETRY_PREAMBLE:].reshape(n, c)
+    qcols = [(j, name[2:]) for j, name in enumerate(columns) if name.startswith("q.")]
+    events = []
+    for r in rows:
+        q = {k: float(r[j]) for j, k in qcols if not math.isnan(r[j])}
+        events.append(ConflictEvent(
+            robot=int(r[0]), index=int(r[1]), method=Method(int(r[2])), other=int(r[3]),
+            start_tick=int(r[4]), active_end_tick=int(r[5]), next_start_tick=int(r[6]),
+            fuel=float(r[7]), c=float(r[8]), dt=float(r[9]), ei=float(r[10]),
+            reward=float(r[11]), q=q, selector=selector))
+    return Telemetry(robot=int(values[2]), tick=int(values[0]),
+                     final=bool(int(values[1]) & FINAL_FLAG), total=int(values[4]),
+                     selector=selector, events=events)
+
+

@@ -1,0 +1,158 @@
+"""``ei-forage report FILE.mcap``: summary, pictures and animation of a recorded run.
+
+Needs no ROS runtime: the bag is read with :mod:`ei_msgs_py.bag` and decoded with the
+project's codecs (:mod:`ei_sim.bags.summary`).  The summary has the fields of the run's
+``--json`` and is *recomputed* from the per-tick messages, then compared with the
+``/trial/summary`` message the simulator published (one line on stderr says whether they
+agree).  Pictures (:mod:`ei_sim.bags.plots`, matplotlib imported only here) go to
+``--out``.
+
+Damaged input: a bag cut short (a recorder killed mid-run) is reported as truncated on
+one warning line, and everything before the cut is summarized and drawn (exit 0;
+``--strict`` makes it exit 2).  A file that is not MCAP, is empty, or is not the
+recording of a foraging run gets one error line and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ei_sim.cli.common import positive_int
+
+__all__ = ["add_arguments", "run", "format_summary", "default_out_dir"]
+
+
+def _times(text: str) -> list[float]:
+    try:
+        values = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated seconds, e.g. 0,600,1200; got {text!r}") from None
+    if any(v < 0 for v in values):
+        raise argparse.ArgumentTypeError("snapshot times must be >= 0 s")
+    return values
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", metavar="FILE.mcap", help="a bag recorded by ei-forage launch --record")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="directory for summary.json and the pictures "
+                        "(default: FILE_report beside the bag)")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--snapshots", type=_times, default=None, metavar="T1,T2,...",
+                   help="sim times (s) of the arena snapshots (default: start, middle, end)")
+    p.add_argument("--no-plots", dest="plots", action="store_false",
+                   help="write summary.json only")
+    p.add_argument("--animate", metavar="OUT.gif", default=None,
+                   help="also render the arena as an animation (.gif; .mp4 needs ffmpeg)")
+    p.add_argument("--fps", type=positive_int, default=10,
+                   help="animation frames per second (default 10)")
+    p.add_argument("--every", type=positive_int, default=None, metavar="N",
+                   help="one animation frame every N ticks (default: at most --max-frames)")
+    p.add_argument("--max-frames", type=positive_int, default=200, metavar="N",
+                   help="frame budget when --every is not given (default 200)")
+    p.add_argument("--strict", action="store_true",
+                   help="a truncated bag is an error (exit 2) instead of a warning")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 when the recomputed summary differs from the recorded one")
+
+
+def default_out_dir(bag: Path) -> Path:
+    return bag.with_name(bag.stem + "_report")
+
+
+def format_summary(s: dict) -> str:
+    """The summary in the layout of ``ei-forage sim`` (unknown fields shown as ?)."""
+    def show(v, fmt: str = "") -> str:
+        return "?" if v is None else format(v, fmt)
+
+    at = ", ".join(f"{k} s: {show(v)}" for k, v in s["delivered_at"].items())
+    uses = ", ".join(f"{k} {v}" for k, v in s["method_uses"].items())
+    return (f"{s['robots']} robots, selector {show(s['selector'])}, cost {show(s['cost'])}, "
+            f"{show(s['duration_s'], 'g')} s, seed {show(s['seed'])}\n"
+            f"  pucks delivered: {s['pucks_delivered']} ({at})\n"
+            f"  conflicts: {s['conflicts']} ({uses})\n"
+            f"  fuel spent: {s['fuel_spent']:.1f}, robots out of fuel: {s['dead_robots']}\n"
+            f"  events digest: {s['events_digest'][:16]}...")
+
+
+def _warn(kind: str, message: str) -> None:
+    print(f"ei-forage: {kind}: {message}", file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
+
+    from ei_sim.bags.summary import compare_summaries, read_run, recompute_summary
+    from ei_sim.cli.main import fail
+    from ei_sim.world.summary import to_json
+
+    bag = Path(args.bag)
+    if args.animate is not None and Path(args.animate).suffix.lower() not in (".gif", ".mp4",
+                                                                              ".m4v", ".mov"):
+        return fail(f"--animate {args.animate!r}: give a .gif (or .mp4) file name")
+    try:
+        rec = read_run(bag, strict=args.strict)
+    except TruncatedBagError as e:
+        return fail(f"{e} (--strict)" if args.strict else str(e))
+    except BagError as e:
+        return fail(str(e))
+    except IsADirectoryError:
+        return fail(f"{bag} is a directory without a single .mcap file")
+    except OSError as e:
+        return fail(f"cannot read {bag}: {e.strerror or e}")
+    if isinstance(rec.truncation, DamagedBagError):
+        t = rec.truncation
+        _warn("warning", f"{t} (sim time {max(rec.last_tick, 0) * rec.dt:.1f} s); reporting "
+                         "what precedes the damage")
+    elif rec.truncation is not None:
+        t = rec.truncation
+        _warn("warning", f"bag truncated at byte {t.bytes_read} of {t.file_size} "
+                         f"(sim time {max(rec.last_tick, 0) * rec.dt:.1f} s): "
+                         f"{t.messages_read} messages read; reporting what precedes the cut")
+    for note in rec.notes:
+        _warn("note", note)
+
+    summary = recompute_summary(rec)
+    out = Path(args.out) if args.out else default_out_dir(bag)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(to_json(summary) + "\n")
+    except OSError as e:
+        return fail(f"cannot write to {out}: {e.strerror or e}")
+    print(to_json(summary) if args.json else format_summary(summary))
+
+    status = 0
+    if rec.recorded_summary is None:
+        _warn("note", "the bag has no /trial/summary message; nothing to compare with")
+    else:
+        diffs = compare_summaries(summary, rec.recorded_summary)
+        if diffs:
+            _warn("warning", "summary from the bag differs from the run's /trial/summary: "
+                             + "; ".join(diffs))
+            status = 1 if args.check else 0
+        else:
+            print("summary check: the fields recomputed from the bag equal the run's "
+                  "/trial/summary", file=sys.stderr)
+
+    if args.plots or args.animate:
+        from ei_sim.bags import plots as report_plots
+
+        written = []
+        if args.plots:
+            written = report_plots.write_all(rec, out, args.snapshots)
+        if args.animate:
+            try:
+                path, frames = report_plots.animate(rec, Path(args.animate), fps=args.fps,
+                                                    every=args.every,
+                                                    max_frames=args.max_frames)
+            except RuntimeError as e:
+                return fail(str(e))
+            except OSError as e:
+                return fail(f"cannot write animation {args.animate}: {e.strerror or e}")
+            print(f"animation: {path} ({frames} frames at {args.fps} fps)", file=sys.stderr)
+        print(f"report: {out / 'summary.json'}"
+              + (f" and {len(written)} pictures in {out}" if written else ""), file=sys.stderr)
+    return status

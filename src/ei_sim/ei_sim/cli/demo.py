@@ -1,0 +1,30 @@
+"""``ei-forage demo``: the quick start, a short recorded ROS 2 trial.
+
+``ei-forage launch`` with modest defaults: 5 robots learning with EI for 120 simulated
+seconds, lockstep, recorded to ``out/demo.mcap`` (open it in Foxglove: the
+``/world/markers`` MarkerArray shows the arena, the pucks and the robots coloured by
+the coordination method they are using).  Takes well under a minute.  Every
+``launch`` flag works here too and overrides these defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ei_sim.ros import launch
+
+DEFAULT_BAG = "out/demo.mcap"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    launch.add_arguments(p)
+    # a 2-minute demo reports deliveries at 1 and 2 minutes
+    p.set_defaults(selector="ei", record=DEFAULT_BAG, _default_duration=120.0,
+                   set=["checkpoints_s=[60.0, 120.0]"])
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.record == DEFAULT_BAG:
+        Path(DEFAULT_BAG).parent.mkdir(parents=True, exist_ok=True)
+    return launch.run(args)

@@ -1,0 +1,89 @@
+"""``ei-forage``: the project's one command line.
+
+Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
+``run(args) -> int``; this file only registers them (imported lazily, so ``ei-forage
+sim`` never loads rclpy).  Bad input of any kind ends with one line on stderr and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "sim": ("ei_sim.cli.sim", "run one headless trial in one process"),
+    "launch": ("ei_sim.ros.launch", "run one trial as a ROS 2 node graph (simulator, recorder, N robot nodes)"),
+    "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
+    "replay": ("ei_sim.ros.replay", "republish a recorded bag on its topics, with /clock"),
+    "report": ("ei_sim.bags.report", "summary, plots and animation of a recorded bag"),
+    "sweep": ("ei_sim.experiments.sweep", "run a declarative batch of trials in parallel"),
+    "analyze": ("ei_sim.experiments.analyze", "statistics, Figure-2 plots and report of a sweep"),
+    "acim-train": ("ei_sim.experiments.acim_train", "learn ACIM's CCC thresholds offline"),
+    "game": ("ei_sim.cli.game", "EI matrix games, equilibria and population convergence"),
+}
+
+
+class UsageError(Exception):
+    """Raised by the parsers instead of argparse's print-usage-and-exit."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (raised, handled in main)
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def fail(message: str) -> int:
+    """Print the one-line error and return the bad-input status."""
+    print(f"ei-forage: error: {message}", file=sys.stderr)
+    return 2
+
+
+def build_parser(argv: list[str]) -> Parser:
+    parser = Parser(prog="ei-forage", description="Adaptive multi-robot coordination by the "
+                    "Effectiveness Index: foraging trials, ROS 2 graph, experiments, analysis.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    wanted = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_) in SUBCOMMANDS.items():
+        p = sub.add_parser(name, help=help_, description=help_)
+        if name == wanted:  # only the chosen subcommand's module is imported
+            mod = _load(module)
+            if mod is not None:
+                mod.add_arguments(p)
+                p.set_defaults(_run=mod.run)
+    return parser
+
+
+def _load(module: str):
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as e:
+        if e.name == module:
+            return None
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser(argv).parse_args(argv)
+    except UsageError as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    run = getattr(args, "_run", None)
+    if run is None:
+        return fail(f"the {args.command!r} command is not available in this build")
+    try:
+        return int(run(args) or 0)
+    except KeyboardInterrupt:
+        print("ei-forage: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,61 @@
+"""``ei-forage sim``: one headless trial in one process."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ei_coordination.config import ConfigError
+
+from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+from ei_sim.world.summary import to_json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_trial_arguments(p)
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--events", metavar="FILE", default=None,
+                   help="write every closed conflict event as one JSON line to FILE")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ei_sim.cli.main import fail
+    from ei_sim.world.runner import run_trial
+
+    try:
+        cfg = config_from_args(args)
+        thresholds = None
+        if cfg.selector.startswith("acim"):
+            from ei_coordination.acim import load_thresholds
+
+            thresholds = load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
+        events_out = open(args.events, "w") if args.events else None
+    except ConfigError as e:
+        return fail(str(e))
+    except OSError as e:
+        return fail(f"cannot write events file {args.events!r}: {e.strerror}")
+
+    with progress_bar(cfg.ticks, f"sim {cfg.robots} robots", args.progress) as bar:
+        result = run_trial(cfg, args.seed, thresholds=thresholds, progress=bar.update)
+    if events_out is not None:
+        with events_out:
+            for ev in sorted(result.events, key=lambda e: (e.start_tick, e.robot)):
+                events_out.write(json.dumps(ev.to_json(), sort_keys=True) + "\n")
+    if args.json:
+        print(to_json(result.summary))
+    else:
+        print(format_summary(result.summary))
+    return 0
+
+
+def format_summary(s: dict) -> str:
+    at = ", ".join(f"{k} s: {v}" for k, v in s["delivered_at"].items() if v is not None)
+    uses = ", ".join(f"{k} {v}" for k, v in s["method_uses"].items())
+    return (f"{s['robots']} robots, selector {s['selector']}, cost {s['cost']}, "
+            f"{s['duration_s']:g} s, seed {s['seed']}\n"
+            f"  pucks delivered: {s['pucks_delivered']}" + (f" ({at})" if at else "") + "\n"
+            f"  conflicts: {s['conflicts']} ({uses})\n"
+            f"  fuel spent: {s['fuel_spent']:.1f}, robots out of fuel: {s['dead_robots']}\n"
+            f"  events digest: {s['events_digest'][:16]}...")

@@ -1,0 +1,476 @@
+"""``ei-forage launch``: one trial as a ROS 2 node graph spread over several processes.
+
+Process layout (the why is in docs/ros.md, "Executors and processes"):
+
+* this process: the launcher and the **simulator node** on one EventsExecutor (the
+  summary is computed here, so it never has to cross a process boundary);
+* P **robot containers** (:mod:`ei_sim.ros.container`), the N robot nodes split into P
+  contiguous groups, several nodes per process on one executor, as ROS 2 component
+  containers do;
+* with ``--record``, the **recorder node** in its own process (``python -m
+  ei_sim.ros.recorder_node``, the same entry point as ``ros2 run ei_sim recorder_node``),
+  so that writing the bag overlaps with the robots' work and a crash of the run
+  cannot take the bag with it.
+
+Isolation: the run gets its own ROS domain id (a free one, chosen at random in
+150-232 unless ``--domain-id``) and localhost-only discovery.  The simulator waits
+until the graph is up (every topic matched, the recorder ready) before tick 0.
+
+Shutdown, also on Ctrl-C / SIGTERM: the simulator stops, the recorder is told to
+finish (SIGINT: it closes the bag), the containers get SIGTERM, anything still alive
+after a grace period gets SIGKILL, and every child is reaped.  The children are in
+their own sessions (a terminal's Ctrl-C reaches only the launcher, which then stops
+them in order) and ask the kernel for SIGTERM should the launcher die (no orphans).
+
+The summary printed (and ``--json``) is the one ``ei-forage sim`` prints, computed by
+the same :func:`ei_sim.world.summary.summarize` from the world's deliveries and the events
+the robots sent over telemetry.  In lockstep mode it equals the headless run's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from ei_coordination.config import ConfigError, TrialConfig
+
+from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+
+__all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "add_arguments",
+           "check_record_path", "launch_trial", "run"]
+
+GRACE_S = 5.0  # how long a child gets to exit after being told to
+RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
+
+
+class LaunchError(RuntimeError):
+    """The run could not be carried out (one line for the user); exit status 1."""
+
+
+class LaunchInterrupted(Exception):
+    """SIGINT or SIGTERM arrived; everything was stopped and the bag closed."""
+
+
+@dataclass
+class LaunchResult:
+    summary: dict
+    wall_s: float  # tick 0 to the summary
+    total_wall_s: float  # including start-up and shutdown
+    ticks_per_s: float
+    domain_id: int
+    processes: int
+    dead: list[int] = field(default_factory=list)
+    late_commands: int = 0
+    dropped: dict[str, int] = field(default_factory=dict)  # malformed messages, per topic
+    missing_final: list[int] = field(default_factory=list)
+    record: str | None = None
+    child_pids: list[int] = field(default_factory=list)
+    throttled_s: float = 0.0  # lockstep: wall time spent waiting for the recorder
+    recording_incomplete: bool = False  # the recorder died during the trial (exit status 3)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.summary["duration_s"] / self.wall_s if self.wall_s > 0 else 0.0
+
+
+# ------------------------------------------------------------------ checks
+
+
+def check_record_path(path: str) -> Path:
+    """The bag path, or ConfigError when it cannot be written (checked before anything
+    starts, by creating the file: root ignores permission bits, so asking is not enough)."""
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"recording path {path!r} is a directory; give a file name, e.g. run.mcap")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise ConfigError(f"cannot record to {path!r}: directory {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise ConfigError(f"cannot record to {path!r}: {str(parent)!r} is not a directory")
+    existed = p.exists()
+    try:
+        with open(p, "ab"):
+            pass
+    except OSError as e:
+        raise ConfigError(f"cannot record to {path!r}: {e.strerror or e}") from None
+    if not existed:
+        try:
+            p.unlink()
+        except OSError:
+            pass
+    return p
+
+
+# ------------------------------------------------------------------ the run
+
+
+def _split(n: int, p: int) -> list[list[int]]:
+    """N robot ids into p contiguous groups whose sizes differ by at most one."""
+    q, r = divmod(n, p)
+    out, start = [], 0
+    for j in range(p):
+        size = q + (1 if j < r else 0)
+        out.append(list(range(start, start + size)))
+        start += size
+    return out
+
+
+def _yaml_string(text: str) -> str:
+    """A --ros-args parameter value that YAML reads back as this exact string."""
+    return "'" + text.replace("'", "''") + "'"
+
+
+class _Children:
+    """The run's child processes: start, watch, stop in order, reap."""
+
+    def __init__(self, env: dict[str, str]):
+        self.env = env
+        self.robots: list[subprocess.Popen] = []
+        self.recorder: subprocess.Popen | None = None
+
+    def start_recorder(self, cfg: TrialConfig, seed: int, path: str) -> None:
+        from ei_coordination.ros.robot_node import config_json
+
+        cmd = [sys.executable, "-m", "ei_sim.ros.recorder_node", "--ros-args",
+               "-p", f"path:={_yaml_string(str(path))}",
+               "-p", f"config:={_yaml_string(config_json(cfg))}", "-p", f"seed:={seed}"]
+        self.recorder = self._popen(cmd)
+
+    def start_robots(self, cfg: TrialConfig, seed: int, processes: int, executor: str,
+                     sim_time: bool) -> None:
+        from ei_coordination.ros.robot_node import config_json
+
+        text = config_json(cfg)
+        for ids in _split(cfg.robots, processes):
+            cmd = [sys.executable, "-m", "ei_sim.ros.container", "--ids", ",".join(map(str, ids)),
+                   "--config", text, "--seed", str(seed), "--executor", executor,
+                   "--parent-pid", str(os.getpid()), "--sim-time" if sim_time else "--no-sim-time"]
+            self.robots.append(self._popen(cmd))
+
+    def _popen(self, cmd: list[str]) -> subprocess.Popen:
+        return subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, start_new_session=True)
+
+    @property
+    def all(self) -> list[subprocess.Popen]:
+        return self.robots + ([self.recorder] if self.recorder is not None else [])
+
+    def exited(self) -> list[tuple[str, int]]:
+        out = []
+        for j, p in enumerate(self.robots):
+            if p.poll() is not None:
+                out.append((f"robot process {j}", p.returncode))
+        if self.recorder is not None and self.recorder.poll() is not None:
+            out.append(("recorder", self.recorder.returncode))
+        return out
+
+    def wait_recorder(self, timeout: float, stop: Callable[[], bool] = lambda: False) -> bool:
+        """Let the recorder finish by itself (it exits once the summary is recorded)."""
+        if self.recorder is None:
+            return True
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not stop():
+            try:
+                self.recorder.wait(0.1)
+                return True
+            except subprocess.TimeoutExpired:
+                pass
+        return self.recorder.poll() is not None
+
+    def stop(self) -> None:
+        """SIGINT to the recorder (closes the bag), SIGTERM to the robots; then wait,
+        SIGKILL what is left, and reap everything."""
+        if self.recorder is not None and self.recorder.poll() is None:
+            _signal(self.recorder, signal.SIGINT)
+        for p in self.robots:
+            if p.poll() is None:
+                _signal(p, signal.SIGTERM)
+        end = time.monotonic() + GRACE_S
+        for p in self.all:
+            try:
+                p.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                _signal(p, signal.SIGKILL)
+        for p in self.all:
+            try:
+                p.wait(GRACE_S)
+            except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL does not fail
+                pass
+
+
+def _signal(p: subprocess.Popen, sig: int) -> None:
+    try:
+        p.send_signal(sig)
+    except ProcessLookupError:
+        pass
+
+
+class _DomainCollision(LaunchError):
+    """Another run picked the same domain id at the same moment."""
+
+
+def launch_trial(cfg: TrialConfig, seed: int, *, domain_id: int | None = None,
+                 **kwargs) -> LaunchResult:
+    """Run one trial as a graph of processes; raises LaunchError / LaunchInterrupted.
+
+    Validation of the arguments is the caller's job (see :func:`run`); this function
+    assumes a valid config and a writable ``record`` path.  Keyword arguments: see
+    :func:`_launch_once`.  When the domain was picked at random and another run turns
+    out to share it (both picked it at the same moment), the run starts over once in a
+    new domain.
+    """
+    try:
+        return _launch_once(cfg, seed, domain_id=domain_id, **kwargs)
+    except _DomainCollision as e:
+        if domain_id is not None:
+            raise LaunchError(str(e)) from None
+        print(f"ei-forage: warning: {e}; starting over in another domain", file=sys.stderr)
+        try:
+            return _launch_once(cfg, seed, domain_id=None, **kwargs)
+        except _DomainCollision as e2:
+            raise LaunchError(str(e2)) from None
+
+
+def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
+                 mode: str = "lockstep", record: str | None = None, executor: str = "events",
+                 domain_id: int | None = None, dead_timeout_s: float = 10.0,
+                 graph_timeout_s: float = 60.0, sim_time: bool = True,
+                 on_progress: Callable[[int], None] | None = None,
+                 verbose: bool = False) -> LaunchResult:
+    """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
+    started, graph up, trial done) on stderr."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ei_coordination.ros.robot_node import StopFlag
+
+    from ei_sim.ros.graph import (fastdds_segments, isolated_env, make_executor,
+                        pick_domain_id, remove_segments, sim_parameters, spin_until)
+    from ei_sim.ros.sim_node import DONE, SimNode
+
+    processes = processes or min(2, cfg.robots)
+    t_start = time.monotonic()
+    domain = pick_domain_id() if domain_id is None else domain_id
+    env = isolated_env(domain)
+    env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
+    shm_before = fastdds_segments()
+    children = _Children(env)
+    context = None
+    sim = None
+    failure: str | None = None
+    with StopFlag() as stop:
+        try:
+            if record is not None:
+                children.start_recorder(cfg, seed, record)
+            children.start_robots(cfg, seed, processes, executor, sim_time)
+            saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")}
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+            os.environ.pop("ROS_STATIC_PEERS", None)
+            try:
+                context = rclpy.Context()
+                rclpy.init(context=context, domain_id=domain,
+                           signal_handler_options=SignalHandlerOptions.NO)
+                sim = SimNode(parameter_overrides=sim_parameters(
+                    cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
+                    graph_timeout_s=graph_timeout_s), context=context, on_progress=on_progress)
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
+            ex = make_executor(executor, context=context)
+            ex.add_node(sim)
+            reported: set[str] = set()
+            last_poll = [0.0]
+            say = (lambda text: print(f"ei-forage: {text}", file=sys.stderr, flush=True)) \
+                if verbose else (lambda text: None)
+            say(f"domain {domain}: started {len(children.all)} processes "
+                f"({', '.join(str(p.pid) for p in children.all)}); waiting for the graph")
+            announced = [False]
+            recording_lost: list[int | None] = [None]  # the recorder's exit status, if it died
+
+            def watch() -> None:
+                nonlocal failure
+                if not announced[0] and sim.state != "waiting":
+                    announced[0] = True
+                    say(f"graph up after {time.monotonic() - t_start:.1f} s; running "
+                        f"{cfg.ticks} ticks ({mode})")
+                now = time.monotonic()
+                if now - last_poll[0] < 0.5:
+                    return
+                last_poll[0] = now
+                for who, code in children.exited():
+                    if who in reported:
+                        continue
+                    reported.add(who)
+                    if sim.state == "waiting":
+                        failure = f"the {who} exited with status {code} before the trial ended"
+                    elif who == "recorder":
+                        # the trial goes on; the bag keeps what was written (truncated)
+                        recording_lost[0] = code
+                        print(f"ei-forage: warning: the recorder exited with status {code}; "
+                              "the trial goes on unrecorded (the bag keeps what it wrote)",
+                              file=sys.stderr)
+                        sim.recorder_lost()
+                    else:
+                        print(f"ei-forage: warning: the {who} exited with status {code}; "
+                              "its robots will be declared dead", file=sys.stderr)
+
+            spin_until(ex, lambda: sim.finished or bool(stop) or failure is not None,
+                       context=context, step=0.1, between=watch)
+            if stop:
+                raise LaunchInterrupted()
+            if failure is not None:
+                raise LaunchError(failure)
+            if sim.state != DONE:
+                if sim.collision:
+                    raise _DomainCollision(f"ROS domain {domain}: {sim.error}")
+                raise LaunchError(sim.error or "the simulator stopped before the trial ended")
+            say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
+                + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))
+            if recording_lost[0] is None and not children.wait_recorder(RECORDER_FINISH_S,
+                                                                         lambda: bool(stop)):
+                if stop:
+                    raise LaunchInterrupted()
+                print("ei-forage: warning: the recorder did not finish in time; stopping it",
+                      file=sys.stderr)
+            result = LaunchResult(
+                summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
+                ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
+                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped=dict(sim.dropped),
+                missing_final=sorted(sim.missing_final), record=record,
+                child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
+                recording_incomplete=recording_lost[0] is not None)
+        finally:
+            children.stop()
+            if sim is not None:
+                sim.destroy_node()
+            if context is not None:
+                context.try_shutdown()
+            remove_segments(shm_before)
+    if (record is not None and not result.recording_incomplete and children.recorder is not None
+            and children.recorder.returncode not in (0, None)):
+        raise LaunchError(f"the recorder failed (status {children.recorder.returncode}); "
+                          f"the bag {record} may be incomplete")
+    result.total_wall_s = time.monotonic() - t_start
+    return result
+
+
+# ------------------------------------------------------------------ the CLI
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_trial_arguments(p)
+    p.add_argument("--processes", "-P", type=int, default=None, metavar="P",
+                   help="robot processes (containers); the N robots are split over them "
+                        "(default min(2, N))")
+    p.add_argument("--realtime", action="store_true",
+                   help="step at a fixed wall rate (dt); late commands are dropped "
+                        "(default: lockstep, reproducible, as fast as possible)")
+    p.add_argument("--record", metavar="FILE.mcap", default=None,
+                   help="record every topic to a rosbag2-compatible MCAP file")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
+                   help="lockstep: a robot silent this long (wall) is declared dead (default 10)")
+    p.add_argument("--graph-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="give up if the graph is not up after this long (default 60)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="ID",
+                   help="ROS domain id of the run (default: a free one at random in 150-232)")
+    p.add_argument("--executor", choices=("events", "single"), default="events",
+                   help="rclpy executor of every process (default events)")
+    p.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True,
+                   help="robot nodes follow /clock (use_sim_time; default true)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+    p.add_argument("--verbose", "-v", action="store_true",
+                   help="say on stderr when the processes started, the graph is up, the trial ended")
+
+
+def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
+    """The config, P and the record path; ConfigError for any bad input."""
+    cfg = config_from_args(args)
+    p = args.processes if args.processes is not None else min(2, cfg.robots)
+    if not 1 <= p <= cfg.robots:
+        raise ConfigError(f"--processes must be between 1 and the number of robots "
+                          f"({cfg.robots}), got {p}")
+    if not 0 < args.dead_timeout <= 3600:
+        raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
+    if not 0 < args.graph_timeout <= 3600:
+        raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
+    if cfg.selector.startswith("acim"):
+        from ei_coordination.ros.robot_node import load_selector_thresholds
+
+        try:
+            load_selector_thresholds(cfg)
+        except OSError as e:
+            raise ConfigError(f"cannot read ACIM thresholds: {e.strerror or e}") from None
+    record = None
+    if args.record is not None:
+        record = str(check_record_path(args.record))
+    return cfg, p, record
+
+
+def run(args: argparse.Namespace) -> int:
+    from ei_sim.cli.main import fail
+    from ei_sim.cli.sim import format_summary
+    from ei_sim.world.summary import to_json
+
+    try:
+        cfg, processes, record = validate(args)
+    except ConfigError as e:
+        return fail(str(e))
+    mode = "realtime" if args.realtime else "lockstep"
+    try:
+        with progress_bar(cfg.ticks, f"launch {cfg.robots} robots", args.progress) as bar:
+            last = [0]
+
+            def progress(k: int) -> None:
+                bar.update(k - last[0])
+                last[0] = k
+
+            result = launch_trial(cfg, args.seed, processes=processes, mode=mode, record=record,
+                                  executor=args.executor, domain_id=args.domain_id,
+                                  dead_timeout_s=args.dead_timeout,
+                                  graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
+                                  on_progress=progress, verbose=args.verbose)
+    except LaunchInterrupted:
+        print("ei-forage: interrupted; the run was stopped" +
+              (f" and {record} closed" if record else ""), file=sys.stderr)
+        return 130
+    except LaunchError as e:
+        print(f"ei-forage: error: {e}", file=sys.stderr)
+        return 1
+    if result.dead:
+        print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
+              file=sys.stderr)
+    if result.dropped:
+        print("ei-forage: warning: malformed messages dropped (not applied): "
+              + ", ".join(f"{t} {n}" for t, n in sorted(result.dropped.items())), file=sys.stderr)
+    if args.json:
+        print(to_json(result.summary))
+    else:
+        print(format_summary(result.summary))
+        extra = f", late commands dropped: {result.late_commands}" if mode == "realtime" else ""
+        print(f"  ROS 2 graph: {mode}, {processes} robot processes, {result.wall_s:.2f} s wall "
+              f"({result.real_time_factor:.1f}x real time){extra}"
+              + (f"\n  recorded to {record}" if record else ""))
+    if result.recording_incomplete:
+        print(f"ei-forage: warning: recording incomplete: {record} holds the run up to the "
+              "recorder's death (read it as a truncated bag); exit status 3", file=sys.stderr)
+        return EXIT_RECORDING_INCOMPLETE
+    return 0
+
+
+#: the trial ran to its end and its summary was printed, but the recorder died during it
+EXIT_RECORDING_INCOMPLETE = 3

@@ -1,0 +1,434 @@
+"""The simulator node: owns the pymunk world, is the clock master, applies commands.
+
+Each tick k it senses for all robots at once (the same :class:`Sensors` call as the
+headless runner), publishes robot i's own observation on ``/robot_<i>/observation``
+(one message per robot, :mod:`ei_msgs_py.codecs`), ``/clock``, the robot and puck
+poses and, every ``marker_every`` ticks, the arena MarkerArray; then it collects one
+command per robot, stamped with the tick it answers, and steps the world.
+
+Modes (parameter ``mode``):
+
+* ``lockstep`` (default, for experiments): step k+1 happens only after every live
+  robot has answered tick k, as fast as the machine allows.  The step is taken inside
+  the callback of the last reply, so nothing waits on a timer.  A robot that has not
+  answered ``dead_timeout_s`` (wall seconds) after its observation went out is
+  declared dead: logged, its command is zero from then on, its replies are ignored,
+  and the run goes on.  With every robot alive this reproduces the headless trial of
+  the same config and seed exactly.
+* ``realtime``: a wall timer steps the world every ``dt``.  A robot's reply counts if
+  it arrives before the step; a late reply (stamped with an earlier tick) is dropped
+  and counted, and the robot keeps its last command.  Not reproducible by design.
+
+The end: after the last step the node publishes a final observation (flag final) to
+every live robot; each robot closes its last event (``Controller.finish``) and sends
+its final telemetry.  When all have (or ``final_timeout_s`` passed), the node computes
+the summary with :func:`ei_sim.world.summary.summarize` from the world's deliveries and the
+events received over telemetry, publishes it on ``/trial/summary`` (latched) and is
+done.  The launcher reads :attr:`SimNode.summary`.
+
+Recording in lockstep: the node never runs more than ``record_window`` (50) ticks ahead
+of the sim time the recorder reports written (``/recorder/progress``), so that a
+recorder short of CPU slows the run down instead of losing messages (the per-tick
+streams have a QoS depth of 100).  A recorder silent for ``dead_timeout_s`` is no longer
+waited for.
+
+Start: the node waits until the graph is up (every observation publisher matched its
+robot, and the recorder when ``wait_for_recorder``; every command and telemetry
+subscription matched its robot's publisher; the recorder's latched ready flag) before
+it publishes tick 0, and fails after ``graph_timeout_s``.
+
+The node's timers run on a steady clock: it is the source of sim time, not a follower.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Callable
+
+import numpy as np
+from rclpy.node import Node
+
+from ei_coordination.config import ConfigError
+from ei_coordination.rng import robot_generators
+from ei_coordination.ros.robot_node import (NODE_OPTIONS, declare_trial_parameters,
+                                        trial_config_from_parameters)
+from ei_msgs_py import codecs, topics
+from ei_msgs_py.qos import CLOCK, COMMAND, LATCHED, STREAM, TELEMETRY, to_rclpy
+from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
+
+from ei_sim.ros.graph import steady_clock
+from ei_sim.world.sensing import Sensors
+from ei_sim.world.summary import summarize
+from ei_sim.world.solver import PuckState, make_world
+
+__all__ = ["SimNode", "LOCKSTEP", "REALTIME", "main"]
+
+LOCKSTEP, REALTIME = "lockstep", "realtime"
+WAITING, RUNNING, FINISHING, DONE, FAILED = "waiting", "running", "finishing", "done", "failed"
+
+_SIM_PARAMETERS = (("mode", LOCKSTEP), ("dead_timeout_s", 10.0), ("final_timeout_s", 10.0),
+                   ("marker_every", 5), ("wait_for_recorder", False), ("graph_timeout_s", 60.0),
+                   ("record_window", 50))
+
+
+class SimNode(Node):
+    def __init__(self, *, parameter_overrides=None, context=None,
+                 on_progress: Callable[[int], None] | None = None):
+        super().__init__(topics.SIM_NODE, context=context,
+                         parameter_overrides=list(parameter_overrides or []), **NODE_OPTIONS)
+        declare_trial_parameters(self)
+        for name, default in _SIM_PARAMETERS:
+            self.declare_parameter(name, default)
+        self.cfg, self.seed = trial_config_from_parameters(self)
+        get = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.mode = str(get("mode"))
+        if self.mode not in (LOCKSTEP, REALTIME):
+            raise ConfigError(f"mode must be {LOCKSTEP} or {REALTIME}, got {self.mode!r}")
+        self.dead_timeout_s = float(get("dead_timeout_s"))
+        self.final_timeout_s = float(get("final_timeout_s"))
+        self.marker_every = max(1, int(get("marker_every")))
+        self.wait_for_recorder = bool(get("wait_for_recorder"))
+        self.graph_timeout_s = float(get("graph_timeout_s"))
+        # lockstep with a recorder: never more than this many ticks ahead of what it wrote
+        self.record_window = int(get("record_window")) if self.wait_for_recorder else 0
+        self.on_progress = on_progress
+
+        cfg = self.cfg
+        n = self.n = cfg.robots
+        self.ticks = cfg.ticks
+        world_rng, _ = robot_generators(self.seed, n)
+        self.world = make_world(n, cfg.world, cfg.cost, world_rng)
+        self.sensors = Sensors(cfg.world, n, self.world.m)
+        self.period_ns = codecs.dt_ns(cfg.world.dt)
+        self._static_markers = codecs.arena_markers(cfg.world.arena_size, self.world.home,
+                                                    cfg.world.home_radius)
+
+        # the command being applied, per robot (lockstep: this tick's; realtime: last received)
+        self.v = np.zeros(n)
+        self.w = np.zeros(n)
+        self.grasp = np.zeros(n, dtype=bool)
+        self.drop = np.zeros(n, dtype=bool)
+        self.signal = np.zeros(n)
+        self.method = np.full(n, NO_METHOD, dtype=np.int64)
+
+        self.state = WAITING
+        self.error: str | None = None
+        self.collision = False  # another graph in our domain (see _other_graph)
+        self.summary: dict | None = None
+        self.events: list[ConflictEvent] = []
+        self.dead: set[int] = set()  # declared unresponsive (lockstep)
+        self.late_commands = 0
+        self.dropped: dict[str, int] = {}  # malformed messages dropped, per topic
+        self.missing_final: set[int] = set()
+        self.telemetry_lost: dict[int, int] = {}
+        self.recorder_ready = False
+        self.recorder_tick = -1  # last tick the recorder reported written
+        self.throttled_s = 0.0  # wall time spent waiting for the recorder
+        self._throttled_since: float | None = None
+        self.wall_s = 0.0
+        self._pending: set[int] = set()
+        self._final_pending: set[int] = set()
+        self._received = np.zeros(n, dtype=np.int64)  # events received per robot
+        self._final_total: dict[int, int] = {}
+        self._created = time.monotonic()
+        self._tick_wall = 0.0
+        self._t0 = 0.0
+
+        arr_t = topics.message_class(topics.ARRAY_TYPE)
+        twist_t = topics.message_class(topics.TWIST_TYPE)
+        poses_t = topics.message_class(topics.POSES_TYPE)
+        string_t = topics.message_class(topics.STRING_TYPE)
+        self.clock_pub = self.create_publisher(topics.message_class(topics.CLOCK_TYPE),
+                                               topics.CLOCK, to_rclpy(CLOCK))
+        self.obs_pubs = [self.create_publisher(arr_t, topics.observation(i), to_rclpy(STREAM))
+                         for i in range(n)]
+        self.robot_poses_pub = self.create_publisher(poses_t, topics.ROBOT_POSES, to_rclpy(STREAM))
+        self.puck_poses_pub = self.create_publisher(poses_t, topics.PUCK_POSES, to_rclpy(STREAM))
+        self.markers_pub = self.create_publisher(topics.message_class(topics.MARKERS_TYPE),
+                                                 topics.MARKERS, to_rclpy(STREAM))
+        self.summary_pub = self.create_publisher(string_t, topics.SUMMARY, to_rclpy(LATCHED))
+        self.cmd_subs = [self.create_subscription(
+            twist_t, topics.command(i), lambda data, i=i: self._on_command(i, data),
+            to_rclpy(COMMAND), raw=True) for i in range(n)]
+        self.tel_subs = [self.create_subscription(
+            arr_t, topics.telemetry(i), lambda data, i=i: self._on_telemetry(i, data),
+            to_rclpy(TELEMETRY), raw=True) for i in range(n)]
+        self.ready_sub = self.create_subscription(string_t, topics.RECORDER_READY,
+                                                  self._on_recorder_ready, to_rclpy(LATCHED),
+                                                  raw=True)
+        self.progress_sub = self.create_subscription(
+            topics.message_class(topics.CLOCK_TYPE), topics.RECORDER_PROGRESS,
+            self._on_recorder_progress, to_rclpy(LATCHED), raw=True)
+        self._clock = steady_clock()
+        self._watch = self.create_timer(0.05, self._on_watch, clock=self._clock)
+        self._rt_timer = None
+
+    # ------------------------------------------------------------------ status
+
+    @property
+    def finished(self) -> bool:
+        return self.state in (DONE, FAILED)
+
+    @property
+    def tick(self) -> int:
+        return self.world.tick
+
+    def graph_status(self) -> str:
+        """What the start is still waiting for (one line)."""
+        need = 2 if self.wait_for_recorder else 1
+        obs = sum(p.get_subscription_count() >= need for p in self.obs_pubs)
+        cmd = sum(s.get_publisher_count() >= 1 for s in self.cmd_subs)
+        tel = sum(s.get_publisher_count() >= 1 for s in self.tel_subs)
+        rec = "" if not self.wait_for_recorder else f", recorder ready: {self.recorder_ready}"
+        return (f"observation topics matched {obs}/{self.n}, command {cmd}/{self.n}, "
+                f"telemetry {tel}/{self.n}{rec}")
+
+    def _other_graph(self) -> str:
+        """Non-empty if a second simulator or a second robot i is in our domain (two
+        launchers that picked the same free domain id at the same moment)."""
+        for topic in (topics.observation(0), topics.command(0)):
+            publishers = self.count_publishers(topic)
+            if publishers > 1:
+                return f"{publishers} publishers of {topic}"
+        return ""
+
+    def _graph_up(self) -> bool:
+        if self.wait_for_recorder and not self.recorder_ready:
+            return False
+        need = 2 if self.wait_for_recorder else 1
+        return (all(p.get_subscription_count() >= need for p in self.obs_pubs)
+                and all(s.get_publisher_count() >= 1 for s in self.cmd_subs)
+                and all(s.get_publisher_count() >= 1 for s in self.tel_subs))
+
+    # ------------------------------------------------------------------ timers
+
+    def _on_watch(self) -> None:
+        now = time.monotonic()
+        if self.state == WAITING:
+            others = self._other_graph()
+            if others:
+                self.collision = True
+                self._fail(f"another run shares this ROS domain ({others}); "
+                           "each run needs a domain of its own")
+            elif self._graph_up():
+                self._start()
+            elif now - self._created > self.graph_timeout_s:
+                self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
+                           f"({self.graph_status()})")
+        elif self.state == RUNNING and (others := self._other_graph()):
+            # discovered only after both graphs were up: the two runs would now cross-talk
+            self.collision = True
+            self._fail(f"another run appeared in this ROS domain ({others}); "
+                       "each run needs a domain of its own")
+        elif self.state == RUNNING and self._throttled_since is not None:
+            if now - self._throttled_since > self.dead_timeout_s:
+                self.get_logger().warning(
+                    f"the recorder reported nothing for {self.dead_timeout_s:g} s; "
+                    "running on without waiting for it (the bag may miss messages)")
+                self.record_window = 0
+                self._resume()
+        elif self.state == RUNNING and self.mode == LOCKSTEP:
+            if self._pending and now - self._tick_wall > self.dead_timeout_s:
+                for i in sorted(self._pending):
+                    self._declare_dead(i)
+                self._pending.clear()
+                self._advance()
+            while (self.state == RUNNING and not self._pending
+                   and self._throttled_since is None):  # every robot is dead
+                self._advance()
+        elif self.state == FINISHING:
+            if now - self._tick_wall > self.final_timeout_s:
+                self.missing_final = set(self._final_pending)
+                self.get_logger().warning(
+                    f"no final telemetry from robots {sorted(self.missing_final)} within "
+                    f"{self.final_timeout_s:g} s; their last events are missing from the summary")
+                self._final_pending.clear()
+                self._complete()
+
+    def _start(self) -> None:
+        self.state = RUNNING
+        self._t0 = time.monotonic()
+        self._publish_tick()
+        if self.mode == REALTIME:
+            self._rt_timer = self.create_timer(self.cfg.world.dt, self._on_realtime_step,
+                                               clock=self._clock)
+
+    def _on_realtime_step(self) -> None:
+        if self.state == RUNNING:
+            self._advance()
+
+    # --------------------------------------------------------------- the tick
+
+    def _publish_tick(self, final: bool = False) -> None:
+        w = self.world
+        stamp = w.tick * self.period_ns
+        obs = self.sensors.observe(w)
+        live = [i for i in range(self.n) if i not in self.dead]
+        msgs = codecs.encode_observations(obs, final=final, rows=live)
+        if final:
+            self._final_pending = set(live)
+        else:
+            self._pending = set(live) if self.mode == LOCKSTEP else set()
+        self._tick_wall = time.monotonic()
+        for i, data in zip(live, msgs):
+            self.obs_pubs[i].publish(data)
+        self.clock_pub.publish(codecs.encode_clock(stamp))
+        self.robot_poses_pub.publish(codecs.encode_pose_array(
+            stamp, topics.FRAME, w.robot_pos, w.robot_theta))
+        self.puck_poses_pub.publish(codecs.encode_pose_array(
+            stamp, topics.FRAME, w.puck_pos, None, z=w.puck_state.astype(float)))
+        if final or w.tick % self.marker_every == 0:
+            visible = w.puck_state != PuckState.DELIVERED
+            markers = self._static_markers + codecs.robot_markers(
+                w.robot_pos, w.robot_theta, w.method, w.alive, self.cfg.world.robot_radius,
+                w.puck_pos, visible, self.cfg.world.puck_radius)
+            self.markers_pub.publish(codecs.encode_marker_array(markers, stamp, topics.FRAME))
+
+    def _on_command(self, i: int, data: bytes) -> None:
+        if self.state != RUNNING or i in self.dead:
+            return
+        try:
+            c = codecs.decode_command(data)
+        except codecs.CodecError as e:
+            self._drop(topics.command(i), e)
+            return
+        if codecs.stamp_to_tick(c.stamp_ns, self.period_ns) != self.world.tick:
+            self.late_commands += 1  # realtime: answered after the step; lockstep: a repeat
+            return
+        self.v[i] = c.v
+        self.w[i] = c.w
+        self.grasp[i] = c.grasp
+        self.drop[i] = c.drop
+        self.signal[i] = c.signal
+        self.method[i] = c.method
+        if self.mode == LOCKSTEP:
+            self._pending.discard(i)
+            if not self._pending:
+                self._advance()
+
+    def _drop(self, topic: str, why: Exception) -> None:
+        """A malformed message: dropped and counted (``dropped``), logged once a topic."""
+        n = self.dropped.get(topic, 0)
+        self.dropped[topic] = n + 1
+        if n == 0:
+            self.get_logger().warning(f"dropped a malformed message on {topic}: {why} "
+                                      "(further ones are counted, not logged)")
+
+    def _advance(self) -> None:
+        cmd = Command(v=self.v.copy(), w=self.w.copy(), grasp=self.grasp.copy(),
+                      drop=self.drop.copy(), signal=self.signal.copy(), method=self.method.copy())
+        self.world.step(cmd)
+        k = self.world.tick
+        if self.on_progress is not None:
+            self.on_progress(k)
+        if k >= self.ticks:
+            if self._rt_timer is not None:
+                self._rt_timer.cancel()
+            self.state = FINISHING
+            self._publish_tick(final=True)
+            if not self._final_pending:
+                self._complete()
+        elif (self.record_window and self.mode == LOCKSTEP
+              and self.recorder_tick < k - self.record_window):
+            self._throttled_since = time.monotonic()  # resumed by the recorder's progress
+        else:
+            self._publish_tick()
+
+    def _on_recorder_progress(self, data: bytes) -> None:
+        self.recorder_tick = codecs.stamp_to_tick(codecs.decode_clock(data), self.period_ns)
+        if (self._throttled_since is not None
+                and self.recorder_tick >= self.world.tick - self.record_window):
+            self._resume()
+
+    def recorder_lost(self) -> None:
+        """The recorder died: stop pacing the run by it (the trial goes on unrecorded)."""
+        self.record_window = 0
+        self.wait_for_recorder = False
+        if self._throttled_since is not None:
+            self._resume()
+
+    def _resume(self) -> None:
+        self.throttled_s += time.monotonic() - self._throttled_since
+        self._throttled_since = None
+        if self.state == RUNNING:
+            self._publish_tick()
+
+    def _declare_dead(self, i: int) -> None:
+        self.dead.add(i)
+        self.v[i] = self.w[i] = self.signal[i] = 0.0
+        self.grasp[i] = self.drop[i] = False
+        self.method[i] = NO_METHOD
+        self.get_logger().warning(
+            f"robot {i} did not answer tick {self.world.tick} within {self.dead_timeout_s:g} s: "
+            "declared dead, it gets zero commands from now on")
+
+    # --------------------------------------------------------------- the end
+
+    def _on_telemetry(self, i: int, data: bytes) -> None:
+        try:
+            t = codecs.decode_telemetry(data)
+        except codecs.CodecError as e:
+            self._drop(topics.telemetry(i), e)
+            return
+        self.events.extend(t.events)
+        self._received[i] += len(t.events)
+        if t.final:
+            self._final_total[i] = t.total
+            self._final_pending.discard(i)
+            if self.state == FINISHING and not self._final_pending:
+                self._complete()
+
+    def _complete(self) -> None:
+        if self.state == DONE:
+            return
+        for i, total in self._final_total.items():
+            if total != self._received[i]:
+                self.telemetry_lost[i] = int(total - self._received[i])
+        if self.telemetry_lost:
+            self.get_logger().error(f"telemetry events lost per robot: {self.telemetry_lost}")
+        w = self.world
+        self.summary = summarize(self.cfg, self.seed, [d.tick for d in w.deliveries], self.events,
+                                 float(w.fuel_spent.sum()), int((~w.alive).sum()))
+        self.wall_s = time.monotonic() - self._t0
+        self.summary_pub.publish(codecs.encode_string(json.dumps(self.summary, sort_keys=True)))
+        self.state = DONE
+
+    def _fail(self, message: str) -> None:
+        self.error = message
+        self.state = FAILED
+        self.get_logger().error(message)
+
+    def _on_recorder_ready(self, data: bytes) -> None:
+        self.recorder_ready = True
+
+    @property
+    def ticks_per_s(self) -> float:
+        return self.world.tick / self.wall_s if self.wall_s > 0 else 0.0
+
+
+def main(args: list[str] | None = None) -> int:
+    """``sim_node``: the simulator alone in its process (``ros2 run`` entry point).
+
+    Runs one trial and exits; prints the summary JSON on stdout.
+    """
+    from ei_coordination.ros.robot_node import serve
+
+    from ei_sim.ros.graph import make_executor
+
+    def print_summary(node: SimNode) -> None:
+        if node.summary is not None:
+            print(json.dumps(node.summary, sort_keys=True))
+
+    node, stopped = serve("sim_node", SimNode, lambda node: node.finished, args=args,
+                          executor=lambda: make_executor("events"), step=0.1,
+                          finish=print_summary)
+    if node is None:
+        return 2
+    if stopped:
+        return 130
+    return 0 if node.state == DONE else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

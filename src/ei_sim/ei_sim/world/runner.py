@@ -1,0 +1,124 @@
+"""The headless runner: one trial in one process, all robots in one batch.
+
+A trial is a pure function of (config, seed): ``SeedSequence(seed)`` spawns the
+world's generator and one per robot; nothing else is random.
+
+Per tick the runner does what the ROS 2 graph does (sense, decide, act) without
+materialising the dense all-robot :class:`~ei_msgs_py.records.Observation`: one
+compiled loop senses each robot's contacts into a scratch row (``sensing.sense_one``),
+hands that row to the controller's ``perceive_one``, the very function the robot node
+runs on its decoded message, and computes the command of every robot that does not
+begin a conflict (``methods.write_command``; the others get theirs once Python has
+chosen their methods, as in ``Controller.step``).  The rows are the dense observation's columns with
+the masked ones dropped, in the same order, so both paths compute the same numbers
+(``tests/test_determinism.py`` checks the events are identical).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numba import njit
+
+from ei_coordination.config import TrialConfig
+from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
+from ei_coordination.methods import write_command
+from ei_coordination.rng import robot_generators
+from ei_msgs_py.records import Command, ConflictEvent
+
+from ei_sim.world.sensing import Sensors, sense_one
+from ei_sim.world.summary import summarize
+from ei_sim.world.solver import World, make_world
+
+
+@dataclass
+class TrialResult:
+    summary: dict
+    events: list[ConflictEvent]
+    world: World
+
+
+def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
+    """World, sensors, controller and robot batch of a trial, before its first tick."""
+    world_rng, robot_rngs = robot_generators(seed, cfg.robots)
+    world = make_world(cfg.robots, cfg.world, cfg.cost, world_rng)
+    sensors = Sensors(cfg.world, cfg.robots, world.m)
+    ctrl = Controller(cfg)
+    batch = RobotBatch.create(cfg, list(range(cfg.robots)), robot_rngs, thresholds)
+    return world, sensors, ctrl, batch
+
+
+@njit(cache=True)
+def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
+                        scratch, memory, params, out, command):
+    """Every robot: its contacts (``sense_one``) into the scratch row, ``perceive_one`` on
+    that row, and, unless it begins a conflict (Python chooses its method first), its
+    command (``methods.write_command``).  Returns the number of robots beginning a
+    conflict (their indices are in ``out``'s ``starts``)."""
+    vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
+    puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
+    records, rand_buf, rand_ptr = memory
+    mp = params[2][0]
+    state, target, v, w, start_idx = out[0], out[1], out[2], out[3], out[6]
+    n_starts = 0
+    for i in range(pose.shape[0]):
+        k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
+                         sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
+        home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
+        if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],
+                        ones[:k], robot_offset[:n], ones[:n], robot_ids[:n], robot_signal[:n],
+                        memory, params, out):
+            start_idx[n_starts] = i
+            n_starts += 1
+        else:
+            write_command(i, pose, fuel, state, v, w, target, records, rand_buf, rand_ptr, mp,
+                          command)
+    return n_starts
+
+
+class HeadlessLoop:
+    """A trial's sense-decide-act cycle over all robots, one ``tick()`` a control period."""
+
+    def __init__(self, world: World, sensors: Sensors, ctrl: Controller, batch: RobotBatch):
+        self.world, self.ctrl, self.batch = world, ctrl, batch
+        self.ranges = sensors.ranges
+        n, m = world.n, world.m
+        self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
+                        np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
+        self.command = Command.zeros(n)  # consumed by the world within the tick: reused
+        # the kernel's arguments besides the tick: arrays updated in place, so built once
+        self._args = (world.robot_pose, world.signal, world.puck_pos, world.puck_state, world.fuel,
+                      world.carrying, world.home, self.ranges, self.scratch, batch.memory,
+                      ctrl.params, batch.perception.arrays, self.command.arrays)
+
+    def tick(self) -> list[ConflictEvent]:
+        """One control period; returns the conflict events it closed."""
+        w, ctrl, rb, cmd = self.world, self.ctrl, self.batch, self.command
+        rb.streams.ensure(KERNEL_DRAWS)
+        n_starts = _sense_and_perceive(w.tick, *self._args)
+        closed = []
+        if n_starts:
+            closed = ctrl.handle_events(w.tick, w.robot_pose, w.fuel, rb, n_starts)
+            ctrl.command(w.robot_pose, w.fuel, rb, cmd, rb.perception.starts[:n_starts])
+        w.step(cmd)
+        return closed
+
+
+def run_trial(cfg: TrialConfig, seed: int, *, thresholds: object | None = None,
+              progress: Callable[[int], None] | None = None) -> TrialResult:
+    cfg.validate()
+    world, sensors, ctrl, batch = build(cfg, seed, thresholds)
+    loop = HeadlessLoop(world, sensors, ctrl, batch)
+    events: list[ConflictEvent] = []
+    ticks = cfg.ticks
+    report_every = max(1, ticks // 100)
+    for k in range(ticks):
+        events.extend(loop.tick())
+        if progress is not None and (k + 1) % report_every == 0:
+            progress(report_every)
+    events.extend(ctrl.finish(sensors.observe(world), batch))
+    summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events,
+                        float(world.fuel_spent.sum()), int((~world.alive).sum()))
+    return TrialResult(summary, events, world)

@@ -1,0 +1,132 @@
+"""What each robot senses: its local observation, for all robots at once.
+
+Pure core.  A few array operations per tick over the robot-robot and robot-puck
+offset matrices; the result is an :class:`~ei_msgs_py.records.Observation` batch
+with one column per puck and per robot, masked to what each robot's sensors reach:
+
+* pucks: within ``vision_range`` and inside the ``vision_fov_deg`` cone ahead, and
+  free (not carried, not delivered);
+* robots: within ``robot_sense_range`` all round (dead robots too: they are obstacles),
+  with their world velocity and displayed signal (the aggression "light").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ei_coordination.config import WorldConfig
+from ei_msgs_py.records import Observation
+
+from ei_sim.world.solver import PuckState, World
+
+_FREE = int(PuckState.FREE)
+
+
+@njit(cache=True, inline="always")
+def puck_seen(ox, oy, hx, hy, free, vision_range2, cos_half_fov):
+    """A puck at offset (ox, oy) from a robot heading (hx, hy): in the camera's cone and range?"""
+    if not free:
+        return False
+    d2 = ox * ox + oy * oy
+    return d2 <= vision_range2 and ox * hx + oy * hy >= math.sqrt(d2) * cos_half_fov
+
+
+@njit(cache=True, inline="always")
+def robot_sensed(i, j, ox, oy, sense_range2):
+    """Robot j at offset (ox, oy) from robot i: within the all-round robot sensor's range?"""
+    return j != i and ox * ox + oy * oy <= sense_range2
+
+
+@njit(cache=True)
+def _sense_kernel(pose, vel, signal, puck_pos, puck_state, vision_range, cos_half_fov, sense_range):
+    """Every robot's observation, dense: one column per puck and per robot, masked."""
+    n, m = pose.shape[0], puck_pos.shape[0]
+    vision_range2, sense_range2 = vision_range * vision_range, sense_range * sense_range
+    pd = np.empty((n, m, 2))
+    pmask = np.zeros((n, m), dtype=np.bool_)
+    rd = np.empty((n, n, 2))
+    rv = np.empty((n, n, 2))
+    rs = np.empty((n, n))
+    rmask = np.zeros((n, n), dtype=np.bool_)
+    for i in range(n):
+        x, y = pose[i, 0], pose[i, 1]
+        hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+        for k in range(m):
+            ox, oy = puck_pos[k, 0] - x, puck_pos[k, 1] - y
+            pd[i, k, 0], pd[i, k, 1] = ox, oy
+            pmask[i, k] = puck_seen(ox, oy, hx, hy, puck_state[k] == _FREE, vision_range2, cos_half_fov)
+        for j in range(n):
+            ox, oy = pose[j, 0] - x, pose[j, 1] - y
+            rd[i, j, 0], rd[i, j, 1] = ox, oy
+            rv[i, j, 0], rv[i, j, 1] = vel[j, 0], vel[j, 1]
+            rs[i, j] = signal[j]
+            rmask[i, j] = robot_sensed(i, j, ox, oy, sense_range2)
+    return pd, pmask, rd, rv, rs, rmask
+
+
+@njit(cache=True, inline="always")
+def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov, sense_range2,
+              puck_offset, robot_offset, robot_signal, robot_ids):
+    """Robot i's contacts, compacted: the offsets of the pucks it sees, and the offsets,
+    signals and ids of the robots it senses, in object-index order (the dense
+    observation's columns with the masked ones dropped), written to the first rows of
+    the out arrays.  Returns their numbers (K, L)."""
+    x, y = pose[i, 0], pose[i, 1]
+    hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+    n_pucks = n_robots = 0
+    for k in range(puck_pos.shape[0]):
+        ox, oy = puck_pos[k, 0] - x, puck_pos[k, 1] - y
+        if puck_seen(ox, oy, hx, hy, puck_state[k] == _FREE, vision_range2, cos_half_fov):
+            puck_offset[n_pucks, 0], puck_offset[n_pucks, 1] = ox, oy
+            n_pucks += 1
+    for j in range(pose.shape[0]):
+        ox, oy = pose[j, 0] - x, pose[j, 1] - y
+        if robot_sensed(i, j, ox, oy, sense_range2):
+            robot_offset[n_robots, 0], robot_offset[n_robots, 1] = ox, oy
+            robot_signal[n_robots] = signal[j]
+            robot_ids[n_robots] = j
+            n_robots += 1
+    return n_pucks, n_robots
+
+
+class Sensors:
+    """All robots' observations of a world, one compiled loop per tick."""
+
+    def __init__(self, cfg: WorldConfig, n_robots: int, n_pucks: int):
+        self.cfg = cfg
+        self.cos_half_fov = math.cos(math.radians(cfg.vision_fov_deg) / 2)
+        self.ids = np.arange(n_robots)
+        self.ids_row = np.broadcast_to(self.ids, (n_robots, n_robots))
+
+    @property
+    def ranges(self) -> np.ndarray:
+        """(vision range squared, cos of half the camera's field, robot range squared):
+        the constants ``sense_one`` takes."""
+        c = self.cfg
+        return np.array([c.vision_range ** 2, self.cos_half_fov, c.robot_sense_range ** 2])
+
+    def observe(self, world: World) -> Observation:
+        c = self.cfg
+        pd, pmask, rd, rv, rs, rmask = _sense_kernel(
+            world.robot_pose, world.robot_vel, world.signal, world.puck_pos, world.puck_state,
+            c.vision_range, self.cos_half_fov, c.robot_sense_range)
+        return Observation(
+            tick=world.tick,
+            robot_id=self.ids,
+            pose=world.robot_pose.copy(),
+            velocity=world.robot_vel.copy(),
+            fuel=world.fuel.copy(),
+            carrying=world.carrying >= 0,
+            home=world.home - world.robot_pos,
+            puck_offset=pd,
+            puck_mask=pmask,
+            robot_offset=rd,
+            robot_velocity=rv,
+            robot_signal=rs,
+            robot_ids=self.ids_row,
+            robot_mask=rmask,
+        )
+

@@ -1,0 +1,424 @@
+"""TeamBots' foraging world (``world.model = "teambots"``), from its source.
+
+Pure core, like :mod:`ei_sim.world.solver`, whose :class:`~ei_sim.world.solver.World` it extends: the
+same arrays, the same start-pose and puck placement draws, the same interface
+(``step(command)``, ``robot_pose``, ``puck_pos``, deliveries, fuel).  What differs is
+how things move and touch, as TeamBots' ``SimpleN150Sim``, ``SquiggleBallSim`` and
+``AttractorSim`` do it (docs/world.md lists every constant and its source file):
+
+* **Robots** move one after the other, in index order (TeamBots steps its objects in
+  turn).  A robot's command is a wanted heading and a speed: ``v`` is the speed and
+  ``w * dt`` the turn that would face the wanted heading (``geometry.head_for``).  The
+  *turret* (camera and gripper, the pose's theta) turns toward the wanted heading at
+  ``max_turn_rate``; the *body* turns toward it at the same rate, or toward its
+  opposite and drives in reverse when it is more than 90 deg off; then the robot moves
+  ``v * dt`` along the body.  At a wall the position is clamped and that component of
+  the move dropped; a move that would bring its centre closer than 2R to another
+  robot's (where that robot is *now*: those before it in the order have moved) is
+  cancelled, and the robot stays where it is.  No sliding, no shoving.  The other
+  robots are found through a uniform grid, so a tick is O(N).
+* **Pucks** are pymunk discs pushed by the robots and held in by the walls.  A robot
+  pushes with a disc of radius R - r, so a pushed puck's centre sits at R from the
+  robot's, on its rim, as TeamBots moves a pushed puck; pucks do not touch each other.
+  A stationary puck moves only when pushed.  A moving puck runs at ``puck_speed``
+  with a new uniform heading every ``puck_turn_interval_s`` (one fixed period for all)
+  and whenever it touches a wall or a robot.
+* **Gripper**: a robot asking to grasp takes the first free puck (in index order)
+  whose centre is within ``gripper_capture_radius`` of the point R ahead of it along
+  its turret, before its move and again after it (TeamBots checks in both places
+  while the gripper is in trigger mode).  Putting a puck down within ``home_radius``
+  of home delivers it.
+
+The robots' poses are pymunk's kinematic bodies, moved by velocity: the kernel
+computes each robot's new position, sets the velocity that takes it there in one step,
+and predicts where pymunk will put it (``p + v * dt``, the same floating-point
+operations) so that the robots after it see exactly the positions pymunk will report.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pbatch
+from numba import njit
+
+from ei_sim.world.solver import (_FIELDS_GET as _FIELDS_GET_ALL, _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL,
+                    PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World, _decode)
+
+_FREE, _CARRIED, _DELIVERED = (int(PuckState.FREE), int(PuckState.CARRIED),
+                                int(PuckState.DELIVERED))
+_PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
+_WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
+_TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
+
+
+class TeamBotsWorld(World):
+    """One trial's physical state in TeamBots' world model."""
+
+    # -- construction -------------------------------------------------------------
+    def _add_walls(self) -> None:
+        """Four thick static walls whose inner faces are the arena's edges (pucks only:
+        the robots clamp themselves, as TeamBots does)."""
+        s, t = self.cfg.arena_size, _WALL_THICKNESS
+        lines = [((-t, -t), (s + t, -t)), ((s + t, -t), (s + t, s + t)),
+                 ((s + t, s + t), (-t, s + t)), ((-t, s + t), (-t, -t))]
+        for a, b in lines:
+            seg = pymunk.Segment(self.space.static_body, a, b, t)
+            seg.friction = 0.0
+            seg.elasticity = 0.0
+            seg.filter = pymunk.ShapeFilter(categories=WALL_CAT, mask=PUCK_CAT)
+            self.space.add(seg)
+
+    def _add_robot(self, pos: np.ndarray, theta: float) -> tuple[pymunk.Body, None]:
+        """A robot: a kinematic body (the kernel decides where it goes) whose pushing disc,
+        of radius R - r, touches only pucks."""
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (float(pos[0]), float(pos[1]))
+        body.angle = float(theta)
+        shape = pymunk.Circle(body, max(self.cfg.robot_radius - self.cfg.puck_radius, 1e-3))
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CAT, mask=PUCK_CAT)
+        self.space.add(body, shape)
+        return body, None
+
+    def _add_puck(self, pos: np.ndarray, moving: bool) -> pymunk.Body:
+        """A puck: a dynamic disc that robots push and walls stop (its velocity is set
+        every tick: a pushed puck moves only while it is pushed)."""
+        body = pymunk.Body(1.0, math.inf)
+        body.position = (float(pos[0]), float(pos[1]))
+        shape = pymunk.Circle(body, self.cfg.puck_radius)
+        shape.friction = 0.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=PUCK_CAT, mask=ROBOT_CAT | WALL_CAT)
+        self.space.add(body, shape)
+        return body
+
+    def _init_kernels(self) -> None:
+        c, cost = self.cfg, self.cost
+        self.body_heading = self.robot_theta.copy()  # the drive's heading; theta is the turret
+        self._touched = np.zeros(self.m, dtype=np.bool_)  # a moving puck touched a wall or robot
+        self._pushed = np.zeros(self.m, dtype=np.bool_)  # a free puck touches a robot's rim
+        self.puck_vel = np.zeros((self.m, 2))  # as pymunk's contact solve left them
+        self._turn_ticks = max(1, int(round(c.puck_turn_interval_s / c.dt)))
+        max_step = c.max_speed * c.dt
+        # a grid cell holds every robot that can come within 2R (or touch a puck) this tick
+        self._cell = 2.0 * c.robot_radius + 2.0 * max_step + 2.0 * _TOUCH
+        nc = max(1, int(math.ceil(c.arena_size / self._cell)))
+        self._grid_head = np.full(nc * nc, -1, dtype=np.int64)
+        self._grid_next = np.full(self.n, -1, dtype=np.int64)
+        self._consts = np.array([c.robot_radius, c.arena_size, c.max_speed, c.max_turn_rate, c.dt,
+                                 self._cell, float(nc), c.puck_speed, c.puck_radius, _TOUCH])
+        self._actuate_args = (
+            self.robot_pose, self.body_heading, self.fuel, self.fuel_spent, self.signal,
+            self.method, self._coord_rates, self._motion_rate, cost.limited, self.puck_moving,
+            self.puck_state, self.puck_heading, self._walk_u, self._touched, self._pushed,
+            self.puck_vel, self.robot_vel,
+            self._robot_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG, self._grid_head,
+            self._grid_next, self._consts)
+        self._touch_args = (self.robot_pose, self.puck_pos, self.puck_moving, self.puck_state,
+                            self._touched, self._pushed, self._grid_head, self._grid_next,
+                            self._consts)
+        self._vel_args = (self._puck_rows, self.puck_vel, _N_GET, _VEL)
+        self._captured = np.zeros(self.n, dtype=np.int64)  # pucks taken by one _capture call
+        self._captured_n = np.zeros(1, dtype=np.int64)
+        self._capture_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
+                              self.puck_pos, self.puck_state, c.robot_radius,
+                              c.gripper_capture_radius ** 2, self._captured, self._captured_n)
+        self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
+        self._release_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
+                              self.puck_pos, self.puck_state, self.home, c.home_radius,
+                              c.robot_radius, self._drops)
+        # the compiled halves of a step: before pymunk (grasp, drop, move) and after it
+        # (read the bodies back, touches, grasp again)
+        self._pre_args = (self._capture_args, self._release_args, self._actuate_args)
+        self._post_args = (self._decode_args, self._vel_args, self._touch_args, self._capture_args)
+
+    # -- state ------------------------------------------------------------------------
+    def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
+        super().place_robot(i, x, y, theta)
+        self.body_heading[i] = self.robot_theta[i]
+
+    # -- dynamics ---------------------------------------------------------------------
+    def step(self, cmd) -> None:
+        c = self.cfg
+        self.rng.random(out=self._walk_u[:self.m])  # new headings for the moving pucks
+        turn_all = (self.tick + 1) % self._turn_ticks == 0
+        taken, put = _before_step(cmd.grasp, cmd.drop, cmd.v, cmd.w, cmd.signal, cmd.method,
+                                  turn_all, *self._pre_args)
+        if taken:
+            self._park()
+        if put:
+            self._record_drops(put)
+        pbatch.set_space_bodies(self.space, _FIELDS_SET, self._set)
+        for _ in range(c.physics_substeps):
+            self.space.step(c.dt / c.physics_substeps)
+        self.tick += 1
+        buf = self._get
+        buf.clear()
+        pbatch.get_space_bodies(self.space, _FIELDS_GET_ALL, buf)
+        # trigger mode: the gripper checks again after the move (a robot that took a puck
+        # before it now carries one and is skipped)
+        if _after_step(np.frombuffer(buf.float_buf(), dtype=np.float64), cmd.grasp, *self._post_args):
+            self._park()
+
+    def _record_drops(self, put: int) -> None:
+        """The puck releases ``_before_step`` made: deliveries are recorded, a puck put
+        down elsewhere gets its body back at the gripper point."""
+        for i, k, delivered in self._drops[:put]:
+            if delivered:
+                self.deliveries.append(Delivery(self.tick, int(i), int(k)))
+            else:
+                self.puck_bodies[k].position = (float(self.puck_pos[k, 0]), float(self.puck_pos[k, 1]))
+
+    def _park(self) -> None:
+        """The pucks just taken (``_capture``): their bodies wait outside the walls."""
+        for k in self._captured[:self._captured_n[0]]:
+            self.puck_bodies[k].position = _PARK
+            self.puck_bodies[k].velocity = (0.0, 0.0)
+
+    def _drop(self, robots: np.ndarray) -> None:
+        """Release the carried puck of each of ``robots`` (scenario set-up and tests;
+        ``step`` does this): within ``home_radius`` of home it is delivered, elsewhere it
+        is put down at the gripper point, R ahead (``AttractorSim.putDown``)."""
+        ask = np.zeros(self.n, dtype=np.bool_)
+        ask[robots] = True
+        put = _release(ask, *self._release_args)
+        if put:
+            self._record_drops(put)
+
+    def _grasp(self, robots: np.ndarray) -> None:
+        """Each of ``robots`` that asks takes the first free puck within the capture
+        radius of its gripper point (scenario set-up and tests; ``step`` does this)."""
+        ask = np.zeros(self.n, dtype=np.bool_)
+        ask[robots] = True
+        if _capture(ask, *self._capture_args):
+            self._park()
+
+
+@njit(cache=True)
+def _release(ask, fuel, limited, carrying, pose, puck_pos, puck_state, home, home_radius, offset,
+             drops):
+    """Every robot that asks to drop, can move and carries a puck lets it go, in index
+    order: within ``home_radius`` of ``home`` it is delivered, elsewhere it is put down
+    at the gripper point.  The releases go to ``drops`` rows (robot, puck, delivered);
+    returns their number."""
+    n = 0
+    for i in range(ask.shape[0]):
+        if not ask[i] or carrying[i] < 0 or (limited and fuel[i] <= 0.0):
+            continue
+        k = carrying[i]
+        carrying[i] = -1
+        delivered = math.hypot(pose[i, 0] - home[0], pose[i, 1] - home[1]) <= home_radius
+        if delivered:
+            puck_state[k] = _DELIVERED
+        else:
+            puck_state[k] = _FREE
+            puck_pos[k, 0] = pose[i, 0] + offset * math.cos(pose[i, 2])
+            puck_pos[k, 1] = pose[i, 1] + offset * math.sin(pose[i, 2])
+        drops[n, 0], drops[n, 1], drops[n, 2] = i, k, 1 if delivered else 0
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _before_step(grasp, drop, v, w, signal, method, turn_all, capture_args, release_args,
+                 actuate_args):
+    """The compiled part of a step before pymunk's: grasps, releases, the robots' moves
+    and the pucks' velocities.  Returns (pucks taken, releases)."""
+    taken = _capture(grasp, *capture_args)
+    put = 0
+    for i in range(drop.shape[0]):
+        if drop[i]:
+            put = _release(drop, *release_args)
+            break
+    _move_robots(v, w, signal, method, turn_all, *actuate_args)
+    return taken, put
+
+
+@njit(cache=True)
+def _after_step(rec, grasp, decode_args, vel_args, touch_args, capture_args):
+    """The compiled part of a step after pymunk's: the bodies read back, the pucks'
+    touches, and the gripper's second look.  Returns the pucks taken."""
+    _decode(rec, *decode_args)
+    _puck_velocities(rec, *vel_args)
+    _touching(*touch_args)
+    return _capture(grasp, *capture_args)
+
+
+@njit(cache=True)
+def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, capture2, taken,
+             n_taken):
+    """Every robot that asks to grasp, can move and carries nothing takes the first free
+    puck (index order) whose centre is within the capture radius of its gripper point,
+    ``offset`` ahead along its turret; robots in index order.  The pucks taken go to
+    ``taken[:n_taken[0]]``; returns their number."""
+    n = 0
+    for i in range(ask.shape[0]):
+        if not ask[i] or carrying[i] >= 0 or (limited and fuel[i] <= 0.0):
+            continue
+        gx = pose[i, 0] + offset * math.cos(pose[i, 2])
+        gy = pose[i, 1] + offset * math.sin(pose[i, 2])
+        for k in range(puck_pos.shape[0]):
+            if puck_state[k] == _FREE:
+                dx, dy = puck_pos[k, 0] - gx, puck_pos[k, 1] - gy
+                if dx * dx + dy * dy < capture2:
+                    puck_state[k] = _CARRIED
+                    carrying[i] = k
+                    puck_pos[k, 0], puck_pos[k, 1] = pose[i, 0], pose[i, 1]
+                    taken[n] = k
+                    n += 1
+                    break
+    n_taken[0] = n
+    return n
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    """An angle to (-pi, pi] (arithmetic: no trigonometry when it already is)."""
+    if -math.pi < a <= math.pi:
+        return a
+    two_pi = 2.0 * math.pi
+    a -= two_pi * math.floor((a + math.pi) / two_pi)  # to [-pi, pi)
+    return math.pi if a <= -math.pi else a
+
+
+@njit(cache=True, inline="always")
+def _turn(frm, to, limit):
+    """TeamBots' ``BestTurnRad`` clamped to +-limit: the turn from ``frm`` toward ``to``."""
+    t = _wrap(to - frm)
+    return min(max(t, -limit), limit)
+
+
+@njit(cache=True)
+def _build_grid(pose, head, nxt, cell, nc):
+    head[:] = -1
+    for i in range(pose.shape[0]):
+        cx = min(max(int(pose[i, 0] / cell), 0), nc - 1)
+        cy = min(max(int(pose[i, 1] / cell), 0), nc - 1)
+        c = cy * nc + cx
+        nxt[i] = head[c]
+        head[c] = i
+
+
+@njit(cache=True)
+def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fuel, fuel_spent,
+                 signal, method, coord_rates, motion_rate, limited, puck_moving, puck_state,
+                 puck_heading, u, touched, pushed, puck_vel, robot_vel, robot_rows, puck_rows,
+                 set_buf, vel, omg,
+                 grid_head, grid_next, k):
+    """Every robot's TeamBots move, in index order (see the module docstring), written as
+    the velocities of its kinematic body; fuel burn and displayed signals; the pucks'
+    velocities: a moving puck's along its heading (a new one, from ``u``, every period and
+    after a touch), a stationary one's what the last contact solve gave it while a robot
+    pushes it (pymunk applies a solved velocity in the next step) and zero otherwise."""
+    radius, arena, max_speed, max_turn, dt = k[0], k[1], k[2], k[3], k[4]
+    cell, nc, puck_speed = k[5], int(k[6]), k[7]
+    two_r2 = 4.0 * radius * radius
+    limit = max_turn * dt
+    _build_grid(pose, grid_head, grid_next, cell, nc)
+    for i in range(pose.shape[0]):
+        x, y, th = pose[i, 0], pose[i, 1], pose[i, 2]
+        speed = w = 0.0
+        signal[i] = 0.0
+        method[i] = -1
+        if fuel[i] > 0.0 or not limited:
+            speed = min(max(v_cmd[i], 0.0), max_speed)
+            w = w_cmd[i]
+            signal[i] = signal_cmd[i]
+            method[i] = method_cmd[i]
+            if limited:
+                burn = motion_rate * speed * dt + coord_rates[method[i]] * dt
+                burn = min(burn, fuel[i])
+                fuel[i] -= burn
+                fuel_spent[i] += burn
+        nx, ny, nth = x, y, th
+        if speed > 0.0 or w != 0.0:
+            want = _wrap(th + w * dt)  # the wanted heading
+            nth = _wrap(th + _turn(th, want, limit))  # the turret
+            reverse = abs(_wrap(want - body[i])) > math.pi / 2
+            target = _wrap(want + math.pi) if reverse else want
+            body[i] = _wrap(body[i] + _turn(body[i], target, limit))
+            step = -speed * dt if reverse else speed * dt
+            sx, sy = step * math.cos(body[i]), step * math.sin(body[i])
+            px, py = x + sx, y + sy
+            if px + radius > arena:  # walls clamp the position and drop that component
+                x, sx = arena - radius, 0.0
+            elif px - radius < 0.0:
+                x, sx = radius, 0.0
+            if py + radius > arena:
+                y, sy = arena - radius, 0.0
+            elif py - radius < 0.0:
+                y, sy = radius, 0.0
+            px, py = x + sx, y + sy
+            ok = True
+            cx = min(max(int(pose[i, 0] / cell), 0), nc - 1)
+            cy = min(max(int(pose[i, 1] / cell), 0), nc - 1)
+            for gy in range(max(cy - 1, 0), min(cy + 2, nc)):
+                for gx in range(max(cx - 1, 0), min(cx + 2, nc)):
+                    j = grid_head[gy * nc + gx]
+                    while j >= 0 and ok:
+                        if j != i:
+                            dx, dy = px - pose[j, 0], py - pose[j, 1]
+                            if dx * dx + dy * dy < two_r2:
+                                ok = False
+                        j = grid_next[j]
+            if ok:
+                nx, ny = px, py
+            else:
+                nx, ny = x, y
+        # the kinematic body's velocities, and where pymunk will put it (p + v * dt)
+        vx, vy, om = (nx - pose[i, 0]) / dt, (ny - pose[i, 1]) / dt, _wrap(nth - th) / dt
+        r = robot_rows[i]
+        set_buf[r, vel], set_buf[r, vel + 1], set_buf[r, omg] = vx, vy, om
+        robot_vel[i, 0], robot_vel[i, 1], robot_vel[i, 2] = vx, vy, om
+        pose[i, 0], pose[i, 1], pose[i, 2] = pose[i, 0] + vx * dt, pose[i, 1] + vy * dt, th + om * dt
+    for p in range(puck_heading.shape[0]):
+        r = puck_rows[p]
+        set_buf[r, vel] = set_buf[r, vel + 1] = set_buf[r, omg] = 0.0
+        if puck_state[p] == 0:
+            if puck_moving[p]:
+                if turn_all or touched[p]:
+                    puck_heading[p] = (2.0 * u[p] - 1.0) * math.pi
+                set_buf[r, vel] = puck_speed * math.cos(puck_heading[p])
+                set_buf[r, vel + 1] = puck_speed * math.sin(puck_heading[p])
+            elif pushed[p]:
+                set_buf[r, vel], set_buf[r, vel + 1] = puck_vel[p, 0], puck_vel[p, 1]
+        touched[p] = pushed[p] = False
+
+
+@njit(cache=True)
+def _puck_velocities(rec, puck_rows, puck_vel, width, at_vel):
+    """The pucks' velocities out of the pymunk.batch records read after the step."""
+    for p in range(puck_rows.shape[0]):
+        r = puck_rows[p] * width
+        puck_vel[p, 0], puck_vel[p, 1] = rec[r + at_vel], rec[r + at_vel + 1]
+
+
+@njit(cache=True)
+def _touching(pose, puck_pos, puck_moving, puck_state, touched, pushed, grid_head, grid_next, k):
+    """After the step: which free pucks touch a robot's rim (``pushed``), and which moving
+    ones touch a wall or a robot (``touched``: a new heading next tick).  The grid is the
+    one this tick's move was built on; no robot moved more than one step from it."""
+    radius, arena, cell, nc, puck_r, tol = k[0], k[1], k[5], int(k[6]), k[8], k[9]
+    reach2 = (radius + tol) * (radius + tol)
+    for p in range(puck_pos.shape[0]):
+        if puck_state[p] != 0:
+            continue
+        x, y = puck_pos[p, 0], puck_pos[p, 1]
+        if puck_moving[p] and (x < puck_r + tol or x > arena - puck_r - tol
+                               or y < puck_r + tol or y > arena - puck_r - tol):
+            touched[p] = True
+        cx = min(max(int(x / cell), 0), nc - 1)
+        cy = min(max(int(y / cell), 0), nc - 1)
+        for gy in range(max(cy - 1, 0), min(cy + 2, nc)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, nc)):
+                j = grid_head[gy * nc + gx]
+                while j >= 0:
+                    dx, dy = x - pose[j, 0], y - pose[j, 1]
+                    if dx * dx + dy * dy < reach2:
+                        pushed[p] = True
+                        touched[p] = touched[p] or puck_moving[p]
+                    j = grid_next[j]
