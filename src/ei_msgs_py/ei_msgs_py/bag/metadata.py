@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-import json
-import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
+import yaml
 from mcap.well_known import MessageEncoding
+
+from ei_msgs_py.bag.qos_yaml import dump_yaml
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROS_DISTRO = "kilted"
@@ -16,21 +18,6 @@ STORAGE_IDENTIFIER = "mcap"
 DEFAULT_CHUNK_SIZE = 768 * 1024  # rosbag2's MCAP default chunk size
 DEFAULT_FLUSH_EVERY_S = 1.0
 # ------------------------------------------------------------- rosbag2 metadata YAML
-
-_PLAIN_SCALAR = re.compile(r"^[A-Za-z_/][A-Za-z0-9_./-]*$")
-_YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n", "~"}
-
-
-def _yaml_str(value: str) -> str:
-    """A YAML scalar for ``value``: plain when unambiguous (as yaml-cpp), else quoted."""
-    if value and _PLAIN_SCALAR.match(value) and value.lower() not in _YAML_WORDS:
-        return value
-    return json.dumps(value)  # a JSON string is a valid double-quoted YAML scalar
-
-
-def _yaml_block(lines: Iterable[str], indent: int) -> list[str]:
-    pad = " " * indent
-    return [pad + line for line in lines]
 
 
 @dataclass
@@ -46,55 +33,48 @@ class _TopicRecord:
     next_sequence: int = 1
 
 
-def _topic_yaml(t: _TopicRecord) -> list[str]:
-    qos = t.qos_yaml.strip() or "[]"
-    return [
-        "- topic_metadata:",
-        f"    name: {_yaml_str(t.topic)}",
-        f"    type: {_yaml_str(t.type_name)}",
-        f"    serialization_format: {MessageEncoding.CDR}",
-        "    offered_qos_profiles:",
-        *_yaml_block(qos.splitlines(), 6),
-        f"    type_description_hash: {_yaml_str(t.type_hash)}",
-        f"  message_count: {t.message_count}",
-    ]
+def _topic_yaml(t: _TopicRecord) -> dict[str, Any]:
+    """One item of ``topics_with_message_count``; the offered QoS nested as a sequence of
+    mappings (metadata v9), not as a string."""
+    qos = yaml.safe_load(t.qos_yaml) if t.qos_yaml.strip() else []
+    return {
+        "topic_metadata": {
+            "name": t.topic,
+            "type": t.type_name,
+            "serialization_format": str(MessageEncoding.CDR),
+            "offered_qos_profiles": qos if qos is not None else [],
+            "type_description_hash": t.type_hash,
+        },
+        "message_count": int(t.message_count),
+    }
 
 
 def _rosbag2_metadata_yaml(*, file_name: str, topics: list[_TopicRecord],
                            start_ns: int, duration_ns: int, message_count: int,
                            custom_data: Mapping[str, str], ros_distro: str) -> str:
-    """rosbag2's ``serialized_metadata``: ``YAML::Dump`` of its BagMetadata (v9)."""
-    lines = [
-        f"version: {METADATA_VERSION}",
-        f"storage_identifier: {STORAGE_IDENTIFIER}",
-        "duration:",
-        f"  nanoseconds: {duration_ns}",
-        "starting_time:",
-        f"  nanoseconds_since_epoch: {start_ns}",
-        f"message_count: {message_count}",
-        "topics_with_message_count:",
-    ]
-    topic_lines = [line for t in topics for line in _topic_yaml(t)]
-    lines += _yaml_block(topic_lines or ["[]"], 2)
-    lines += [
-        'compression_format: ""',
-        'compression_mode: ""',
-        "relative_file_paths:",
-        f"  - {_yaml_str(file_name)}",
-        "files:",
-        f"  - path: {_yaml_str(file_name)}",
-        "    starting_time:",
-        f"      nanoseconds_since_epoch: {start_ns}",
-        "    duration:",
-        f"      nanoseconds: {duration_ns}",
-        f"    message_count: {message_count}",
-    ]
-    if custom_data:
-        lines.append("custom_data:")
-        lines += [f"  {_yaml_str(k)}: {_yaml_str(v)}" for k, v in custom_data.items()]
-    else:
-        lines.append("custom_data: ~")
-    lines.append(f"ros_distro: {_yaml_str(ros_distro)}")
-    return "\n".join(lines)
+    """rosbag2's ``serialized_metadata``: its BagMetadata (v9) as YAML.
 
-
+    The keys, nesting and value types of rosbag2's ``YAML::Dump`` (ints as ints,
+    strings as strings -- quoted by the dumper where they would read as something else;
+    no custom data is a null, as yaml-cpp writes an empty map), dumped by PyYAML.
+    """
+    meta: dict[str, Any] = {
+        "version": METADATA_VERSION,
+        "storage_identifier": STORAGE_IDENTIFIER,
+        "duration": {"nanoseconds": int(duration_ns)},
+        "starting_time": {"nanoseconds_since_epoch": int(start_ns)},
+        "message_count": int(message_count),
+        "topics_with_message_count": [_topic_yaml(t) for t in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [{
+            "path": file_name,
+            "starting_time": {"nanoseconds_since_epoch": int(start_ns)},
+            "duration": {"nanoseconds": int(duration_ns)},
+            "message_count": int(message_count),
+        }],
+        "custom_data": {str(k): str(v) for k, v in custom_data.items()} or None,
+        "ros_distro": ros_distro,
+    }
+    return dump_yaml(meta)

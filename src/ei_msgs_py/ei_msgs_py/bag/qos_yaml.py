@@ -4,6 +4,9 @@ recorded from (what ``ros2 bag play`` offers again)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+import yaml
 
 # --------------------------------------------------------------------------- QoS YAML
 
@@ -41,32 +44,42 @@ class QosProfile:
         if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 0:
             raise ValueError(f"QoS depth must be a non-negative int; got {self.depth!r}")
 
-    def yaml_lines(self) -> list[str]:
-        """This profile as one item of a YAML block sequence, in yaml-cpp's layout."""
-        def duration(key: str, value: tuple[int, int]) -> list[str]:
-            return [f"  {key}:", f"    sec: {value[0]}", f"    nsec: {value[1]}"]
-        return [
-            f"- history: {self.history}",
-            f"  depth: {self.depth}",
-            f"  reliability: {self.reliability}",
-            f"  durability: {self.durability}",
-            *duration("deadline", self.deadline),
-            *duration("lifespan", self.lifespan),
-            f"  liveliness: {self.liveliness}",
-            *duration("liveliness_lease_duration", self.liveliness_lease_duration),
-            "  avoid_ros_namespace_conventions: false",
-        ]
+    def as_dict(self) -> dict[str, Any]:
+        """This profile as rosbag2's YAML mapping (v9 keys, yaml-cpp's key order)."""
+        def duration(value: tuple[int, int]) -> dict[str, int]:
+            return {"sec": int(value[0]), "nsec": int(value[1])}
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": duration(self.deadline),
+            "lifespan": duration(self.lifespan),
+            "liveliness": self.liveliness,
+            "liveliness_lease_duration": duration(self.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": False,
+        }
+
+
+def dump_yaml(value: Any) -> str:
+    """``value`` as block-style YAML, PyYAML's safe dumper, keys in the given order.
+
+    As yaml-cpp's ``YAML::Dump`` (what rosbag2 writes): no trailing newline, no line
+    folding of long scalars; strings that would read back as another type ("true",
+    "7", "") are quoted by the dumper, so every value keeps its type.
+    """
+    text = yaml.safe_dump(value, default_flow_style=False, sort_keys=False,
+                          allow_unicode=True, width=1 << 30)
+    return text[:-1] if text.endswith("\n") else text
 
 
 def offered_qos_profiles_yaml(*profiles: QosProfile) -> str:
     """The ``offered_qos_profiles`` channel metadata for the given publishers' offers.
 
-    Same text as rosbag2's ``serialize_rclcpp_qos_vector`` (``YAML::Dump`` of a sequence:
-    block style, no trailing newline); an empty list is ``[]``.
+    The layout of rosbag2's ``serialize_rclcpp_qos_vector`` (``YAML::Dump`` of a
+    sequence: block style, no trailing newline); an empty list is ``[]``.
     """
-    if not profiles:
-        return "[]"
-    return "\n".join(line for p in profiles for line in p.yaml_lines())
+    return dump_yaml([p.as_dict() for p in profiles])
 
 
 def qos_profiles_yaml(reliability: str = "reliable", durability: str = "volatile",
@@ -83,8 +96,6 @@ _DEFAULT_QOS_YAML = qos_profiles_yaml()
 
 def _validate_qos_yaml(text: str) -> None:
     """Reject QoS metadata that rosbag2 could not parse back as a list of profiles."""
-    import yaml  # lazy: only writers need it
-
     try:
         value = yaml.safe_load(text) if text else []
     except yaml.YAMLError as exc:

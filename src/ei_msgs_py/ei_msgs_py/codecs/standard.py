@@ -1,5 +1,13 @@
 """The standard messages of a run: Clock, String, Float64MultiArray, PoseArray and
-MarkerArray (the arena and the robots coloured by method)."""
+MarkerArray (the arena and the robots coloured by method).
+
+Hand-written CDR except :func:`encode_string` (the generated ``std_msgs/msg/String`` and
+``rclpy.serialization``, imported when it is called): docs/codecs.md has the measurement
+(``scripts/bench_codecs.py``) and the reasons, message by message.  The decoders stay
+hand-written whatever the encoder: the report reads clock, poses, telemetry and the
+summary string with no ROS runtime (rclpy, the message packages and mcap_ros2 blocked in
+``tests/test_report.py``).
+"""
 
 
 import struct
@@ -31,13 +39,23 @@ def decode_clock(data: bytes) -> int:
 
 
 def encode_string(text: str) -> bytes:
-    """``std_msgs/msg/String``."""
-    c = Cdr()
-    c.string(text)
-    return c.bytes()
+    """``std_msgs/msg/String``, by the generated class and rclpy's serializer.
+
+    The one encoder here that is not hand-written (docs/codecs.md): a String is sent
+    once or twice per run (the summary, the recorder's "ready"), so the 3.5x of the
+    hand-written CDR (0.8 vs 2.9 us) buys nothing, and a String has no padding, so
+    rclpy's bytes are exactly the hand-written ones.  Imported lazily: only the nodes
+    (and test bags) encode one, and this module must import without rclpy.
+    """
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    return serialize_message(String(data=text))
 
 
 def decode_string(data: bytes) -> str:
+    """The text of a ``std_msgs/msg/String`` (hand-written: the report reads the summary
+    message with no ROS runtime)."""
     return CdrReader(data).string()
 
 
