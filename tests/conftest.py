@@ -5,18 +5,21 @@ during the test and that no live process uses (what its killed participants left
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 
 @pytest.fixture
 def ros_domain(monkeypatch):
-    from ei_sim.ros.graph import fastdds_segments, pick_domain_id, remove_segments
+    from ei_sim.ros.dds import fastdds_segments, isolated_env, pick_domain_id, remove_segments
 
     domain = pick_domain_id()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    env = isolated_env(domain, dict(os.environ))  # the launcher's isolation, in this process
+    for key in set(os.environ) - set(env):
+        monkeypatch.delenv(key)
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
     before = fastdds_segments()
     yield domain
     remove_segments(before)
@@ -27,7 +30,7 @@ def no_shared_memory_left():
     """The whole run's net: Fast DDS shared-memory files that appeared during the test
     session and that no live process uses are removed at its end (the replay and report
     tests' recorded bags and replays run ROS 2 outside ``ros_domain``)."""
-    from ei_sim.ros.graph import fastdds_segments, remove_segments
+    from ei_sim.ros.dds import fastdds_segments, remove_segments
 
     before = fastdds_segments()
     yield

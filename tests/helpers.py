@@ -10,7 +10,8 @@ import numpy as np
 
 from ei_coordination.config import world_config
 from ei_msgs_py.records import Observation
-from ei_sim.world.solver import World, make_world
+from ei_sim.world.models import make_world
+from ei_sim.world.solver import World
 
 
 def empty_world(n_robots: int = 1, cost: str = "none", pucks: tuple[int, int] = (0, 0),

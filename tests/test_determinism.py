@@ -12,7 +12,7 @@ from ei_msgs_py.records import Command
 from ei_sim.world.runner import run_trial
 from ei_sim.world.sensing import Sensors
 from ei_sim.world.summary import summarize
-from ei_sim.world.solver import make_world
+from ei_sim.world.models import make_world
 
 
 def sim_json(*args):

@@ -319,7 +319,7 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
 
 
 def test_two_runs_in_one_domain_are_refused(token):
-    from ei_sim.ros.graph import pick_domain_id
+    from ei_sim.ros.dds import pick_domain_id
 
     domain = str(pick_domain_id())
     args = CLI + ["launch", "--robots", "2", "--duration", "30", "--domain-id", domain]

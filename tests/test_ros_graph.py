@@ -18,7 +18,9 @@ pytest.importorskip("rclpy")
 from ei_coordination.config import TrialConfig  # noqa: E402
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
-from ei_sim.ros.graph import InProcessRun, fastdds_segments, pick_domain_id, remove_segments, spin_until  # noqa: E402
+from ei_coordination.ros.process import spin_until  # noqa: E402
+from ei_sim.ros.dds import fastdds_segments, pick_domain_id, remove_segments  # noqa: E402
+from ei_sim.ros.graph import InProcessRun  # noqa: E402
 from ei_sim.world.runner import run_trial  # noqa: E402
 from ei_sim.world.summary import events_digest  # noqa: E402
 
@@ -189,7 +191,8 @@ def test_config_fields_are_ros_parameters_under_their_dotted_names(ros_domain):
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.robot_node import RobotNode, trial_parameters
+    from ei_coordination.ros.parameters import trial_parameters
+    from ei_coordination.ros.robot_node import RobotNode
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)

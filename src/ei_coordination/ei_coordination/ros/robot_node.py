@@ -17,10 +17,7 @@ Everything happens inside the subscription callback: no thread of ours ever publ
 (rclpy's EventsExecutor, which the launcher uses, hangs when another thread publishes
 while it spins).
 
-Parameters: ``robot_id``, ``seed``, ``robots`` (group size), ``selector``, ``config``
-(the whole trial config as a JSON string, :func:`config_json`) or ``config_file`` (a
-TOML/YAML/JSON file), and every config field under its dotted name
-(``learning.rho``, ``world.dt``, ...); see :func:`trial_config_from_parameters`.
+Parameters: ``robot_id`` and the trial's (:mod:`ei_coordination.ros.parameters`).
 ``use_sim_time`` should be true (the launcher sets it); the node's own logic never
 reads the clock, the tick comes with each observation.
 
@@ -32,10 +29,7 @@ Standalone (one node per process, e.g. under ``ros2 run``)::
 
 from __future__ import annotations
 
-import json
 import math
-from dataclasses import replace
-from typing import Callable
 
 import numpy as np
 from rclpy.node import Node
@@ -45,87 +39,13 @@ from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import Observation
 
-from ei_coordination.config import ConfigError, TrialConfig, flatten, from_mapping, load_file, to_mapping
+from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.controller import Controller, RobotBatch
 from ei_coordination.rng import robot_generator
+from ei_coordination.ros.parameters import NODE_OPTIONS, declare_trial_parameters, trial_config_from_parameters
+from ei_coordination.ros.process import serve
 
-__all__ = ["NODE_OPTIONS", "RobotNode", "config_json", "declare_trial_parameters",
-           "load_selector_thresholds", "main", "trial_config_from_parameters",
-           "trial_parameters"]
-
-# Cheaper nodes: no parameter services (6 services each) and no /rosout publisher.
-NODE_OPTIONS = dict(start_parameter_services=False, enable_rosout=False)
-
-_TRIAL_PARAMETERS = (("seed", 0), ("robots", 0), ("selector", ""), ("config", ""),
-                     ("config_file", ""))
-
-
-def config_json(cfg: TrialConfig) -> str:
-    """The trial config as the JSON text of the ``config`` parameter (exact floats)."""
-    return json.dumps(to_mapping(cfg), sort_keys=True)
-
-
-def trial_parameters(cfg: TrialConfig, seed: int) -> list[Parameter]:
-    """The parameters that give a node of the graph this trial."""
-    return [Parameter("seed", value=int(seed)), Parameter("robots", value=int(cfg.robots)),
-            Parameter("selector", value=cfg.selector), Parameter("config", value=config_json(cfg))]
-
-
-def declare_trial_parameters(node: Node) -> None:
-    for name, default in _TRIAL_PARAMETERS:
-        if not node.has_parameter(name):
-            node.declare_parameter(name, default)
-
-
-def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
-    """(config, seed) from the node's parameters; raises ConfigError when unusable.
-
-    Precedence: defaults, ``config_file``, ``config`` (JSON), then any config field given
-    as a dotted parameter (``-p learning.rho:=0.5``, the names of
-    :func:`~ei_coordination.config.flatten`, DESIGN.md: config fields are ROS
-    parameters), then ``robots`` and ``selector``.
-    """
-    p = {name: node.get_parameter(name).value for name, _ in _TRIAL_PARAMETERS}
-    cfg = TrialConfig()
-    if p["config_file"]:
-        cfg = load_file(p["config_file"], cfg)
-    if p["config"]:
-        try:
-            data = json.loads(p["config"])
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"parameter config is not JSON: {e.msg}") from None
-        cfg = from_mapping(data, cfg, where="parameter config")
-    cfg = _apply_dotted_parameters(node, cfg)
-    if p["robots"]:
-        cfg = replace(cfg, robots=int(p["robots"]))
-    if p["selector"]:
-        cfg = replace(cfg, selector=str(p["selector"]))
-    return cfg.validate(), int(p["seed"])
-
-
-def _apply_dotted_parameters(node: Node, cfg: TrialConfig) -> TrialConfig:
-    """Declare every config field as a parameter (default: its value so far) and apply
-    the ones the node was given a different value for."""
-    from rclpy.exceptions import InvalidParameterTypeException
-
-    flat = flatten(cfg)
-    changed: dict = {}
-    for name, value in flat.items():
-        if name in ("robots", "selector") or value == []:
-            continue  # separate parameters / no type to declare an empty list with
-        default = [float(v) for v in value] if isinstance(value, list) else value
-        try:
-            got = (node.get_parameter(name).value if node.has_parameter(name)
-                   else node.declare_parameter(name, default).value)
-        except InvalidParameterTypeException as e:
-            raise ConfigError(f"parameter {name}: expected {type(default).__name__}: {e}") from None
-        if not isinstance(got, (str, int, float, bool)):
-            got = [float(v) for v in got]
-        if got != default:
-            section, _, key = name.rpartition(".")
-            (changed.setdefault(section, {}) if section else changed)[key] = got
-    return from_mapping(changed, cfg, where="parameters") if changed else cfg
-
+__all__ = ["RobotNode", "load_selector_thresholds", "main"]
 
 def load_selector_thresholds(cfg: TrialConfig):
     """ACIM's threshold table when the selector needs one (imported lazily), else None."""
@@ -229,88 +149,9 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
     assert math.isfinite(float(batch.wander_heading[0]))
 
 
-class StopFlag:
-    """SIGINT/SIGTERM handlers that only set a flag, for a spin loop to check.
-
-    Why not rclpy's own handlers: they shut the context down from the signal, and a
-    callback the executor has already queued then runs against the dead context (its
-    publish raises "publisher's context is invalid").  With a flag, the loop stops
-    between two ``spin_once`` calls, and the nodes and the context are torn down in
-    order after it.  Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``.
-    """
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._old: dict[int, object] = {}
-
-    def __enter__(self) -> "StopFlag":
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for s in (signal.SIGINT, signal.SIGTERM):
-                self._old[s] = signal.signal(s, self._handler)
-        return self
-
-    def _handler(self, signum, frame) -> None:
-        self.signum = signum
-
-    def __exit__(self, *exc) -> None:
-        import signal
-
-        for s, h in self._old.items():
-            signal.signal(s, h)
-        self._old.clear()
-
-    def __bool__(self) -> bool:
-        return self.signum is not None
-
-
-def serve(name: str, make_node: Callable[[], Node], until: Callable[[Node], bool] | None = None,
-          *, args: list[str] | None = None, executor: Callable[[], object] | None = None,
-          step: float = 0.2, finish: Callable[[Node], None] | None = None) -> tuple[Node | None, bool]:
-    """One node alone in its process: the body of a ``ros2 run`` entry point.
-
-    rclpy with SIGINT/SIGTERM as a :class:`StopFlag`; the node from ``make_node()`` (an
-    unusable config is one line on stderr, ``<name>: error: ...``); spun on
-    ``executor()`` (default: a single-threaded executor) until ``until(node)``, a signal
-    or the context's shutdown; then ``finish(node)``, the node and the context torn down
-    in that order.  Returns (the node, or None when it could not be made; whether a
-    signal stopped it).
-    """
-    import sys
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
-    with StopFlag() as stop:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            try:
-                node = make_node()
-            except ConfigError as e:
-                print(f"{name}: error: {e}", file=sys.stderr)
-                return None, bool(stop)
-            spinner = (executor or SingleThreadedExecutor)()
-            spinner.add_node(node)
-            try:
-                while not (stop or (until is not None and until(node))) and rclpy.ok():
-                    spinner.spin_once(timeout_sec=step)
-            except ExternalShutdownException:
-                pass
-            finally:
-                if finish is not None:
-                    finish(node)
-                node.destroy_node()
-            return node, bool(stop)
-        finally:
-            rclpy.try_shutdown()
-
-
 def main(args: list[str] | None = None) -> int:
     """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
-    node, _ = serve("robot_node", RobotNode, args=args)
+    node, _ = serve("robot_node", lambda context: RobotNode(context=context), args=args)
     return 2 if node is None else 0
 
 

@@ -2,12 +2,15 @@
 
 Why hand-written CDR instead of rclpy message objects: every byte that crosses the
 graph in a trial goes through here (39 observations and 39 commands per tick, plus
-poses), and building rclpy message objects costs tens of microseconds each (the
-generated Python setters validate every element of a float64[] in a Python loop).
-The nodes publish these bytes with ``Publisher.publish(bytes)`` and subscribe with
-``raw=True``; the recorder writes the bytes it receives straight into the bag.  So
-nothing is ever serialized twice, and this module needs neither rclpy nor any message
-package: the report and replay tools decode bags with it too.
+poses), and the generated message classes with ``rclpy.serialization`` cost 2-120
+times more per message (``scripts/bench_codecs.py``, quoted with the decision per
+message in docs/codecs.md); the one message sent once per run (the summary String) is
+encoded with the generated class.  The nodes publish these bytes with
+``Publisher.publish(bytes)`` and subscribe with ``raw=True``; the recorder writes the
+bytes it receives straight into the bag.  So nothing is ever serialized twice, and
+importing this package needs neither rclpy nor any message package (only
+:func:`encode_string` loads them, when called): the report and replay tools decode
+bags with it.
 
 The wire format is XCDR1 little endian (encapsulation ``00 01 00 00``), as
 rmw_fastrtps writes it; alignment is relative to the byte after the encapsulation

@@ -6,8 +6,15 @@ import argparse
 import sys
 from dataclasses import replace
 
-from ei_coordination.config import (SELECTORS, WORLDS, ConfigError, TrialConfig, from_mapping,
-                                    load_file, world_config)
+from ei_coordination.config import (
+    SELECTORS,
+    WORLDS,
+    ConfigError,
+    TrialConfig,
+    from_mapping,
+    load_file,
+    world_config,
+)
 
 
 def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,

@@ -22,10 +22,9 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-
 from ei_coordination.game import empirical as emp
-from ei_coordination.game import matrix as gm
 from ei_coordination.game import matching as mt
+from ei_coordination.game import matrix as gm
 
 EXIT_BAD_INPUT = 2
 

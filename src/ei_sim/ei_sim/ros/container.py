@@ -60,47 +60,30 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ei_sim.ros.graph import set_parent_death_signal
+    from ei_coordination.ros.process import set_parent_death_signal
 
     set_parent_death_signal()
     args = _parser().parse_args(argv)
     if args.parent_pid is not None and os.getppid() != args.parent_pid:
         return 1  # the launcher is already gone
 
-    import rclpy
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.robot_node import RobotNode, StopFlag
+    from ei_coordination.ros.process import RosProcess
+    from ei_coordination.ros.robot_node import RobotNode
 
-    from ei_sim.ros.graph import make_executor, spin_until
-
-    stop = StopFlag().__enter__()  # before init: a signal during start-up is not lost
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    nodes = []
-    try:
+    with RosProcess("robot_container", args=[], executor=args.executor) as proc:
+        params = [Parameter("config", value=args.config), Parameter("seed", value=args.seed),
+                  Parameter("use_sim_time", value=bool(args.sim_time))]
         try:
-            params = [Parameter("config", value=args.config), Parameter("seed", value=args.seed),
-                      Parameter("use_sim_time", value=bool(args.sim_time))]
-            nodes = [RobotNode(i, parameter_overrides=params) for i in parse_ids(args.ids)]
+            for i in parse_ids(args.ids):
+                proc.add(RobotNode(i, parameter_overrides=params, context=proc.context))
         except ConfigError as e:
             print(f"robot_container: error: {e}", file=sys.stderr)
             return 2
-        executor = make_executor(args.executor)
-        for node in nodes:
-            executor.add_node(node)
-
-        def done() -> bool:
-            return bool(stop) or (args.parent_pid is not None and os.getppid() != args.parent_pid)
-
-        spin_until(executor, done, step=0.25)
+        proc.spin(lambda: args.parent_pid is not None and os.getppid() != args.parent_pid, step=0.25)
         return 0
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        stop.__exit__()
 
 
 if __name__ == "__main__":

@@ -29,7 +29,6 @@ the robots sent over telemetry.  In lockstep mode it equals the headless run's.
 
 from __future__ import annotations
 
-import argparse
 import os
 import secrets
 import signal
@@ -42,10 +41,7 @@ from typing import Callable
 
 from ei_coordination.config import ConfigError, TrialConfig
 
-from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
-
-__all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "add_arguments",
-           "check_record_path", "launch_trial", "run"]
+__all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
 
 GRACE_S = 5.0  # how long a child gets to exit after being told to
 RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
@@ -137,7 +133,7 @@ class _Children:
         self.recorder: subprocess.Popen | None = None
 
     def start_recorder(self, cfg: TrialConfig, seed: int, path: str) -> None:
-        from ei_coordination.ros.robot_node import config_json
+        from ei_coordination.ros.parameters import config_json
 
         cmd = [sys.executable, "-m", "ei_sim.ros.recorder_node", "--ros-args",
                "-p", f"path:={_yaml_string(str(path))}",
@@ -146,7 +142,7 @@ class _Children:
 
     def start_robots(self, cfg: TrialConfig, seed: int, processes: int, executor: str,
                      sim_time: bool) -> None:
-        from ei_coordination.ros.robot_node import config_json
+        from ei_coordination.ros.parameters import config_json
 
         text = config_json(cfg)
         for ids in _split(cfg.robots, processes):
@@ -247,13 +243,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  verbose: bool = False) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr."""
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from ei_coordination.ros.process import RosProcess, spin_until
 
-    from ei_coordination.ros.robot_node import StopFlag
-
-    from ei_sim.ros.graph import (fastdds_segments, isolated_env, make_executor,
-                        pick_domain_id, remove_segments, sim_parameters, spin_until)
+    from ei_sim.ros.dds import DISCOVERY_VARIABLES, isolated_env, pick_domain_id, shm_cleanup
+    from ei_sim.ros.graph import sim_parameters
     from ei_sim.ros.sim_node import DONE, SimNode
 
     processes = processes or min(2, cfg.robots)
@@ -261,34 +254,23 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     domain = pick_domain_id() if domain_id is None else domain_id
     env = isolated_env(domain)
     env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
-    shm_before = fastdds_segments()
     children = _Children(env)
-    context = None
-    sim = None
     failure: str | None = None
-    with StopFlag() as stop:
+    # the simulator's own discovery is as isolated as the children's environment
+    proc = RosProcess("ei-forage launch", domain_id=domain, executor=executor,
+                      init_env={k: env.get(k) for k in DISCOVERY_VARIABLES})
+    # signals first, then the context; torn down in order however this ends, and the
+    # shared-memory files the run's processes leave removed after that
+    with shm_cleanup(), proc:
+        stop = proc.stop
         try:
             if record is not None:
                 children.start_recorder(cfg, seed, record)
             children.start_robots(cfg, seed, processes, executor, sim_time)
-            saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")}
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-            os.environ.pop("ROS_STATIC_PEERS", None)
-            try:
-                context = rclpy.Context()
-                rclpy.init(context=context, domain_id=domain,
-                           signal_handler_options=SignalHandlerOptions.NO)
-                sim = SimNode(parameter_overrides=sim_parameters(
-                    cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
-                    graph_timeout_s=graph_timeout_s), context=context, on_progress=on_progress)
-            finally:
-                for k, v in saved.items():
-                    if v is None:
-                        os.environ.pop(k, None)
-                    else:
-                        os.environ[k] = v
-            ex = make_executor(executor, context=context)
-            ex.add_node(sim)
+            sim = proc.add(SimNode(parameter_overrides=sim_parameters(
+                cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
+                graph_timeout_s=graph_timeout_s), context=proc.context, on_progress=on_progress))
+            ex = proc.executor
             reported: set[str] = set()
             last_poll = [0.0]
             say = (lambda text: print(f"ei-forage: {text}", file=sys.stderr, flush=True)) \
@@ -326,7 +308,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                               "its robots will be declared dead", file=sys.stderr)
 
             spin_until(ex, lambda: sim.finished or bool(stop) or failure is not None,
-                       context=context, step=0.1, between=watch)
+                       context=proc.context, step=0.1, between=watch)
             if stop:
                 raise LaunchInterrupted()
             if failure is not None:
@@ -352,11 +334,6 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 recording_incomplete=recording_lost[0] is not None)
         finally:
             children.stop()
-            if sim is not None:
-                sim.destroy_node()
-            if context is not None:
-                context.try_shutdown()
-            remove_segments(shm_before)
     if (record is not None and not result.recording_incomplete and children.recorder is not None
             and children.recorder.returncode not in (0, None)):
         raise LaunchError(f"the recorder failed (status {children.recorder.returncode}); "
@@ -366,111 +343,3 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
 
 
 # ------------------------------------------------------------------ the CLI
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_trial_arguments(p)
-    p.add_argument("--processes", "-P", type=int, default=None, metavar="P",
-                   help="robot processes (containers); the N robots are split over them "
-                        "(default min(2, N))")
-    p.add_argument("--realtime", action="store_true",
-                   help="step at a fixed wall rate (dt); late commands are dropped "
-                        "(default: lockstep, reproducible, as fast as possible)")
-    p.add_argument("--record", metavar="FILE.mcap", default=None,
-                   help="record every topic to a rosbag2-compatible MCAP file")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
-                   help="lockstep: a robot silent this long (wall) is declared dead (default 10)")
-    p.add_argument("--graph-timeout", type=float, default=60.0, metavar="SECONDS",
-                   help="give up if the graph is not up after this long (default 60)")
-    p.add_argument("--domain-id", type=int, default=None, metavar="ID",
-                   help="ROS domain id of the run (default: a free one at random in 150-232)")
-    p.add_argument("--executor", choices=("events", "single"), default="events",
-                   help="rclpy executor of every process (default events)")
-    p.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True,
-                   help="robot nodes follow /clock (use_sim_time; default true)")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress bar on stderr (default: when stderr is a terminal)")
-    p.add_argument("--verbose", "-v", action="store_true",
-                   help="say on stderr when the processes started, the graph is up, the trial ended")
-
-
-def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
-    """The config, P and the record path; ConfigError for any bad input."""
-    cfg = config_from_args(args)
-    p = args.processes if args.processes is not None else min(2, cfg.robots)
-    if not 1 <= p <= cfg.robots:
-        raise ConfigError(f"--processes must be between 1 and the number of robots "
-                          f"({cfg.robots}), got {p}")
-    if not 0 < args.dead_timeout <= 3600:
-        raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
-    if not 0 < args.graph_timeout <= 3600:
-        raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
-    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
-    if cfg.selector.startswith("acim"):
-        from ei_coordination.ros.robot_node import load_selector_thresholds
-
-        try:
-            load_selector_thresholds(cfg)
-        except OSError as e:
-            raise ConfigError(f"cannot read ACIM thresholds: {e.strerror or e}") from None
-    record = None
-    if args.record is not None:
-        record = str(check_record_path(args.record))
-    return cfg, p, record
-
-
-def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
-    from ei_sim.cli.sim import format_summary
-    from ei_sim.world.summary import to_json
-
-    try:
-        cfg, processes, record = validate(args)
-    except ConfigError as e:
-        return fail(str(e))
-    mode = "realtime" if args.realtime else "lockstep"
-    try:
-        with progress_bar(cfg.ticks, f"launch {cfg.robots} robots", args.progress) as bar:
-            last = [0]
-
-            def progress(k: int) -> None:
-                bar.update(k - last[0])
-                last[0] = k
-
-            result = launch_trial(cfg, args.seed, processes=processes, mode=mode, record=record,
-                                  executor=args.executor, domain_id=args.domain_id,
-                                  dead_timeout_s=args.dead_timeout,
-                                  graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
-                                  on_progress=progress, verbose=args.verbose)
-    except LaunchInterrupted:
-        print("ei-forage: interrupted; the run was stopped" +
-              (f" and {record} closed" if record else ""), file=sys.stderr)
-        return 130
-    except LaunchError as e:
-        print(f"ei-forage: error: {e}", file=sys.stderr)
-        return 1
-    if result.dead:
-        print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
-              file=sys.stderr)
-    if result.dropped:
-        print("ei-forage: warning: malformed messages dropped (not applied): "
-              + ", ".join(f"{t} {n}" for t, n in sorted(result.dropped.items())), file=sys.stderr)
-    if args.json:
-        print(to_json(result.summary))
-    else:
-        print(format_summary(result.summary))
-        extra = f", late commands dropped: {result.late_commands}" if mode == "realtime" else ""
-        print(f"  ROS 2 graph: {mode}, {processes} robot processes, {result.wall_s:.2f} s wall "
-              f"({result.real_time_factor:.1f}x real time){extra}"
-              + (f"\n  recorded to {record}" if record else ""))
-    if result.recording_incomplete:
-        print(f"ei-forage: warning: recording incomplete: {record} holds the run up to the "
-              "recorder's death (read it as a truncated bag); exit status 3", file=sys.stderr)
-        return EXIT_RECORDING_INCOMPLETE
-    return 0
-
-
-#: the trial ran to its end and its summary was printed, but the recorder died during it
-EXIT_RECORDING_INCOMPLETE = 3

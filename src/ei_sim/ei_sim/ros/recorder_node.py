@@ -39,13 +39,13 @@ from functools import partial
 from rclpy.node import Node
 
 from ei_coordination.config import ConfigError
-from ei_coordination.ros.robot_node import (NODE_OPTIONS, config_json, declare_trial_parameters,
-                                        trial_config_from_parameters)
+from ei_coordination.ros.parameters import (NODE_OPTIONS, config_json, declare_trial_parameters,
+                                            trial_config_from_parameters)
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import BagWriter
 from ei_msgs_py.qos import LATCHED, to_bag_yaml, to_rclpy
 
-from ei_sim.ros.graph import steady_clock
+from ei_coordination.ros.process import steady_clock
 
 __all__ = ["RecorderNode", "main"]
 
@@ -165,13 +165,12 @@ def main(args: list[str] | None = None) -> int:
     Exits by itself once the trial summary was recorded (``exit_when_done``), or on
     SIGINT/SIGTERM; the bag is closed either way.
     """
-    from ei_coordination.ros.robot_node import serve
-
-    from ei_sim.ros.graph import make_executor, set_parent_death_signal
+    from ei_coordination.ros.process import serve, set_parent_death_signal
 
     set_parent_death_signal()
-    node, _ = serve("recorder_node", RecorderNode, lambda node: node.done, args=args,
-                    executor=lambda: make_executor("events"), step=0.2, finish=RecorderNode.close)
+    node, _ = serve("recorder_node", lambda context: RecorderNode(context=context),
+                    lambda node: node.done, args=args, executor="events", step=0.2,
+                    finish=RecorderNode.close)
     return 2 if node is None else 0
 
 

@@ -22,7 +22,6 @@ not have, give one error line and exit 2.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -107,10 +106,6 @@ def qos_from_offered(text: str) -> Qos:
 
 
 # ------------------------------------------------------------------ playback
-
-
-class _Stop(Exception):
-    """Raised by the signal handler: Ctrl-C or SIGTERM, stop between two messages."""
 
 
 @dataclass
@@ -203,68 +198,53 @@ def run(args: argparse.Namespace) -> int:
     span = reader.time_range_ns
     span_s = 0.0 if span is None else (span[1] - span[0]) / 1e9
 
-    import rclpy
     from rclpy.duration import Duration
     from rclpy.node import Node
-    from rclpy.signals import SignalHandlerOptions
+
+    from ei_coordination.ros.process import Interrupted, RosProcess
 
     stats = ReplayStats()
-    previous = {}
-
-    def on_signal(signum, frame):
-        raise _Stop()
-
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
     try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, on_signal)
-        node = Node("ei_replay", context=context, start_parameter_services=False,
-                    enable_rosout=False)
-        pubs = {t: node.create_publisher(types[t], t, to_rclpy(
-            qos_from_offered(info[t].offered_qos_profiles))) for t in wanted}
-        clock_pub = None
-        if synth_clock:
-            clock_pub = node.create_publisher(topic_names.message_class(topic_names.CLOCK_TYPE),
-                                              topic_names.CLOCK, to_rclpy(Qos(depth=100)))
-        if not args.quiet:
-            print(f"replay: {reader.path}: {total} messages on {len(wanted)} topics, "
-                  f"{span_s:.1f} s recorded, rate {args.rate:g}"
-                  + (" (looping)" if args.loop else ""), file=sys.stderr)
-        if args.wait_subscribers is not None:
-            _wait_for_subscribers(pubs, args.wait_subscribers, args.quiet)
-        _sleep_until(time.monotonic() + args.delay)
-        t0 = time.monotonic()
-        try:
-            while True:
-                _play(reader.iter_messages(wanted), pubs, clock_pub, args.rate, synth_clock,
-                      stats)
-                stats.loops += 1
-                if not args.loop:
-                    break
-        except _Stop:
-            stats.stopped = True
-        stats.wall_s = time.monotonic() - t0
-        # let reliable readers acknowledge the last messages before the publishers go
-        try:
-            deadline = time.monotonic() + 2.0
-            for pub in list(pubs.values()) + ([clock_pub] if clock_pub else []):
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-        except _Stop:
-            pass
-    except _Stop:
+        # a signal raises Interrupted wherever the publishing loop is (it blocks in sleeps)
+        with RosProcess("replay", interrupt=True) as proc:
+            node = proc.add(Node("ei_replay", context=proc.context, start_parameter_services=False,
+                                 enable_rosout=False))
+            pubs = {t: node.create_publisher(types[t], t, to_rclpy(
+                qos_from_offered(info[t].offered_qos_profiles))) for t in wanted}
+            clock_pub = None
+            if synth_clock:
+                clock_pub = node.create_publisher(topic_names.message_class(topic_names.CLOCK_TYPE),
+                                                  topic_names.CLOCK, to_rclpy(Qos(depth=100)))
+            if not args.quiet:
+                print(f"replay: {reader.path}: {total} messages on {len(wanted)} topics, "
+                      f"{span_s:.1f} s recorded, rate {args.rate:g}"
+                      + (" (looping)" if args.loop else ""), file=sys.stderr)
+            if args.wait_subscribers is not None:
+                _wait_for_subscribers(pubs, args.wait_subscribers, args.quiet)
+            _sleep_until(time.monotonic() + args.delay)
+            t0 = time.monotonic()
+            try:
+                while True:
+                    _play(reader.iter_messages(wanted), pubs, clock_pub, args.rate, synth_clock,
+                          stats)
+                    stats.loops += 1
+                    if not args.loop:
+                        break
+            except Interrupted:
+                stats.stopped = True
+            stats.wall_s = time.monotonic() - t0
+            # let reliable readers acknowledge the last messages before the publishers go
+            try:
+                deadline = time.monotonic() + 2.0
+                for pub in list(pubs.values()) + ([clock_pub] if clock_pub else []):
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        break
+                    pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except Interrupted:
+                pass
+    except Interrupted:
         stats.stopped = True
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # no second interrupt mid-cleanup
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     if not args.quiet:
         how = "stopped (signal) after" if stats.stopped else "done:"
         print(f"replay: {how} {stats.published} messages in {stats.wall_s:.1f} s"

@@ -51,16 +51,16 @@ from rclpy.node import Node
 
 from ei_coordination.config import ConfigError
 from ei_coordination.rng import robot_generators
-from ei_coordination.ros.robot_node import (NODE_OPTIONS, declare_trial_parameters,
-                                        trial_config_from_parameters)
+from ei_coordination.ros.parameters import NODE_OPTIONS, declare_trial_parameters, trial_config_from_parameters
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import CLOCK, COMMAND, LATCHED, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
 
-from ei_sim.ros.graph import steady_clock
+from ei_coordination.ros.process import steady_clock
 from ei_sim.world.sensing import Sensors
 from ei_sim.world.summary import summarize
-from ei_sim.world.solver import PuckState, make_world
+from ei_sim.world.models import make_world
+from ei_sim.world.solver import PuckState
 
 __all__ = ["SimNode", "LOCKSTEP", "REALTIME", "main"]
 
@@ -412,16 +412,14 @@ def main(args: list[str] | None = None) -> int:
 
     Runs one trial and exits; prints the summary JSON on stdout.
     """
-    from ei_coordination.ros.robot_node import serve
-
-    from ei_sim.ros.graph import make_executor
+    from ei_coordination.ros.process import serve
 
     def print_summary(node: SimNode) -> None:
         if node.summary is not None:
             print(json.dumps(node.summary, sort_keys=True))
 
-    node, stopped = serve("sim_node", SimNode, lambda node: node.finished, args=args,
-                          executor=lambda: make_executor("events"), step=0.1,
+    node, stopped = serve("sim_node", lambda context: SimNode(context=context),
+                          lambda node: node.finished, args=args, executor="events", step=0.1,
                           finish=print_summary)
     if node is None:
         return 2

@@ -30,7 +30,8 @@ from ei_msgs_py.records import Command, ConflictEvent
 
 from ei_sim.world.sensing import Sensors, sense_one
 from ei_sim.world.summary import summarize
-from ei_sim.world.solver import World, make_world
+from ei_sim.world.models import make_world
+from ei_sim.world.solver import World
 
 
 @dataclass

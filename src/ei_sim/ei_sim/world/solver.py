@@ -372,12 +372,3 @@ def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, sign
         set_buf[p, vel + 1] = speed * math.sin(puck_heading[k])
         set_buf[p, omg] = 0.0
 
-
-def make_world(n_robots: int, cfg: WorldConfig, cost: CostConfig, rng: np.random.Generator) -> World:
-    """The world of ``cfg.model``: :class:`~ei_sim.world.teambots.TeamBotsWorld` or the solver
-    :class:`World`."""
-    if cfg.model == "teambots":
-        from ei_sim.world.teambots import TeamBotsWorld
-
-        return TeamBotsWorld(n_robots, cfg, cost, rng)
-    return World(n_robots, cfg, cost, rng)

@@ -1,0 +1,125 @@
+"""``ei-forage launch``: one trial as a ROS 2 node graph (:mod:`ei_sim.ros.launch`); every
+input is checked before any process starts."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ei_coordination.config import ConfigError, TrialConfig
+
+from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+from ei_sim.ros.launch import (
+    LaunchError,
+    LaunchInterrupted,
+    check_record_path,
+    launch_trial,
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_trial_arguments(p)
+    p.add_argument("--processes", "-P", type=int, default=None, metavar="P",
+                   help="robot processes (containers); the N robots are split over them "
+                        "(default min(2, N))")
+    p.add_argument("--realtime", action="store_true",
+                   help="step at a fixed wall rate (dt); late commands are dropped "
+                        "(default: lockstep, reproducible, as fast as possible)")
+    p.add_argument("--record", metavar="FILE.mcap", default=None,
+                   help="record every topic to a rosbag2-compatible MCAP file")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
+                   help="lockstep: a robot silent this long (wall) is declared dead (default 10)")
+    p.add_argument("--graph-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="give up if the graph is not up after this long (default 60)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="ID",
+                   help="ROS domain id of the run (default: a free one at random in 150-232)")
+    p.add_argument("--executor", choices=("events", "single"), default="events",
+                   help="rclpy executor of every process (default events)")
+    p.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True,
+                   help="robot nodes follow /clock (use_sim_time; default true)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+    p.add_argument("--verbose", "-v", action="store_true",
+                   help="say on stderr when the processes started, the graph is up, the trial ended")
+
+
+def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
+    """The config, P and the record path; ConfigError for any bad input."""
+    cfg = config_from_args(args)
+    p = args.processes if args.processes is not None else min(2, cfg.robots)
+    if not 1 <= p <= cfg.robots:
+        raise ConfigError(f"--processes must be between 1 and the number of robots "
+                          f"({cfg.robots}), got {p}")
+    if not 0 < args.dead_timeout <= 3600:
+        raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
+    if not 0 < args.graph_timeout <= 3600:
+        raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
+    if cfg.selector.startswith("acim"):
+        from ei_coordination.ros.robot_node import load_selector_thresholds
+
+        try:
+            load_selector_thresholds(cfg)
+        except OSError as e:
+            raise ConfigError(f"cannot read ACIM thresholds: {e.strerror or e}") from None
+    record = None
+    if args.record is not None:
+        record = str(check_record_path(args.record))
+    return cfg, p, record
+
+
+def run(args: argparse.Namespace) -> int:
+    from ei_sim.cli.main import fail
+    from ei_sim.cli.sim import format_summary
+    from ei_sim.world.summary import to_json
+
+    try:
+        cfg, processes, record = validate(args)
+    except ConfigError as e:
+        return fail(str(e))
+    mode = "realtime" if args.realtime else "lockstep"
+    try:
+        with progress_bar(cfg.ticks, f"launch {cfg.robots} robots", args.progress) as bar:
+            last = [0]
+
+            def progress(k: int) -> None:
+                bar.update(k - last[0])
+                last[0] = k
+
+            result = launch_trial(cfg, args.seed, processes=processes, mode=mode, record=record,
+                                  executor=args.executor, domain_id=args.domain_id,
+                                  dead_timeout_s=args.dead_timeout,
+                                  graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
+                                  on_progress=progress, verbose=args.verbose)
+    except LaunchInterrupted:
+        print("ei-forage: interrupted; the run was stopped" +
+              (f" and {record} closed" if record else ""), file=sys.stderr)
+        return 130
+    except LaunchError as e:
+        print(f"ei-forage: error: {e}", file=sys.stderr)
+        return 1
+    if result.dead:
+        print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
+              file=sys.stderr)
+    if result.dropped:
+        print("ei-forage: warning: malformed messages dropped (not applied): "
+              + ", ".join(f"{t} {n}" for t, n in sorted(result.dropped.items())), file=sys.stderr)
+    if args.json:
+        print(to_json(result.summary))
+    else:
+        print(format_summary(result.summary))
+        extra = f", late commands dropped: {result.late_commands}" if mode == "realtime" else ""
+        print(f"  ROS 2 graph: {mode}, {processes} robot processes, {result.wall_s:.2f} s wall "
+              f"({result.real_time_factor:.1f}x real time){extra}"
+              + (f"\n  recorded to {record}" if record else ""))
+    if result.recording_incomplete:
+        print(f"ei-forage: warning: recording incomplete: {record} holds the run up to the "
+              "recorder's death (read it as a truncated bag); exit status 3", file=sys.stderr)
+        return EXIT_RECORDING_INCOMPLETE
+    return 0
+
+
+#: the trial ran to its end and its summary was printed, but the recorder died during it
+EXIT_RECORDING_INCOMPLETE = 3

@@ -1,0 +1,138 @@
+"""DDS isolation and hygiene of a run: its own domain, localhost-only discovery, and the
+Fast DDS shared-memory files it leaves removed.
+
+Each run gets its own ``ROS_DOMAIN_ID`` (a free one, chosen at random) and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, so that concurrent runs and other
+developers' graphs never see each other (:func:`isolated_env`, used by the launcher and
+the tests).  No rclpy here.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "pick_domain_id",
+           "remove_segments", "shm_cleanup"]
+
+#: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
+DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
+DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
+
+
+# ------------------------------------------------------------------ isolation
+
+
+def _bound_udp_ports() -> set[int]:
+    ports = set()
+    for name in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            lines = Path(name).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            parts = line.split()
+            if len(parts) > 1:
+                ports.add(int(parts[1].rsplit(":", 1)[1], 16))
+    return ports
+
+
+def domain_in_use(domain_id: int, bound: set[int] | None = None) -> bool:
+    """True if a DDS participant on this machine has a port of ``domain_id`` open
+    (RTPS ports are 7400 + 250 * domain + offsets below 250)."""
+    bound = _bound_udp_ports() if bound is None else bound
+    base = 7400 + 250 * domain_id
+    return any(base <= p < base + 250 for p in bound)
+
+
+def pick_domain_id(lo: int = DOMAIN_RANGE[0], hi: int = DOMAIN_RANGE[1],
+                   rng: random.Random | None = None) -> int:
+    """A random domain id in [lo, hi] that no participant on this machine uses."""
+    rng = rng or random.SystemRandom()
+    bound = _bound_udp_ports()
+    candidates = [d for d in range(lo, hi + 1) if not domain_in_use(d, bound)]
+    if not candidates:
+        raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}]")
+    return rng.choice(candidates)
+
+
+def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
+    """An environment for a child process of a run isolated in ``domain_id``."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
+    return env
+
+
+# ------------------------------------------------- Fast DDS shared memory files
+
+_SHM = Path("/dev/shm")
+
+
+def fastdds_segments() -> set[str]:
+    """Names of the Fast DDS shared-memory files in /dev/shm now."""
+    try:
+        return {p.name for p in _SHM.iterdir()
+                if p.name.startswith(("fastdds_", "sem.fastdds_"))}
+    except OSError:
+        return set()
+
+
+def _open_shm_files() -> set[str]:
+    """/dev/shm files some live process has open or mapped (so are not ours to remove)."""
+    used: set[str] = set()
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                for line in f:
+                    i = line.find("/dev/shm/")
+                    if i >= 0:
+                        used.add(line[i + 9:].split()[0])
+        except OSError:
+            pass
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if target.startswith("/dev/shm/"):
+                    used.add(target[9:])
+        except OSError:
+            pass
+    return used
+
+
+def remove_segments(before: set[str]) -> list[str]:
+    """Remove Fast DDS files that appeared since ``before`` and that no live process
+    uses: what a run of ours left behind (a killed participant cannot clean up)."""
+    new = fastdds_segments() - before
+    if not new:
+        return []
+    used = _open_shm_files()
+    removed = []
+    for name in sorted(new - used):
+        try:
+            (_SHM / name).unlink()
+            removed.append(name)
+        except OSError:
+            pass
+    return removed
+
+
+@contextmanager
+def shm_cleanup() -> Iterator[set[str]]:
+    """Remove, at the end of the block however it ends, the Fast DDS shared-memory files
+    that appeared during it and that no live process uses."""
+    before = fastdds_segments()
+    try:
+        yield before
+    finally:
+        remove_segments(before)
