@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from ei_coordination.acim import (AcimSelector, Thresholds, decision_costs, load_thresholds,
+from ei_coordination.selectors.acim import (AcimSelector, Thresholds, decision_costs, load_thresholds,
                                   parse_thresholds, timeline_cost, windowed_cost)
 from ei_coordination.config import AcimConfig, ConfigError
 from ei_coordination.ei import Timeline
@@ -313,7 +313,7 @@ class TestSimWithAcim:
 
 def test_acim_core_needs_no_ros(tmp_path):
     code = ("import sys; sys.modules['rclpy'] = None; "
-            "import ei_coordination.acim as a; print(a.VARIANTS['acim'])")
+            "import ei_coordination.selectors.acim as a; print(a.VARIANTS['acim'])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "fuel_aware"

@@ -8,7 +8,7 @@ CORE = [
     "ei_coordination.config", "ei_coordination.rng", "ei_coordination.geometry",
     "ei_coordination.fsm", "ei_coordination.detector", "ei_coordination.methods",
     "ei_coordination.ei", "ei_coordination.learning", "ei_coordination.selectors",
-    "ei_coordination.controller", "ei_coordination.acim",
+    "ei_coordination.controller", "ei_coordination.selectors.acim",
     "ei_sim.world.solver", "ei_sim.world.teambots", "ei_sim.world.sensing", "ei_sim.world.runner", "ei_sim.world.summary",
 ]
 

@@ -5,7 +5,8 @@ import pytest
 
 from ei_coordination.ei import Timeline, active_coordination_cost, effectiveness_index
 from ei_coordination.learning import StatelessQ
-from ei_coordination.selectors import EISelector, RandomSelector
+from ei_coordination.selectors.ei_learner import EISelector
+from ei_coordination.selectors.rnd import RandomSelector
 from ei_msgs_py.records import Method
 
 DT = 0.1

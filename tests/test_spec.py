@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from ei_coordination.config import SELECTORS
+from ei_coordination.config import selector_names
 from ei_sim.cli import main as cli
 from ei_sim.experiments.spec import SpecError, config_hash, load_spec, locate, parse_spec, preset_names
 
@@ -243,8 +243,8 @@ def test_dry_run_prints_the_plan(tmp_path: Path, capsys):
 
 
 def test_every_selector_is_accepted():
-    s = spec_of(TINY.replace('["repel"]', "[" + ", ".join(f'"{x}"' for x in SELECTORS) + "]"))
-    assert {p.selector for p in s.points} == set(SELECTORS)
+    s = spec_of(TINY.replace('["repel"]', "[" + ", ".join(f'"{x}"' for x in selector_names()) + "]"))
+    assert {p.selector for p in s.points} == set(selector_names())
 
 
 @pytest.mark.parametrize("address", ["bogus://x", "tcp://hostonly", "localhost"])

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from ei_coordination.selectors import registry as selector_registry
 from ei_msgs_py.records import Method
 
 
@@ -242,7 +243,9 @@ class AcimConfig:
         _nonnegative(self, "fuel_weight")
 
 
-SELECTORS = ("noise", "aggression", "repel", "rnd", "ei", "ei-nofuel", "acim", "acim-nofuel")
+def selector_names() -> tuple[str, ...]:
+    """The registered selectors (:mod:`ei_coordination.selectors.registry`), in table order."""
+    return selector_registry.names()
 
 
 @dataclass(frozen=True)
@@ -260,8 +263,9 @@ class TrialConfig:
     def validate(self) -> "TrialConfig":
         if self.robots < 1:
             raise ConfigError(f"robots must be >= 1, got {excerpt(self.robots)}")
-        if self.selector not in SELECTORS:
-            raise ConfigError(f"unknown selector {excerpt(self.selector)}; expected one of {', '.join(SELECTORS)}")
+        if selector_registry.get(self.selector) is None:
+            raise ConfigError(f"unknown selector {excerpt(self.selector)}; expected one of "
+                              f"{', '.join(selector_names())}")
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
             raise ConfigError(f"duration must be a positive number of seconds, got {excerpt(self.duration_s)}")
         if any(not (c >= 0) for c in self.checkpoints_s):
@@ -298,7 +302,8 @@ class TrialConfig:
     @property
     def learner_fuel_weight(self) -> float:
         """Fuel weight in EI's C for this trial's selector (ei-nofuel: C = 0)."""
-        return 0.0 if self.selector == "ei-nofuel" else self.learning.fuel_weight
+        spec = selector_registry.get(self.selector)
+        return self.learning.fuel_weight if spec is None or spec.fuel_in_ei else 0.0
 
 
 # Named worlds (``--world NAME``, ``world = "NAME"`` in a sweep spec): tables of config

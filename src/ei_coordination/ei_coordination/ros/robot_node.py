@@ -42,19 +42,11 @@ from ei_msgs_py.records import Observation
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.controller import Controller, RobotBatch
 from ei_coordination.rng import robot_generator
+from ei_coordination.selectors import load_needs
 from ei_coordination.ros.parameters import NODE_OPTIONS, declare_trial_parameters, trial_config_from_parameters
 from ei_coordination.ros.process import serve
 
-__all__ = ["RobotNode", "load_selector_thresholds", "main"]
-
-def load_selector_thresholds(cfg: TrialConfig):
-    """ACIM's threshold table when the selector needs one (imported lazily), else None."""
-    if not cfg.selector.startswith("acim"):
-        return None
-    from ei_coordination.acim import load_thresholds
-
-    return load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
-
+__all__ = ["RobotNode", "main"]
 
 class RobotNode(Node):
     """Robot ``robot_id`` of the trial given by the parameters."""
@@ -73,7 +65,7 @@ class RobotNode(Node):
         if not 0 <= i < self.cfg.robots:
             raise ConfigError(f"robot_id must be in [0, {self.cfg.robots}), got {i}")
         self.robot_id = i
-        thresholds = load_selector_thresholds(self.cfg)
+        thresholds = load_needs(self.cfg)
         self.controller = Controller(self.cfg)
         self.batch = RobotBatch.create(self.cfg, [i], [robot_generator(self.seed, i, self.cfg.robots)],
                                        thresholds)

@@ -63,6 +63,9 @@ from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
 OBSERVATION_LABEL = "ei_observation.v1"
 TELEMETRY_LABEL = "ei_telemetry.v1"
 OBS_HEAD = 15  # fixed fields before the variable blocks
+#: indices of the fixed fields of an observation's values (the layout above)
+OBS_TICK, OBS_FLAGS, OBS_ROBOT_ID, OBS_K, OBS_L = 0, 1, 2, 3, 4
+OBS_POSE, OBS_VELOCITY, OBS_FUEL, OBS_CARRYING, OBS_HOME = 5, 8, 11, 12, 13
 TELEMETRY_PREAMBLE = 5
 EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
                  "next_start_tick", "fuel", "c", "dt", "ei", "reward")

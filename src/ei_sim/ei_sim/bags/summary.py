@@ -285,8 +285,8 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
         if code == obs_code:
             if obs_off < 0:
                 obs_off = _obs_offsets(data)
-            obs_tick[i] += data[obs_off:obs_off + 8]
-            obs_fuel[i] += data[obs_off + 88:obs_off + 96]  # value 11: the fuel gauge
+            obs_tick[i] += data[obs_off + 8 * codecs.OBS_TICK:obs_off + 8 * codecs.OBS_TICK + 8]
+            obs_fuel[i] += data[obs_off + 8 * codecs.OBS_FUEL:obs_off + 8 * codecs.OBS_FUEL + 8]
         elif code == _CLOCK:
             clock_raw.append(data)
         elif code == _ROBOTS:

@@ -9,7 +9,7 @@ import os
 import shlex
 from pathlib import Path
 
-from ei_coordination.acim import table_to_json
+from ei_coordination.selectors.acim import table_to_json
 from ei_coordination.config import ConfigError, TrialConfig
 
 from ei_sim.cli.common import positive_int

@@ -7,7 +7,7 @@ import sys
 from dataclasses import replace
 
 from ei_coordination.config import (
-    SELECTORS,
+    selector_names,
     WORLDS,
     ConfigError,
     TrialConfig,
@@ -22,7 +22,7 @@ def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
     p.add_argument("--robots", type=int, default=None, metavar="N",
                    help=f"group size (default {default_robots})")
     p.add_argument("--selector", default=None, metavar="NAME",
-                   help=f"coordination-method selector: {', '.join(SELECTORS)} (default repel)")
+                   help=f"coordination-method selector: {', '.join(selector_names())} (default repel)")
     p.add_argument("--cost", default=None, metavar="SCENARIO",
                    help="fuel-cost scenario: none, known, unknown (default none)")
     p.add_argument("--duration", type=float, default=None, metavar="SECONDS",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ei_coordination.selectors import load_needs
 from ei_coordination.config import ConfigError, TrialConfig
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
@@ -57,13 +58,10 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
         raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
-    if cfg.selector.startswith("acim"):
-        from ei_coordination.ros.robot_node import load_selector_thresholds
-
-        try:
-            load_selector_thresholds(cfg)
-        except OSError as e:
-            raise ConfigError(f"cannot read ACIM thresholds: {e.strerror or e}") from None
+    try:
+        load_needs(cfg)  # what the selector reads before its trial (ACIM's thresholds)
+    except OSError as e:
+        raise ConfigError(f"cannot read what selector {cfg.selector} needs: {e.strerror or e}") from None
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))

@@ -22,15 +22,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ei_sim.cli.main import fail
+    from ei_coordination.selectors import load_needs
     from ei_sim.world.runner import run_trial
 
     try:
         cfg = config_from_args(args)
-        thresholds = None
-        if cfg.selector.startswith("acim"):
-            from ei_coordination.acim import load_thresholds
-
-            thresholds = load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
+        thresholds = load_needs(cfg)  # what the selector reads first (ACIM's thresholds)
         events_out = open(args.events, "w") if args.events else None
     except ConfigError as e:
         return fail(str(e))

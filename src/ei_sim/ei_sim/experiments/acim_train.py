@@ -10,7 +10,7 @@ repel) at several group sizes, twice over:
   its CCC counting time only.
 
 For every trial it measures the team's deliveries and the robots' mean CCC, where a
-robot's CCC is the mean of the values :func:`ei_coordination.acim.decision_costs`
+robot's CCC is the mean of the values :func:`ei_coordination.selectors.acim.decision_costs`
 says it would have computed at its conflict starts -- the same function of the same
 timeline the selector uses at run time.  Then, per variant (the rule, also in
 ``docs/acim.md`` and in the file's provenance):
@@ -42,7 +42,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from ei_coordination.acim import Thresholds, decision_costs
+from ei_coordination.selectors.acim import Thresholds, decision_costs
 from ei_coordination.config import TrialConfig
 from ei_msgs_py.records import ConflictEvent, Method
 
@@ -257,7 +257,7 @@ def train(base: TrialConfig, sizes: tuple[int, ...], seeds: tuple[int, ...], dur
         "ccc": {"window_s": base.acim.window_s, "fuel_weight": base.acim.fuel_weight,
                 "dt": base.world.dt,
                 "measure": "per robot the mean of its CCC at its conflict starts "
-                           "(ei_coordination.acim.decision_costs), then the mean over robots "
+                           "(ei_coordination.selectors.acim.decision_costs), then the mean over robots "
                            "with at least one conflict, then over trials"},
         "nominal_rates": dict(zip((m.label for m in METHODS), base.cost.nominal_rates())),
         "rule": RULE,

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from ei_coordination.selectors import registry as selector_registry
 from ei_sim.experiments.spec import SpecError
 from ei_sim.experiments.sweep import (
     FAILURES,
@@ -38,11 +39,6 @@ from ei_sim.experiments.sweep import (
     trial_key,
 )
 
-#: Display order and names of the selectors (the paper's names).
-SELECTOR_ORDER = ("ei", "ei-nofuel", "acim", "acim-nofuel", "rnd", "noise", "aggression", "repel")
-SELECTOR_NAMES = {"ei": "EI", "ei-nofuel": "EI (no fuel)", "acim": "ACIM",
-                  "acim-nofuel": "ACIM (no fuel)", "rnd": "RND", "noise": "Noise",
-                  "aggression": "Aggression", "repel": "Repel"}
 #: Cost scenario -> (Figure 2 panel, title).
 PANELS = {"none": ("a", "no costs"), "known": ("b", "known fuel costs"),
           "unknown": ("c", "unknown (greater) fuel costs")}
@@ -121,7 +117,15 @@ def _sort_key(key: tuple) -> tuple:
 
 
 def _sel_rank(s: str) -> tuple[int, str]:
-    return (SELECTOR_ORDER.index(s) if s in SELECTOR_ORDER else len(SELECTOR_ORDER), s)
+    """Table order of the selectors (the registry's; unknown names last)."""
+    spec = selector_registry.get(s)
+    return (spec.order if spec is not None else 1 << 30, s)
+
+
+def selector_label(name: str, default: str | None = None) -> str:
+    """The name figures and tables give a selector (the paper's: EI, ACIM, Repel...)."""
+    spec = selector_registry.get(name)
+    return spec.label if spec is not None else (name if default is None else default)
 
 
 # ------------------------------------------------------------------ statistics
@@ -309,7 +313,7 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
                 ys.append(st.mean)
                 es.append(0.0 if math.isnan(st.half) else st.half)
             ax.errorbar(xs, ys, yerr=es, marker="o", markersize=4, capsize=3, linewidth=1.3,
-                        label=SELECTOR_NAMES.get(sel, sel))
+                        label=selector_label(sel, sel))
         ax.set_title(f"({letter}) {title}: {cp_name(cp)}")
         ax.set_xlabel("group size (robots)")
         ax.set_xticks(sizes)
@@ -412,7 +416,7 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
                         cells.append("")
                         continue
                     cells.append(f"{_f(st.mean, 1)} ± {_f(st.half, 1)} ({st.n})")
-                lines.append(f"| {SELECTOR_NAMES.get(s, s)} | " + " | ".join(cells) + " |")
+                lines.append(f"| {selector_label(s, s)} | " + " | ".join(cells) + " |")
             lines.append("")
         ctests = [t for t in tests if t.claim.cost == cost]
         if ctests:
@@ -429,8 +433,8 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
             for t in ctests:
                 lines.append(
                     f"| {t.claim.cid} | {cp_name(t.checkpoint)} | {t.robots} | "
-                    f"{SELECTOR_NAMES.get(t.claim.a, t.claim.a)} | {_f(t.a_stat.mean)} | "
-                    f"{SELECTOR_NAMES.get(t.b, t.b)} | {_f(t.b_stat.mean)} | "
+                    f"{selector_label(t.claim.a, t.claim.a)} | {_f(t.a_stat.mean)} | "
+                    f"{selector_label(t.b, t.b)} | {_f(t.b_stat.mean)} | "
                     f"{_f(t.a_stat.mean - t.b_stat.mean)} | {_p(t.p)} | {t.verdict} |")
             lines.append("")
         else:

@@ -36,8 +36,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ei_coordination.selectors import registry as selector_registry
 from ei_coordination.config import (
-    SELECTORS,
+    selector_names,
     ConfigError,
     TrialConfig,
     excerpt,
@@ -201,7 +202,9 @@ def _show(v: Any) -> str:
 
 
 def uses_thresholds(selector: str) -> bool:
-    return selector in ("acim", "acim-nofuel")
+    """Whether the selector reads a data file before its trials (ACIM's thresholds)."""
+    spec = selector_registry.get(selector)
+    return spec is not None and spec.load is not None
 
 
 def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
@@ -222,20 +225,13 @@ def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def load_acim_thresholds(cfg: TrialConfig) -> tuple[object, str]:
-    """(table, digest) of the thresholds an ACIM trial of ``cfg`` uses.
-
-    The digest covers what changes a trial - both variants' bounds and methods - and
-    not the file's provenance notes.
-    """
-    try:
-        from ei_coordination.acim import VARIANTS, load_thresholds
-    except ImportError as e:
-        raise SpecError(f"the acim selectors need the ACIM module, which this build lacks ({e})") from None
-    table = load_thresholds(cfg.acim.thresholds_file, cfg.world.model)  # ConfigError with a one-line message
-    body = {v: getattr(table, v).to_json() for v in sorted(set(VARIANTS.values()))}
-    digest = hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
-    return table, digest
+def load_acim_thresholds(cfg: TrialConfig, selector: str = "acim") -> tuple[object, str]:
+    """(table, digest) of the thresholds an ACIM trial of ``cfg`` uses (the selector's
+    registered ``load`` and ``digest``): the digest covers what changes a trial, both
+    variants' bounds and methods, and not the file's provenance notes."""
+    spec = selector_registry.get(selector)
+    table = spec.load(cfg)  # ConfigError with a one-line message
+    return table, spec.digest(table)
 
 
 # ------------------------------------------------------------------------ locating
@@ -344,7 +340,8 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
     table, digest = None, ""
     if any(uses_thresholds(p.selector) for p in points):
         try:
-            table, digest = load_acim_thresholds(base)
+            table, digest = load_acim_thresholds(base, next(p.selector for p in points
+                                                            if uses_thresholds(p.selector)))
         except ConfigError as e:
             raise SpecError(f"{where}: {e}") from None
     total = len(points) * len(seeds) * max(1, len(combos))
@@ -534,8 +531,8 @@ def _points(data: dict, where: str) -> list[Point]:
                 raise SpecError(f"{bwhere}: group sizes must be >= 1, got {r}")
         selectors = _list(block, "selectors", bwhere)
         for s in selectors:
-            if s not in SELECTORS:
-                raise SpecError(f"{bwhere}: unknown selector {s!r}; expected one of {', '.join(SELECTORS)}")
+            if s not in selector_names():
+                raise SpecError(f"{bwhere}: unknown selector {s!r}; expected one of {', '.join(selector_names())}")
         costs = _list(block, "costs", bwhere)
         for c in costs:
             if c not in COST_SCENARIOS:

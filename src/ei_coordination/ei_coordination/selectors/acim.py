@@ -47,6 +47,7 @@ from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_coordination.config import AcimConfig, ConfigError, parse_json, read_bounded_text
 from ei_coordination.ei import Timeline
+from ei_coordination.selectors.registry import SelectorSpec, register
 
 #: The two tables of a thresholds file, and which selector uses which.
 VARIANTS: dict[str, str] = {"acim": "fuel_aware", "acim-nofuel": "fuel_unaware"}
@@ -283,3 +284,27 @@ class AcimSelector:
 
     def observe(self, event: ConflictEvent) -> None:
         pass
+
+
+# ------------------------------------------------------------------ registration
+
+
+def _load(cfg) -> AcimTable:
+    return load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
+
+
+def _digest(table: AcimTable) -> str:
+    """Both variants' bounds and methods (what changes a trial), not the provenance notes."""
+    import hashlib
+
+    body = {v: getattr(table, v).to_json() for v in sorted(set(VARIANTS.values()))}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _factory(name: str):
+    return lambda cfg, table: AcimSelector(name, table, cfg.acim, cfg.world.dt)
+
+
+register(SelectorSpec("acim", _factory("acim"), label="ACIM", order=20, load=_load, digest=_digest))
+register(SelectorSpec("acim-nofuel", _factory("acim-nofuel"), label="ACIM (no fuel)", order=21,
+                      load=_load, digest=_digest))

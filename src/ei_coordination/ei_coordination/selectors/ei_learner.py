@@ -1,0 +1,43 @@
+"""The paper's learner (``ei``, ``ei-nofuel``): Q over methods, reward -EI, epsilon-greedy
+(:mod:`ei_coordination.learning`).  ``ei-nofuel`` leaves fuel out of its events' EI cost."""
+
+from __future__ import annotations
+
+from ei_coordination.ei import Timeline
+from ei_coordination.learning import StatelessQ
+from ei_coordination.selectors.registry import SelectorSpec, register
+from ei_msgs_py.records import ConflictEvent, Method
+
+METHODS = tuple(Method)
+LABELS = tuple(m.label for m in METHODS)
+
+
+class EISelector:
+    """The paper's learner: Q over methods, reward -EI, epsilon-greedy."""
+
+    def __init__(self, name: str, rho: float, gamma: float, beta: float, q_init: float):
+        self.name = name
+        self.learner = StatelessQ(len(METHODS), rho, gamma, beta, q_init)
+
+    def choose(self, draw, tick: int, timeline: Timeline) -> Method:
+        u1, u2 = draw(), draw()
+        return METHODS[self.learner.choose(u1, u2)]
+
+    def observe(self, event: ConflictEvent) -> None:
+        self.learner.update(int(event.method), event.reward)
+        event.q = self.q_values()
+
+    def q_values(self) -> dict[str, float]:
+        return dict(zip(LABELS, self.learner.q.tolist()))
+
+
+def _factory(name: str):
+    def make(cfg, needs) -> EISelector:
+        lc = cfg.learning
+        return EISelector(name, lc.rho, lc.gamma, lc.beta, lc.q_init)
+    return make
+
+
+register(SelectorSpec("ei", _factory("ei"), label="EI", order=10))
+register(SelectorSpec("ei-nofuel", _factory("ei-nofuel"), label="EI (no fuel)", order=11,
+                      fuel_in_ei=False))

@@ -1,0 +1,22 @@
+"""RND: a method drawn uniformly at each conflict, from the robot's own stream."""
+
+from __future__ import annotations
+
+from ei_coordination.ei import Timeline
+from ei_coordination.selectors.registry import SelectorSpec, register
+from ei_msgs_py.records import ConflictEvent, Method
+
+METHODS = tuple(Method)
+
+
+class RandomSelector:
+    name = "rnd"
+
+    def choose(self, draw, tick: int, timeline: Timeline) -> Method:
+        return METHODS[min(int(draw() * len(METHODS)), len(METHODS) - 1)]
+
+    def observe(self, event: ConflictEvent) -> None:
+        pass
+
+
+register(SelectorSpec("rnd", lambda cfg, needs: RandomSelector(), label="RND", order=30))
