@@ -4,7 +4,7 @@
     .venv/bin/python scripts/render_acim_doc.py        # rewrites the section in place
 
 The section between the BEGIN GENERATED and END GENERATED markers quotes, for each
-world's shipped file (``ei_coordination.acim.SHIPPED``), the command that made it, its
+world's shipped file (``ei_coordination.selectors.acim.SHIPPED``), the command that made it, its
 seeds and sizes, the learned tables and the per-(size, method) means it was learned from.
 """
 
@@ -14,7 +14,7 @@ import json
 import re
 from pathlib import Path
 
-from ei_coordination.acim import SHIPPED
+from ei_coordination.selectors.acim import SHIPPED
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "acim.md"
