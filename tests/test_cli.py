@@ -69,3 +69,14 @@ def test_unknown_subcommand_and_flag():
 def test_unwritable_events_file():
     assert_bad_input(cli("sim", "--duration", "1", "--events", "/nonexistent/dir/e.jsonl"),
                      "cannot write events file")
+
+
+@pytest.mark.parametrize("name", sorted(__import__("ei_sim.cli.main", fromlist=["SUBCOMMANDS"]).SUBCOMMANDS))
+def test_every_subcommand_builds_its_parser(name, capsys):
+    """Each registered subcommand's module loads and its parser builds (``--help`` exits 0)."""
+    from ei_sim.cli.main import main as cli_main
+
+    with pytest.raises(SystemExit) as e:
+        cli_main([name, "--help"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.startswith("usage: ei-forage " + name)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ei_sim.ros import launch
+from ei_sim.cli import launch
 
 DEFAULT_BAG = "out/demo.mcap"
 
