@@ -80,6 +80,11 @@ class StopFlag:
             signal.signal(s, h)
         self._old.clear()
 
+    @property
+    def installed(self) -> bool:
+        """Whether the handlers are in place (only in the main thread, when asked)."""
+        return bool(self._old)
+
     def __bool__(self) -> bool:
         return self.signum is not None
 
@@ -210,7 +215,7 @@ class RosProcess:
 
     def __exit__(self, *exc) -> None:
         try:
-            if self.stop.raise_ and self.stop.install:
+            if self.stop.raise_ and self.stop.installed:
                 signal.signal(signal.SIGINT, signal.SIG_IGN)  # no second interrupt mid-cleanup
             for finish in self._finish:
                 finish()

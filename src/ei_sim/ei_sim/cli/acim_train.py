@@ -9,10 +9,10 @@ import os
 import shlex
 from pathlib import Path
 
-from ei_coordination.selectors.acim import table_to_json
 from ei_coordination.config import ConfigError, TrialConfig
+from ei_coordination.selectors.acim import table_to_json
 
-from ei_sim.cli.common import positive_int
+from ei_sim.cli.common import number, positive_int
 from ei_sim.experiments.acim_train import (
     DEFAULT_DURATION,
     DEFAULT_OUT,
@@ -52,16 +52,6 @@ def _seeds(text: str) -> tuple[int, ...]:
     return _int_list(text, positive=False)
 
 
-def _duration(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not (v > 0 and v < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return v
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sizes", type=_sizes, default=DEFAULT_SIZES, metavar="N,N,...",
                    help="group sizes to train at (default 3,15,39)")
@@ -70,7 +60,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_SEED_BASE}+K-1 (default {DEFAULT_TRIALS})")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="S,S,...",
                    help="explicit trial seeds (instead of --trials)")
-    p.add_argument("--duration", type=_duration, default=DEFAULT_DURATION, metavar="SECONDS",
+    p.add_argument("--duration", type=number("a positive number of seconds"), default=DEFAULT_DURATION, metavar="SECONDS",
                    help="simulated length of each trial (default 1200)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE",
                    help=f"thresholds file to write (default {DEFAULT_OUT})")

@@ -7,12 +7,12 @@ import sys
 from dataclasses import replace
 
 from ei_coordination.config import (
-    selector_names,
     WORLDS,
     ConfigError,
     TrialConfig,
     from_mapping,
     load_file,
+    selector_names,
     world_config,
 )
 
@@ -90,6 +90,20 @@ def positive_int(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return v
+
+
+def number(what: str, *, allow_zero: bool = False):
+    """argparse type: a finite float > 0 (>= 0 with ``allow_zero``); ``what`` says in the
+    one-line error what was expected (NaN and infinity are refused)."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not (v >= 0 if allow_zero else v > 0) or v == float("inf"):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return v
+    return parse
 
 
 def progress_bar(total: int, desc: str, enabled: bool | None = None):

@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ei_coordination.selectors import load_needs
 from ei_coordination.config import ConfigError, TrialConfig
+from ei_coordination.selectors import load_needs
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
 from ei_sim.ros.launch import (

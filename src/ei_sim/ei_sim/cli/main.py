@@ -17,7 +17,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("ei_sim.cli.sim", "run one headless trial in one process"),
     "launch": ("ei_sim.cli.launch", "run one trial as a ROS 2 node graph (simulator, recorder, N robot nodes)"),
     "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
-    "replay": ("ei_sim.ros.replay", "republish a recorded bag on its topics, with /clock"),
+    "replay": ("ei_sim.cli.replay", "republish a recorded bag on its topics, with /clock"),
     "report": ("ei_sim.cli.report", "summary, plots and animation of a recorded bag"),
     "sweep": ("ei_sim.cli.sweep", "run a declarative batch of trials in parallel"),
     "analyze": ("ei_sim.cli.analyze", "statistics, Figure-2 plots and report of a sweep"),

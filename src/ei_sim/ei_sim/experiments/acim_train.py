@@ -42,8 +42,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from ei_coordination.selectors.acim import Thresholds, decision_costs
 from ei_coordination.config import TrialConfig
+from ei_coordination.selectors.acim import Thresholds, decision_costs
 from ei_msgs_py.records import ConflictEvent, Method
 
 DEFAULT_SIZES = (3, 15, 39)

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ei_coordination.selectors import registry as selector_registry
+
 from ei_sim.experiments.spec import SpecError
 from ei_sim.experiments.sweep import (
     FAILURES,

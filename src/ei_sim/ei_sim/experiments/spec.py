@@ -36,9 +36,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ei_coordination.selectors import registry as selector_registry
 from ei_coordination.config import (
-    selector_names,
     ConfigError,
     TrialConfig,
     excerpt,
@@ -47,8 +45,10 @@ from ei_coordination.config import (
     load_file,
     parse_yaml,
     read_bounded_text,
+    selector_names,
     world_config,
 )
+from ei_coordination.selectors import registry as selector_registry
 
 #: Cost scenarios a spec may list (the values of ``cost.scenario``).
 COST_SCENARIOS = ("none", "known", "unknown")
@@ -531,7 +531,7 @@ def _points(data: dict, where: str) -> list[Point]:
                 raise SpecError(f"{bwhere}: group sizes must be >= 1, got {r}")
         selectors = _list(block, "selectors", bwhere)
         for s in selectors:
-            if s not in selector_names():
+            if selector_registry.get(s) is None:
                 raise SpecError(f"{bwhere}: unknown selector {s!r}; expected one of {', '.join(selector_names())}")
         costs = _list(block, "costs", bwhere)
         for c in costs:

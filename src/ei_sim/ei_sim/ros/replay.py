@@ -1,4 +1,5 @@
-"""``ei-forage replay FILE.mcap``: republish a recorded run on its original topics.
+"""Republish a recorded run on its original topics (``ei-forage replay``, whose flags are in
+:mod:`ei_sim.cli.replay`).
 
 What ``ros2 bag play --clock`` does, for this project's bags and without rosbag2: one
 rclpy node, one publisher per recorded topic with the QoS the bag says was offered
@@ -29,47 +30,7 @@ from typing import Iterator
 
 from ei_msgs_py.qos import Qos, to_rclpy
 
-__all__ = ["add_arguments", "run", "qos_from_offered", "ReplayStats"]
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not v > 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not v >= 0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
-    return v
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("bag", metavar="FILE.mcap", help="a bag recorded by ei-forage launch --record")
-    p.add_argument("--rate", type=_positive_float, default=1.0, metavar="R",
-                   help="playback speed: recorded time / R (default 1, as recorded)")
-    p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
-                   help="replay only these topics (default: all)")
-    p.add_argument("--loop", action="store_true", help="start again at the end, until Ctrl-C")
-    p.add_argument("--clock", action=argparse.BooleanOptionalAction, default=True,
-                   help="publish /clock from the recording, also when --topics leaves it out "
-                        "(default: yes)")
-    p.add_argument("--delay", type=_nonneg_float, default=0.5, metavar="SECONDS",
-                   help="wait this long after creating the publishers, for discovery (default 0.5)")
-    p.add_argument("--wait-for-subscribers", type=_nonneg_float, default=None,
-                   metavar="TIMEOUT", dest="wait_subscribers",
-                   help="before playing, wait (at most TIMEOUT s) until every replayed topic "
-                        "has a subscriber")
-    p.add_argument("--strict", action="store_true", help="refuse a truncated bag (exit 2)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-
+__all__ = ["run", "qos_from_offered", "ReplayStats"]
 
 # ------------------------------------------------------------------ QoS
 
@@ -148,10 +109,10 @@ def _play(messages: Iterator, pubs: dict, clock_pub, rate: float,
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_msgs_py import topics as topic_names
     from ei_msgs_py.bag import open_bag
     from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
 
+    from ei_msgs_py import topics as topic_names
     from ei_sim.bags.summary import quiet_bag_log
     from ei_sim.cli.main import fail
 
@@ -198,10 +159,9 @@ def run(args: argparse.Namespace) -> int:
     span = reader.time_range_ns
     span_s = 0.0 if span is None else (span[1] - span[0]) / 1e9
 
+    from ei_coordination.ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
     from rclpy.node import Node
-
-    from ei_coordination.ros.process import Interrupted, RosProcess
 
     stats = ReplayStats()
     try:
