@@ -152,7 +152,7 @@ def main() -> None:
     s = result.summary
     print(f"trial: {args.robots} robots, {args.world} world, {args.duration:g} s simulated "
           f"({cfg.ticks} ticks), selector {args.selector}, seed {args.seed}: "
-          f"{s['pucks_delivered']} pucks, {s['conflicts']} conflicts")
+          f"{s.pucks_delivered} pucks, {s.conflicts} conflicts")
     print(f"  trial wall time (best of {args.repeat}):       {best_trial:7.3f} s")
     print(f"  pymunk Space.step inside a trial:    {inside:7.3f} s")
     what = "the world replaying the commands" if teambots else "bare physics, replayed commands"

@@ -65,7 +65,7 @@ def ours_iterate(path: Path) -> int:
     return n
 
 
-def summary_only(path: Path) -> dict:
+def summary_only(path: Path):
     from ei_sim.bags.summary import read_run, recompute_summary
 
     return recompute_summary(read_run(path))
@@ -133,8 +133,8 @@ def main() -> int:
         assert code == 0
         pictures = len(list((tmp / "report_plots").glob("*.png")))
         print(f"ei-forage report (+{pictures} PNGs):    {t_all:7.2f} s  x{t_all / t_mcap:.2f}")
-        print(f"summary: {summary['pucks_delivered']} pucks delivered, {summary['conflicts']} "
-              f"conflicts, fuel {summary['fuel_spent']}")
+        print(f"summary: {summary.pucks_delivered} pucks delivered, {summary.conflicts} "
+              f"conflicts, fuel {summary.fuel_spent}")
     finally:
         import shutil
 

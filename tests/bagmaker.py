@@ -119,7 +119,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
         for i in range(n):
             telemetry(i, cfg.ticks, t, [e for e in last if e.robot == i], final=True)
         summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events_all,
-                            float(world.fuel_spent.sum()), int((~world.alive).sum()))
+                            float(world.fuel_spent.sum()), int((~world.alive).sum())).to_dict()
         if summary_message:
             published = {**summary, **(summary_override or {})}
             bag.write(topics.SUMMARY, codecs.encode_string(json.dumps(published, sort_keys=True)),

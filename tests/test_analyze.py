@@ -20,18 +20,19 @@ from ei_coordination.config import TrialConfig
 from ei_sim.cli import main as cli
 from ei_sim.experiments.analyze import analyze_dirs, describe, welch
 from ei_sim.experiments.spec import config_hash
+from ei_sim.world.summary import TrialSummary
 from ei_sim.experiments.sweep import RESULTS, ResultsWriter, columns, make_row
 
 BASE = TrialConfig(duration_s=1200.0, checkpoints_s=(600.0, 1200.0))
 HASH = config_hash(BASE)
 
 
-def summary(cfg: TrialConfig, seed: int, at600: int, at1200: int) -> dict:
-    return {"seed": seed, "robots": cfg.robots, "selector": cfg.selector, "cost": cfg.cost.scenario,
+def summary(cfg: TrialConfig, seed: int, at600: int, at1200: int, **fields) -> TrialSummary:
+    return TrialSummary(**{"seed": seed, "robots": cfg.robots, "selector": cfg.selector, "cost": cfg.cost.scenario,
             "duration_s": cfg.duration_s, "pucks_delivered": at1200,
             "delivered_at": {"600": at600, "1200": at1200}, "conflicts": 10 * cfg.robots,
             "fuel_spent": 1.5, "method_uses": {"noise": 1, "aggression": 2, "repel": 3},
-            "dead_robots": 0, "events_digest": "0" * 64}
+            "dead_robots": 0, "events_digest": "0" * 64, **fields})
 
 
 def write_table(d: Path, data: dict[tuple[str, str, int], list[tuple[int, int]]]) -> Path:
@@ -159,8 +160,7 @@ def test_tables_with_other_checkpoints_merge(tmp_path: Path):
     base = replace(BASE, duration_s=600.0, checkpoints_s=(600.0,))
     with ResultsWriter(b / RESULTS, columns(base), write_header=True) as w:
         cfg = replace(base, robots=5, selector="ei", cost=replace(base.cost, scenario="unknown"))
-        s = summary(cfg, 0, 20, 20)
-        s["delivered_at"] = {"600": 20}
+        s = summary(cfg, 0, 20, 20, delivered_at={"600": 20})
         w.append(make_row(cfg, 0, config_hash(base), s))
     res = analyze_dirs([a, b], tmp_path / "out", command="x")
     text = res.report.read_text()

@@ -27,7 +27,7 @@ def test_core_imports_without_rclpy():
 def test_core_runs_a_trial_without_rclpy():
     code = ("import sys\nsys.modules['rclpy'] = None\n"
             "from ei_coordination.config import TrialConfig\nfrom ei_sim.world.runner import run_trial\n"
-            "r = run_trial(TrialConfig(robots=3, duration_s=5.0), 1)\nprint(r.summary['robots'])\n")
+            "r = run_trial(TrialConfig(robots=3, duration_s=5.0), 1)\nprint(r.summary.robots)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "3"

@@ -67,7 +67,7 @@ def test_batch_of_one_equals_the_whole_batch():
         cfg = TrialConfig(robots=5, selector=selector, duration_s=60.0,
                           cost=replace(CostConfig(), scenario=cost))
         whole = run_trial(cfg, 11).summary
-        assert whole["conflicts"] > 0
+        assert whole.conflicts > 0
         assert run_one_robot_per_batch(cfg, 11) == whole
 
 
@@ -99,5 +99,5 @@ def test_dense_observation_path_equals_the_headless_loop():
         cfg = TrialConfig(robots=12, selector=selector, duration_s=60.0,
                           cost=replace(CostConfig(), scenario=cost))
         whole = run_trial(cfg, 5).summary
-        assert whole["conflicts"] > 0
+        assert whole.conflicts > 0
         assert run_dense(cfg, 5) == whole

@@ -71,4 +71,4 @@ def test_a_selector_in_one_module_runs_a_trial(toy_selector):
     for evs in by_robot.values():  # each robot alternates Repel, Noise, Repel, ...
         assert [e.method for e in evs] == [Method.REPEL if k % 2 == 0 else Method.NOISE
                                            for k in range(len(evs))]
-    assert result.summary["selector"] == toy_selector
+    assert result.summary.selector == toy_selector

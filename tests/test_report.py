@@ -77,7 +77,7 @@ def test_recomputed_fields_come_from_the_per_tick_messages(recorded):
     run = read_run(bag)
     run.recorded_summary = dict(run.recorded_summary, pucks_delivered=-1, conflicts=-1,
                                 fuel_spent=-1.0, events_digest="x")
-    assert recompute_summary(run) == run_summary
+    assert recompute_summary(run).to_dict() == run_summary
 
 
 def test_animation_of_recorded_bag(recorded, tmp_path, capsys):
@@ -98,7 +98,7 @@ def test_animation_of_recorded_bag(recorded, tmp_path, capsys):
 def test_headless_bag_summary_equals_headless_run(headless, tmp_path, capsys):
     bag, summary = headless
     cfg = bagmaker.small_config(robots=5, duration_s=15.0, selector="rnd", cost="none")
-    assert run_trial(cfg, 4).summary == summary
+    assert run_trial(cfg, 4).summary.to_dict() == summary
     code, out, err = report(capsys, bag, "--out", tmp_path, "--json", "--no-plots")
     assert code == 0, err
     assert json.loads(out) == summary

@@ -60,7 +60,7 @@ def test_lockstep_in_process_equals_headless(recorded):
     ref = run_trial(CFG, SEED).summary
     assert result["summary"] == ref
     assert result["dead"] == set() and result["lost"] == {}
-    assert ref["conflicts"] > 0 and ref["pucks_delivered"] > 0
+    assert ref.conflicts > 0 and ref.pucks_delivered > 0
 
 
 def test_no_robot_subscribes_to_another_robots_topics(recorded):
@@ -113,7 +113,7 @@ def test_bag_counts_stamps_and_telemetry(recorded):
             assert m.log_time_ns == codecs.header_stamp_ns(m.data)
     assert finals == set(range(N))  # every robot's telemetry, to its final message
     summary = json.loads(codecs.decode_string(next(bag.iter_messages(topics.SUMMARY)).data))
-    assert summary == result["summary"]
+    assert summary == result["summary"].to_dict()  # the latched message is the summary's JSON
     assert events_digest(events) == summary["events_digest"] and len(events) == summary["conflicts"]
     meta = bag.rosbag2_metadata()
     assert meta["message_count"] == sum(counts.values())
@@ -170,7 +170,7 @@ def test_a_silent_robot_is_declared_dead_and_the_run_goes_on(ros_domain):
         assert run.run(timeout=60), run.sim.error
         assert run.sim.dead == {1}
         assert time.monotonic() - t >= 1.0
-        assert run.sim.summary["robots"] == 3 and run.sim.state == "done"
+        assert run.sim.summary.robots == 3 and run.sim.state == "done"
         # from its death on robot 1 gets zero commands
         assert run.sim.v[1] == 0.0 and run.sim.w[1] == 0.0 and run.sim.method[1] == -1
         # and it is not waited for at the end
@@ -183,7 +183,7 @@ def test_realtime_mode_runs_at_the_control_rate(ros_domain):
         assert run.run(timeout=60), run.sim.error
         assert run.sim.state == "done"
         assert 0.9 * cfg.duration_s <= run.sim.wall_s <= 3 * cfg.duration_s
-        assert set(run.sim.summary) == set(run_trial(cfg, 1).summary)
+        assert set(run.sim.summary.to_dict()) == set(run_trial(cfg, 1).summary.to_dict())
 
 
 def test_config_fields_are_ros_parameters_under_their_dotted_names(ros_domain):

@@ -81,10 +81,10 @@ def test_a_row_is_every_config_field_and_every_sim_json_metric():
         assert row[k] == cell(v)
     assert row["seed"] == "0" and row["config_hash"] == spec.config_hash and row["cost"] == "none"
     for k in ("pucks_delivered", "conflicts", "dead_robots", "events_digest"):
-        assert row[k] == str(summary[k])
-    assert float(row["fuel_spent"]) == summary["fuel_spent"]
-    assert {k: int(row[f"delivered_at_{k}"]) for k in ("20", "40")} == summary["delivered_at"]
-    assert {m: int(row[f"method_uses_{m}"]) for m in summary["method_uses"]} == summary["method_uses"]
+        assert row[k] == str(getattr(summary, k))
+    assert float(row["fuel_spent"]) == summary.fuel_spent
+    assert {k: int(row[f"delivered_at_{k}"]) for k in ("20", "40")} == summary.delivered_at
+    assert {m: int(row[f"method_uses_{m}"]) for m in summary.method_uses} == summary.method_uses
     assert out.key == trial.key
 
 

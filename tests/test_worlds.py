@@ -45,7 +45,7 @@ def test_solver_world_trials_are_bit_for_bit_the_old_ones(key):
     cfg = replace(base, robots=robots, selector=selector, duration_s=300.0,
                   cost=replace(base.cost, scenario=cost))
     s = run_trial(cfg, 3).summary  # ACIM: the thresholds shipped for the solver world
-    assert (s["pucks_delivered"], s["conflicts"], s["events_digest"]) == BEFORE[key]
+    assert (s.pucks_delivered, s.conflicts, s.events_digest) == BEFORE[key]
 
 
 def test_teambots_is_the_default_and_differs_from_solver():

@@ -53,16 +53,13 @@ from ei_msgs_py.bag import CUSTOM_DATA_RECORD, BagReader, open_bag
 from ei_msgs_py.bag.errors import BagError, MissingTopicsError, TruncatedBagError
 from ei_msgs_py.records import ConflictEvent, Method
 
-from ei_sim.world.summary import events_digest
+from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest,
+                               method_uses)
 
 __all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "read_run", "recompute_summary",
            "compare_summaries", "method_timeline", "method_share", "q_timeline"]
 
-SUMMARY_FIELDS = ("seed", "robots", "selector", "cost", "duration_s", "pucks_delivered",
-                  "delivered_at", "conflicts", "fuel_spent", "method_uses", "dead_robots",
-                  "events_digest")
-RECOMPUTED_FIELDS = ("pucks_delivered", "delivered_at", "conflicts", "fuel_spent",
-                     "method_uses", "dead_robots", "events_digest")
+SUMMARY_FIELDS = FIELDS  # the recorded summary message's fields (world.summary's schema)
 
 _ROBOT_TOPIC = re.compile(r"^/robot_(\d+)/(observation|command|telemetry)$")
 _OBS, _TEL, _CLOCK, _ROBOTS, _PUCKS, _SUMMARY = range(6)
@@ -433,12 +430,9 @@ def _events(raw: list[bytes], notes: list[str]) -> tuple[list[ConflictEvent], st
 # ------------------------------------------------------------------ summary
 
 
-def recompute_summary(run: BagRun) -> dict:
-    """The fields of ``ei-forage sim --json``, from the recorded per-tick messages."""
+def recompute_summary(run: BagRun) -> TrialSummary:
+    """The summary ``ei-forage sim --json`` gives, from the recorded per-tick messages."""
     cfg = run.config
-    uses = {m.label: 0 for m in Method}
-    for e in run.events:
-        uses[e.method.label] += 1
     # deliveries are known through the step before the last recorded world state
     covered = cfg.ticks if run.complete else run.last_tick - 1
     delivered_at: dict[str, int | None] = {}
@@ -456,23 +450,23 @@ def recompute_summary(run: BagRun) -> dict:
         fuel_spent += float(start - f[-1])
         if (limited or (limited is None and f[0] != f[-1])) and f[-1] <= 0.0:
             dead += 1
-    return {
-        "seed": run.seed,
-        "robots": run.n_robots,
-        "selector": cfg.selector,
-        "cost": run.cost,
-        "duration_s": cfg.duration_s if run.config_known else None,
-        "pucks_delivered": len(run.delivery_ticks),
-        "delivered_at": delivered_at,
-        "conflicts": len(run.events),
-        "fuel_spent": round(fuel_spent, 6),
-        "method_uses": uses,
-        "dead_robots": dead,
-        "events_digest": events_digest(run.events),
-    }
+    return TrialSummary(
+        seed=run.seed,
+        robots=run.n_robots,
+        selector=cfg.selector,
+        cost=run.cost,
+        duration_s=cfg.duration_s if run.config_known else None,
+        pucks_delivered=len(run.delivery_ticks),
+        delivered_at=delivered_at,
+        conflicts=len(run.events),
+        fuel_spent=round(fuel_spent, 6),
+        method_uses=method_uses(run.events),
+        dead_robots=dead,
+        events_digest=events_digest(run.events),
+    )
 
 
-def compare_summaries(recomputed: dict, recorded: dict | None,
+def compare_summaries(recomputed: TrialSummary, recorded: dict | None,
                       fuel_tolerance: float = 1e-6) -> list[str]:
     """Human-readable differences of the recomputed fields from the recorded ones.
 
@@ -486,7 +480,7 @@ def compare_summaries(recomputed: dict, recorded: dict | None,
     for key in RECOMPUTED_FIELDS:
         if key not in recorded:
             continue
-        a, b = recomputed.get(key), recorded[key]
+        a, b = getattr(recomputed, key), recorded[key]
         if key == "fuel_spent" and isinstance(a, (int, float)) and isinstance(b, (int, float)):
             if abs(a - b) > fuel_tolerance * max(1.0, abs(b)):
                 out.append(f"{key}: bag {a} vs run {b}")

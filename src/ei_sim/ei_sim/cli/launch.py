@@ -70,8 +70,7 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
 
 def run(args: argparse.Namespace) -> int:
     from ei_sim.cli.main import fail
-    from ei_sim.cli.sim import format_summary
-    from ei_sim.world.summary import to_json
+    from ei_sim.world.summary import format_summary, to_json
 
     try:
         cfg, processes, record = validate(args)

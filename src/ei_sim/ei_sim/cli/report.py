@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ei_sim.cli.common import positive_int
 
-__all__ = ["add_arguments", "run", "format_summary", "default_out_dir"]
+__all__ = ["add_arguments", "run", "default_out_dir"]
 
 
 def _times(text: str) -> list[float]:
@@ -63,21 +63,6 @@ def default_out_dir(bag: Path) -> Path:
     return bag.with_name(bag.stem + "_report")
 
 
-def format_summary(s: dict) -> str:
-    """The summary in the layout of ``ei-forage sim`` (unknown fields shown as ?)."""
-    def show(v, fmt: str = "") -> str:
-        return "?" if v is None else format(v, fmt)
-
-    at = ", ".join(f"{k} s: {show(v)}" for k, v in s["delivered_at"].items())
-    uses = ", ".join(f"{k} {v}" for k, v in s["method_uses"].items())
-    return (f"{s['robots']} robots, selector {show(s['selector'])}, cost {show(s['cost'])}, "
-            f"{show(s['duration_s'], 'g')} s, seed {show(s['seed'])}\n"
-            f"  pucks delivered: {s['pucks_delivered']} ({at})\n"
-            f"  conflicts: {s['conflicts']} ({uses})\n"
-            f"  fuel spent: {s['fuel_spent']:.1f}, robots out of fuel: {s['dead_robots']}\n"
-            f"  events digest: {s['events_digest'][:16]}...")
-
-
 def _warn(kind: str, message: str) -> None:
     print(f"ei-forage: {kind}: {message}", file=sys.stderr)
 
@@ -87,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ei_sim.bags.summary import compare_summaries, read_run, recompute_summary
     from ei_sim.cli.main import fail
-    from ei_sim.world.summary import to_json
+    from ei_sim.world.summary import format_summary, to_json
 
     bag = Path(args.bag)
     if args.animate is not None and Path(args.animate).suffix.lower() not in (".gif", ".mp4",
@@ -122,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
         (out / "summary.json").write_text(to_json(summary) + "\n")
     except OSError as e:
         return fail(f"cannot write to {out}: {e.strerror or e}")
-    print(to_json(summary) if args.json else format_summary(summary))
+    print(to_json(summary) if args.json else format_summary(summary, unknown="?"))
 
     status = 0
     if rec.recorded_summary is None:

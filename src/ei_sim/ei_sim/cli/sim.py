@@ -8,7 +8,7 @@ import json
 from ei_coordination.config import ConfigError
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
-from ei_sim.world.summary import to_json
+from ei_sim.world.summary import format_summary, to_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,14 +46,3 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_summary(result.summary))
     return 0
-
-
-def format_summary(s: dict) -> str:
-    at = ", ".join(f"{k} s: {v}" for k, v in s["delivered_at"].items() if v is not None)
-    uses = ", ".join(f"{k} {v}" for k, v in s["method_uses"].items())
-    return (f"{s['robots']} robots, selector {s['selector']}, cost {s['cost']}, "
-            f"{s['duration_s']:g} s, seed {s['seed']}\n"
-            f"  pucks delivered: {s['pucks_delivered']}" + (f" ({at})" if at else "") + "\n"
-            f"  conflicts: {s['conflicts']} ({uses})\n"
-            f"  fuel spent: {s['fuel_spent']:.1f}, robots out of fuel: {s['dead_robots']}\n"
-            f"  events digest: {s['events_digest'][:16]}...")

@@ -111,12 +111,12 @@ def run_one(job: tuple[TrialConfig, int, float]) -> dict[str, Any]:
     ticks = cfg.ticks
     delivered = [d.tick for d in result.world.deliveries]
     return {
-        "deliveries": int(result.summary["pucks_delivered"]),
+        "deliveries": int(result.summary.pucks_delivered),
         "delivered_time_avg": sum(ticks - t for t in delivered) / ticks,
         "ccc": trial_ccc(result.events, cfg.world.dt, cfg.acim.window_s, fuel_weight),
         "coordination_share": coordination_share(result.events, cfg.robots, cfg.duration_s),
         "conflicts": len(result.events),
-        "dead_robots": int(result.summary["dead_robots"]),
+        "dead_robots": int(result.summary.dead_robots),
     }
 
 

@@ -50,6 +50,7 @@ from typing import Any, Callable, Sequence
 from ei_coordination.config import TrialConfig, flatten
 from ei_msgs_py.records import Method
 
+from ei_sim.world.summary import TrialSummary
 from ei_sim.experiments.spec import (
     SpecError,
     SweepSpec,
@@ -102,19 +103,19 @@ def cell(value: Any) -> str:
     return str(value)
 
 
-def make_row(cfg: TrialConfig, seed: int, chash: str, summary: dict) -> list[str]:
+def make_row(cfg: TrialConfig, seed: int, chash: str, summary: TrialSummary) -> list[str]:
     """The row of one trial, as the strings written to the CSV (so every executor
     produces byte-identical rows)."""
     for k, v in (("robots", cfg.robots), ("selector", cfg.selector),
                  ("cost", cfg.cost.scenario), ("seed", seed)):
-        if summary[k] != v:  # a mismatch would mean the row describes another trial
-            raise RuntimeError(f"summary field {k}={summary[k]!r} does not match the trial's {v!r}")
+        if getattr(summary, k) != v:  # a mismatch would mean the row describes another trial
+            raise RuntimeError(f"summary field {k}={getattr(summary, k)!r} does not match the trial's {v!r}")
     values: list[Any] = list(flatten(cfg).values())
-    values += [chash, seed, summary["cost"], summary["pucks_delivered"]]
-    values += [summary["delivered_at"][label] for label in cfg.checkpoint_ticks()]
-    values += [summary["conflicts"], float(summary["fuel_spent"])]
-    values += [summary["method_uses"][m.label] for m in Method]
-    values += [summary["dead_robots"], summary["events_digest"]]
+    values += [chash, seed, summary.cost, summary.pucks_delivered]
+    values += [summary.delivered_at[label] for label in cfg.checkpoint_ticks()]
+    values += [summary.conflicts, float(summary.fuel_spent)]
+    values += [summary.method_uses[m.label] for m in Method]
+    values += [summary.dead_robots, summary.events_digest]
     return [cell(v) for v in values]
 
 

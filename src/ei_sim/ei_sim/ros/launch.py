@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from ei_sim.world.summary import TrialSummary
 from ei_coordination.config import ConfigError, TrialConfig
 
 __all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
@@ -57,7 +58,7 @@ class LaunchInterrupted(Exception):
 
 @dataclass
 class LaunchResult:
-    summary: dict
+    summary: TrialSummary
     wall_s: float  # tick 0 to the summary
     total_wall_s: float  # including start-up and shutdown
     ticks_per_s: float
@@ -74,7 +75,7 @@ class LaunchResult:
 
     @property
     def real_time_factor(self) -> float:
-        return self.summary["duration_s"] / self.wall_s if self.wall_s > 0 else 0.0
+        return self.summary.duration_s / self.wall_s if self.wall_s > 0 else 0.0
 
 
 # ------------------------------------------------------------------ checks

@@ -42,7 +42,6 @@ The node's timers run on a steady clock: it is the source of sim time, not a fol
 
 from __future__ import annotations
 
-import json
 import time
 from typing import Callable
 
@@ -58,7 +57,7 @@ from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
 
 from ei_coordination.ros.process import steady_clock
 from ei_sim.world.sensing import Sensors
-from ei_sim.world.summary import summarize
+from ei_sim.world.summary import TrialSummary, summarize
 from ei_sim.world.models import make_world
 from ei_sim.world.solver import PuckState
 
@@ -115,7 +114,7 @@ class SimNode(Node):
         self.state = WAITING
         self.error: str | None = None
         self.collision = False  # another graph in our domain (see _other_graph)
-        self.summary: dict | None = None
+        self.summary: TrialSummary | None = None
         self.events: list[ConflictEvent] = []
         self.dead: set[int] = set()  # declared unresponsive (lockstep)
         self.late_commands = 0
@@ -391,7 +390,7 @@ class SimNode(Node):
         self.summary = summarize(self.cfg, self.seed, [d.tick for d in w.deliveries], self.events,
                                  float(w.fuel_spent.sum()), int((~w.alive).sum()))
         self.wall_s = time.monotonic() - self._t0
-        self.summary_pub.publish(codecs.encode_string(json.dumps(self.summary, sort_keys=True)))
+        self.summary_pub.publish(codecs.encode_string(self.summary.to_json()))
         self.state = DONE
 
     def _fail(self, message: str) -> None:
@@ -416,7 +415,7 @@ def main(args: list[str] | None = None) -> int:
 
     def print_summary(node: SimNode) -> None:
         if node.summary is not None:
-            print(json.dumps(node.summary, sort_keys=True))
+            print(node.summary.to_json())
 
     node, stopped = serve("sim_node", lambda context: SimNode(context=context),
                           lambda node: node.finished, args=args, executor="events", step=0.1,

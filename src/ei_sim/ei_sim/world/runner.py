@@ -29,14 +29,14 @@ from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
 
 from ei_sim.world.sensing import Sensors, sense_one
-from ei_sim.world.summary import summarize
+from ei_sim.world.summary import TrialSummary, summarize
 from ei_sim.world.models import make_world
 from ei_sim.world.solver import World
 
 
 @dataclass
 class TrialResult:
-    summary: dict
+    summary: TrialSummary
     events: list[ConflictEvent]
     world: World
 

@@ -1,18 +1,58 @@
-"""The summary of one trial: the fields of ``ei-forage sim --json``.
+"""The summary of one trial: :class:`TrialSummary`, the one schema of ``ei-forage sim
+--json``, ``ei-forage launch --json``, the ``/trial/summary`` message, a bag's report and
+a sweep's results row.
 
 One pure function builds it from what a trial produced (delivery ticks, closed
 conflict events, fuel spent), so that the headless runner, the ROS 2 launcher and the
-bag report compute it the same way.
+bag report compute it the same way; one function prints it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from typing import Iterable
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Iterable
 
 from ei_coordination.config import TrialConfig
 from ei_msgs_py.records import ConflictEvent, Method
+
+__all__ = ["FIELDS", "RECOMPUTED_FIELDS", "TrialSummary", "events_digest", "format_summary",
+           "summarize", "to_json"]
+
+
+@dataclass(frozen=True)
+class TrialSummary:
+    """What one trial did.  In a summary recomputed from a bag, the fields the bag cannot
+    tell (its config lost, a checkpoint past the recorded end) are None."""
+
+    seed: int | None
+    robots: int
+    selector: str | None
+    cost: str | None
+    duration_s: float | None
+    pucks_delivered: int
+    delivered_at: dict[str, int | None]  # checkpoint label (s) -> deliveries by then
+    conflicts: int
+    fuel_spent: float
+    method_uses: dict[str, int]  # method label -> conflicts handled with it
+    dead_robots: int
+    events_digest: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        """The canonical JSON text (stable key order: byte-identical reruns)."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+
+#: the summary's fields, in the order of :class:`TrialSummary`
+FIELDS = tuple(f.name for f in fields(TrialSummary))
+#: the fields a bag's report recomputes from the per-tick messages and checks against
+#: the recorded summary (the rest describe the trial, not what happened in it)
+RECOMPUTED_FIELDS = ("pucks_delivered", "delivered_at", "conflicts", "fuel_spent",
+                     "method_uses", "dead_robots", "events_digest")
 
 
 def events_digest(events: Iterable[ConflictEvent]) -> str:
@@ -22,30 +62,55 @@ def events_digest(events: Iterable[ConflictEvent]) -> str:
     return hashlib.sha256(json.dumps(ordered, separators=(",", ":")).encode()).hexdigest()
 
 
-def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
-              events: list[ConflictEvent], fuel_spent: float, dead_robots: int = 0) -> dict:
-    checkpoints = cfg.checkpoint_ticks()
+def method_uses(events: Iterable[ConflictEvent]) -> dict[str, int]:
+    """How many of the events used each method (every method listed, in Method order)."""
     uses = {m.label: 0 for m in Method}
     for e in events:
         uses[e.method.label] += 1
-    return {
-        "seed": seed,
-        "robots": cfg.robots,
-        "selector": cfg.selector,
-        "cost": cfg.cost.scenario,
-        "duration_s": cfg.duration_s,
-        "pucks_delivered": len(delivery_ticks),
+    return uses
+
+
+def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
+              events: list[ConflictEvent], fuel_spent: float, dead_robots: int = 0) -> TrialSummary:
+    checkpoints = cfg.checkpoint_ticks()
+    return TrialSummary(
+        seed=seed,
+        robots=cfg.robots,
+        selector=cfg.selector,
+        cost=cfg.cost.scenario,
+        duration_s=cfg.duration_s,
+        pucks_delivered=len(delivery_ticks),
         # a checkpoint past the end of the trial was not reached: null
-        "delivered_at": {label: (sum(1 for t in delivery_ticks if t <= tick) if tick <= cfg.ticks else None)
-                         for label, tick in checkpoints.items()},
-        "conflicts": len(events),
-        "fuel_spent": round(float(fuel_spent), 6),
-        "method_uses": uses,
-        "dead_robots": dead_robots,
-        "events_digest": events_digest(events),
-    }
+        delivered_at={label: (sum(1 for t in delivery_ticks if t <= tick) if tick <= cfg.ticks else None)
+                      for label, tick in checkpoints.items()},
+        conflicts=len(events),
+        fuel_spent=round(float(fuel_spent), 6),
+        method_uses=method_uses(events),
+        dead_robots=dead_robots,
+        events_digest=events_digest(events),
+    )
 
 
-def to_json(summary: dict) -> str:
-    """The canonical JSON text of a summary (stable key order: byte-identical reruns)."""
-    return json.dumps(summary, sort_keys=True)
+def to_json(summary: TrialSummary) -> str:
+    """The canonical JSON text of a summary (:meth:`TrialSummary.to_json`)."""
+    return summary.to_json()
+
+
+def format_summary(s: TrialSummary, *, unknown: str | None = None) -> str:
+    """The summary as ``ei-forage sim`` prints it.  ``unknown`` (the report gives "?")
+    stands for what a bag could not tell; without it, checkpoints not reached are left
+    out (a trial shorter than a checkpoint)."""
+    def show(v, fmt: str = "") -> str:
+        return unknown if v is None else format(v, fmt)
+
+    if unknown is None:
+        at = ", ".join(f"{k} s: {v}" for k, v in s.delivered_at.items() if v is not None)
+    else:
+        at = ", ".join(f"{k} s: {show(v)}" for k, v in s.delivered_at.items())
+    uses = ", ".join(f"{k} {v}" for k, v in s.method_uses.items())
+    return (f"{s.robots} robots, selector {show(s.selector)}, cost {show(s.cost)}, "
+            f"{show(s.duration_s, 'g')} s, seed {show(s.seed)}\n"
+            f"  pucks delivered: {s.pucks_delivered}" + (f" ({at})" if at else "") + "\n"
+            f"  conflicts: {s.conflicts} ({uses})\n"
+            f"  fuel spent: {s.fuel_spent:.1f}, robots out of fuel: {s.dead_robots}\n"
+            f"  events digest: {s.events_digest[:16]}...")
