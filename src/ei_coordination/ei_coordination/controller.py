@@ -26,16 +26,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
-
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
+from numba import njit
 
 from ei_coordination import fsm, methods
 from ei_coordination.config import TrialConfig
 from ei_coordination.detector import DetectParams, detect_one
 from ei_coordination.ei import Timeline
 from ei_coordination.fsm import TaskParams, task_one, wander_one
-from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel, end_one
+from ei_coordination.methods import (
+    CoordinationState,
+    MethodParams,
+    advance_one,
+    begin,
+    command_kernel,
+    end_one,
+)
 from ei_coordination.params import as_record
 from ei_coordination.rng import UniformStreams
 from ei_coordination.selectors import Selector, make_selector
@@ -68,9 +74,17 @@ class Perception:
 
     @property
     def arrays(self) -> tuple:
-        """The fields as one compiled-code argument."""
-        return (self.state, self.target, self.v, self.w, self.conflict_with, self.conflict_offset,
-                self.starts)
+        """The fields as one compiled-code argument, in :data:`PERCEPTION_ARRAYS` order;
+        the kernels index it with the ``P_*`` constants."""
+        return tuple(getattr(self, f) for f in PERCEPTION_ARRAYS)
+
+
+#: the fields of :attr:`Perception.arrays`, in order, and their indices there
+PERCEPTION_ARRAYS = ("state", "target", "v", "w", "conflict_with", "conflict_offset", "starts")
+P_STATE, P_TARGET, P_V, P_W, P_WITH, P_OFFSET, P_STARTS = (PERCEPTION_ARRAYS.index(f) for f in (
+    "state", "target", "v", "w", "conflict_with", "conflict_offset", "starts"))
+#: the kernels' constants (:attr:`Controller.params`), in order
+K_TASK, K_DETECT, K_METHOD = 0, 1, 2
 
 
 # One robot's memory, as one record: the wander timer (``fsm``) and the coordination
@@ -125,15 +139,15 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     whether a conflict begins (for Python: the selector chooses its method)."""
     records, rand_buf, rand_ptr = memory
     r = records[i]
-    tp, dp, mp = params[0][0], params[1][0], params[2][0]
+    tp, dp, mp = params[K_TASK][0], params[K_DETECT][0], params[K_METHOD][0]
     ptr = rand_ptr[i]
     rand_ptr[i] = ptr + wander_one(pose, r, rand_buf[i, ptr], rand_buf[i, ptr + 1], tp)
     state, target, v, w = task_one(pose, carrying, home, puck_offset, puck_mask,
                                    r.wander_heading, tp)
     pending, other, ox, oy = detect_one(pose, robot_offset, robot_mask, robot_ids, dp)
     done = advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, mp)
-    out[0][i], out[1][i], out[2][i], out[3][i] = state, target, v, w
-    out[4][i], out[5][i, 0], out[5][i, 1] = other, ox, oy
+    out[P_STATE][i], out[P_TARGET][i], out[P_V][i], out[P_W][i] = state, target, v, w
+    out[P_WITH][i], out[P_OFFSET][i, 0], out[P_OFFSET][i, 1] = other, ox, oy
     starts = pending and (r.method < 0 or done) and fuel > 0.0
     if done:
         end_one(r, tick, fuel)
@@ -145,7 +159,7 @@ def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_of
               robot_ids, robot_signal, memory, params, out):
     """``perceive_one`` for every robot of an observation batch; returns the number of
     robots who begin a conflict (their indices are in ``out``'s ``starts``)."""
-    start_idx = out[6]
+    start_idx = out[P_STARTS]
     n_starts = 0
     for i in range(pose.shape[0]):
         if perceive_one(i, tick, pose[i], carrying[i], home[i], fuel[i], puck_offset[i],
@@ -160,8 +174,9 @@ class Controller:
     def __init__(self, cfg: TrialConfig):
         self.cfg = cfg
         self.mp = as_record(MethodParams.from_config(cfg.world, cfg.robot))
-        self.params = (as_record(TaskParams.from_config(cfg.world, cfg.robot)),
-                       as_record(DetectParams.from_config(cfg.robot)), self.mp)
+        params = {K_TASK: as_record(TaskParams.from_config(cfg.world, cfg.robot)),
+                  K_DETECT: as_record(DetectParams.from_config(cfg.robot)), K_METHOD: self.mp}
+        self.params = tuple(params[k] for k in sorted(params))
 
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""

@@ -23,11 +23,19 @@ import math
 from typing import Callable, NamedTuple
 
 import numpy as np
+from ei_msgs_py.records import (
+    CMD_DROP,
+    CMD_GRASP,
+    CMD_METHOD,
+    CMD_SIGNAL,
+    CMD_V,
+    CMD_W,
+    NO_METHOD,
+    Method,
+)
 from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
-from ei_msgs_py.records import NO_METHOD, Method
-
 from ei_coordination.fsm import Task
 from ei_coordination.geometry import head_for, steer, steer_either_way
 
@@ -193,10 +201,12 @@ def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
 @njit(cache=True, inline="always")
 def write_command(i, pose, fuel, task_state, task_v, task_w, target, records, rand_buf, rand_ptr,
                   p, out):
-    """Robot i's ``command_one`` into ``out`` = (v, w, grasp, drop, signal, method)
-    arrays, reading its stream (``rand_buf``, ``rand_ptr``: ``rng.UniformStreams``)."""
+    """Robot i's ``command_one`` into ``out`` (``Command.arrays``, indexed by the
+    ``CMD_*`` constants), reading its stream (``rand_buf``, ``rand_ptr``:
+    ``rng.UniformStreams``)."""
     ptr = rand_ptr[i]
-    (out[0][i], out[1][i], out[2][i], out[3][i], out[4][i], out[5][i], used) = command_one(
+    (out[CMD_V][i], out[CMD_W][i], out[CMD_GRASP][i], out[CMD_DROP][i], out[CMD_SIGNAL][i],
+     out[CMD_METHOD][i], used) = command_one(
         pose[i, 2], fuel[i], task_state[i], task_v[i], task_w[i], target[i], records[i],
         rand_buf[i, ptr], p)
     rand_ptr[i] = ptr + used

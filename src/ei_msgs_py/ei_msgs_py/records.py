@@ -93,6 +93,12 @@ class Observation:
         )
 
 
+#: the fields of :attr:`Command.arrays`, in order, and their indices there
+COMMAND_ARRAYS = ("v", "w", "grasp", "drop", "signal", "method")
+CMD_V, CMD_W, CMD_GRASP, CMD_DROP, CMD_SIGNAL, CMD_METHOD = (
+    COMMAND_ARRAYS.index(f) for f in ("v", "w", "grasp", "drop", "signal", "method"))
+
+
 @dataclass
 class Command:
     """What each robot of the batch asks of its body for the next tick."""
@@ -112,8 +118,9 @@ class Command:
 
     @property
     def arrays(self) -> tuple:
-        """The fields as one compiled-code argument (the kernels write into them)."""
-        return (self.v, self.w, self.grasp, self.drop, self.signal, self.method)
+        """The fields as one compiled-code argument (the kernels write into them), in
+        :data:`COMMAND_ARRAYS` order; index it with the ``CMD_*`` constants."""
+        return tuple(getattr(self, f) for f in COMMAND_ARRAYS)
 
     @classmethod
     def concat(cls, parts: list["Command"]) -> "Command":

@@ -9,8 +9,8 @@ TeamBots' own (:mod:`.teambots`).  A new model is a subclass of
 from __future__ import annotations
 
 import numpy as np
-
 from ei_coordination.config import MODELS, CostConfig, WorldConfig
+
 from ei_sim.world.solver import World
 from ei_sim.world.teambots import TeamBotsWorld
 

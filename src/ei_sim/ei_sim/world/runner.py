@@ -20,18 +20,29 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit
-
 from ei_coordination.config import TrialConfig
-from ei_coordination.controller import KERNEL_DRAWS, Controller, RobotBatch, perceive_one
+from ei_coordination.controller import (
+    K_METHOD,
+    KERNEL_DRAWS,
+    P_STARTS,
+    P_STATE,
+    P_TARGET,
+    P_V,
+    P_W,
+    Controller,
+    RobotBatch,
+    perceive_one,
+)
 from ei_coordination.methods import write_command
+from ei_coordination.params import positional
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent
+from numba import njit
 
-from ei_sim.world.sensing import Sensors, sense_one
-from ei_sim.world.summary import TrialSummary, summarize
 from ei_sim.world.models import make_world
+from ei_sim.world.sensing import R_COS_HALF_FOV, R_SENSE2, R_VISION2, Sensors, sense_one
 from ei_sim.world.solver import World
+from ei_sim.world.summary import TrialSummary, summarize
 
 
 @dataclass
@@ -58,11 +69,11 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     that row, and, unless it begins a conflict (Python chooses its method first), its
     command (``methods.write_command``).  Returns the number of robots beginning a
     conflict (their indices are in ``out``'s ``starts``)."""
-    vision_range2, cos_half_fov, sense_range2 = ranges[0], ranges[1], ranges[2]
+    vision_range2, cos_half_fov, sense_range2 = ranges[R_VISION2], ranges[R_COS_HALF_FOV], ranges[R_SENSE2]
     puck_offset, robot_offset, robot_signal, robot_ids, ones, home_i = scratch
     records, rand_buf, rand_ptr = memory
-    mp = params[2][0]
-    state, target, v, w, start_idx = out[0], out[1], out[2], out[3], out[6]
+    mp = params[K_METHOD][0]
+    state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
     n_starts = 0
     for i in range(pose.shape[0]):
         k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
@@ -90,9 +101,12 @@ class HeadlessLoop:
                         np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
-        self._args = (world.robot_pose, world.signal, world.puck_pos, world.puck_state, world.fuel,
-                      world.carrying, world.home, self.ranges, self.scratch, batch.memory,
-                      ctrl.params, batch.perception.arrays, self.command.arrays)
+        self._args = positional(
+            _sense_and_perceive, 1, pose=world.robot_pose, signal=world.signal,
+            puck_pos=world.puck_pos, puck_state=world.puck_state, fuel=world.fuel,
+            carrying=world.carrying, home=world.home, ranges=self.ranges, scratch=self.scratch,
+            memory=batch.memory, params=ctrl.params, out=batch.perception.arrays,
+            command=self.command.arrays)
 
     def tick(self) -> list[ConflictEvent]:
         """One control period; returns the conflict events it closed."""

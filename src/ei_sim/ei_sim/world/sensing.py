@@ -13,12 +13,12 @@ with one column per puck and per robot, masked to what each robot's sensors reac
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
-
 from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
+from numba import njit
 
 from ei_sim.world.solver import PuckState, World
 
@@ -92,6 +92,17 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
     return n_pucks, n_robots
 
 
+class SenseRanges(NamedTuple):
+    """The constants ``sense_one`` takes, as a float64 array read at the ``R_*`` indices."""
+    vision_range2: float  # the camera's range, squared (m^2)
+    cos_half_fov: float  # cos of half the camera's field of view
+    sense_range2: float  # the robot sensor's range, squared (m^2)
+
+
+R_VISION2, R_COS_HALF_FOV, R_SENSE2 = (SenseRanges._fields.index(f) for f in (
+    "vision_range2", "cos_half_fov", "sense_range2"))
+
+
 class Sensors:
     """All robots' observations of a world, one compiled loop per tick."""
 
@@ -103,10 +114,10 @@ class Sensors:
 
     @property
     def ranges(self) -> np.ndarray:
-        """(vision range squared, cos of half the camera's field, robot range squared):
-        the constants ``sense_one`` takes."""
+        """The constants ``sense_one`` takes (:class:`SenseRanges`)."""
         c = self.cfg
-        return np.array([c.vision_range ** 2, self.cos_half_fov, c.robot_sense_range ** 2])
+        return np.array(SenseRanges(c.vision_range ** 2, self.cos_half_fov, c.robot_sense_range ** 2),
+                        dtype=np.float64)
 
     def observe(self, world: World) -> Observation:
         c = self.cfg

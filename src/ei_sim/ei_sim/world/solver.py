@@ -19,14 +19,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
 import pymunk.batch as pbatch
-from numba import njit
-
 from ei_coordination.config import ConfigError, CostConfig, WorldConfig
+from ei_coordination.params import positional
 from ei_msgs_py.records import NO_METHOD, Command
+from numba import njit
 
 ROBOT_CAT, PUCK_CAT, WALL_CAT = 0b001, 0b010, 0b100
 _FIELDS_GET = pbatch.BodyFields.POSITION | pbatch.BodyFields.ANGLE | pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
@@ -109,8 +110,10 @@ class World:
         self.robot_pos, self.robot_theta = self.robot_pose[:, :2], self.robot_pose[:, 2]
         self.robot_vel = np.zeros((n_robots, 3))  # vx, vy, omega
         self.puck_pos = np.zeros((self.m, 2))  # a carried puck is at its robot's centre
-        self._decode_args = (self._robot_rows, self._puck_rows, self.carrying, self.robot_pose,
-                             self.robot_vel, self.puck_pos, _N_GET, _POS, _ANG, _VEL, _OMG)
+        self._decode_args = positional(
+            _decode, 1, robot_rows=self._robot_rows, puck_rows=self._puck_rows,
+            carrying=self.carrying, pose=self.robot_pose, vel=self.robot_vel, puck_pos=self.puck_pos,
+            width=_N_GET, at_pos=_POS, at_ang=_ANG, at_vel=_VEL, at_omg=_OMG)
         self._init_kernels()
         self._read_state()
 
@@ -119,13 +122,18 @@ class World:
         tuple is built once)."""
         cfg, cost = self.cfg, self.cost
         # random walk: P(new heading) per tick, speed
-        self._walk = np.array([cfg.dt / cfg.puck_turn_interval_s, cfg.puck_speed, cfg.max_speed,
-                               cfg.max_turn_rate, cfg.dt, cfg.puck_radius, cfg.arena_size])
-        self._actuate_args = (
-            self.robot_theta, self.fuel, self.fuel_spent, self.signal, self.method,
-            self._coord_rates, self._motion_rate, cost.limited, self.puck_moving, self.puck_state,
-            self.puck_heading, self._walk_u, self._walk, self.robot_vel, self._robot_rows,
-            self._control_rows, self._puck_rows, self.puck_pos, self._set_buf, _SVEL, _SOMG)
+        self._walk = np.array(WalkConsts(
+            turn_p=cfg.dt / cfg.puck_turn_interval_s, puck_speed=cfg.puck_speed,
+            max_speed=cfg.max_speed, max_turn=cfg.max_turn_rate, dt=cfg.dt,
+            puck_radius=cfg.puck_radius, arena_size=cfg.arena_size), dtype=np.float64)
+        self._actuate_args = positional(
+            _actuate, 4, theta=self.robot_theta, fuel=self.fuel, fuel_spent=self.fuel_spent,
+            signal=self.signal, method=self.method, coord_rates=self._coord_rates,
+            motion_rate=self._motion_rate, limited=cost.limited, puck_moving=self.puck_moving,
+            puck_state=self.puck_state, puck_heading=self.puck_heading, u=self._walk_u,
+            walk=self._walk, robot_vel=self.robot_vel, robot_rows=self._robot_rows,
+            control_rows=self._control_rows, puck_rows=self._puck_rows, puck_pos=self.puck_pos,
+            set_buf=self._set_buf, vel=_SVEL, omg=_SOMG)
 
     # -- construction -------------------------------------------------------------
     def _add_walls(self) -> None:
@@ -324,15 +332,33 @@ def _decode(rec, robot_rows, puck_rows, carrying, pose, vel, puck_pos, width, at
             puck_pos[carrying[i], 0], puck_pos[carrying[i], 1] = pose[i, 0], pose[i, 1]
 
 
+class WalkConsts(NamedTuple):
+    """The solver world's actuation constants (``_actuate``), handed over as a float64
+    array read at the ``W_*`` indices of its fields."""
+    turn_p: float  # probability a tick that a moving puck takes a new heading
+    puck_speed: float
+    max_speed: float
+    max_turn: float
+    dt: float
+    puck_radius: float
+    arena_size: float
+
+
+W_TURN_P, W_PUCK_SPEED, W_MAX_SPEED, W_MAX_TURN, W_DT, W_PUCK_RADIUS, W_ARENA = (
+    WalkConsts._fields.index(f) for f in (
+        "turn_p", "puck_speed", "max_speed", "max_turn", "dt", "puck_radius", "arena_size"))
+
+
 @njit(cache=True)
 def _actuate(v_cmd, w_cmd, signal_cmd, method_cmd, theta, fuel, fuel_spent, signal, method,
              coord_rates, motion_rate, limited, puck_moving, puck_state, puck_heading, u, walk,
              robot_vel, robot_rows, control_rows, puck_rows, puck_pos, set_buf, vel, omg):
     """Commands -> body velocities (unicycle, limits; robots out of fuel stop), fuel
     burn, displayed signals; and the moving free pucks' random walk (a new heading with
-    probability walk[0] a tick, drawn from ``u``)."""
-    turn_p, puck_speed, max_speed, max_turn, dt = walk[0], walk[1], walk[2], walk[3], walk[4]
-    lo, hi = walk[5], walk[6] - walk[5]  # a puck's centre stays this far from the walls
+    probability ``walk.turn_p`` a tick, drawn from ``u``; ``walk``: :class:`WalkConsts`)."""
+    turn_p, puck_speed, max_speed = walk[W_TURN_P], walk[W_PUCK_SPEED], walk[W_MAX_SPEED]
+    max_turn, dt = walk[W_MAX_TURN], walk[W_DT]
+    lo, hi = walk[W_PUCK_RADIUS], walk[W_ARENA] - walk[W_PUCK_RADIUS]  # a puck's centre stays this far from the walls
     n, m = v_cmd.shape[0], puck_heading.shape[0]
     for i in range(n):
         v = w = 0.0

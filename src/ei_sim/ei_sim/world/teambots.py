@@ -38,20 +38,57 @@ operations) so that the robots after it see exactly the positions pymunk will re
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
 import pymunk.batch as pbatch
+from ei_coordination.params import positional
 from numba import njit
 
-from ei_sim.world.solver import (_FIELDS_GET as _FIELDS_GET_ALL, _FIELDS_SET, _N_GET, _SOMG, _SVEL, _VEL,
-                    PUCK_CAT, ROBOT_CAT, WALL_CAT, Delivery, PuckState, World, _decode)
+from ei_sim.world.solver import _FIELDS_GET as _FIELDS_GET_ALL
+from ei_sim.world.solver import (
+    _FIELDS_SET,
+    _N_GET,
+    _SOMG,
+    _SVEL,
+    _VEL,
+    PUCK_CAT,
+    ROBOT_CAT,
+    WALL_CAT,
+    Delivery,
+    PuckState,
+    World,
+    _decode,
+)
 
 _FREE, _CARRIED, _DELIVERED = (int(PuckState.FREE), int(PuckState.CARRIED),
                                 int(PuckState.DELIVERED))
 _PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
 _WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
 _TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
+
+
+class TeamBotsConsts(NamedTuple):
+    """The TeamBots world's kernel constants (``_move_robots``, ``_touching``), handed over
+    as a float64 array (a record would be re-typed on every call) read at the ``K_*``
+    indices of its fields."""
+    radius: float  # robot radius (m)
+    arena: float  # arena side (m)
+    max_speed: float
+    max_turn: float
+    dt: float
+    cell: float  # the neighbour grid's cell side (m)
+    nc: float  # cells per side (an integer)
+    puck_speed: float
+    puck_radius: float
+    touch: float  # _TOUCH
+
+
+(K_RADIUS, K_ARENA, K_MAX_SPEED, K_MAX_TURN, K_DT, K_CELL, K_NC, K_PUCK_SPEED, K_PUCK_RADIUS,
+ K_TOUCH) = (TeamBotsConsts._fields.index(f) for f in (
+     "radius", "arena", "max_speed", "max_turn", "dt", "cell", "nc", "puck_speed", "puck_radius",
+     "touch"))
 
 
 class TeamBotsWorld(World):
@@ -109,32 +146,44 @@ class TeamBotsWorld(World):
         nc = max(1, int(math.ceil(c.arena_size / self._cell)))
         self._grid_head = np.full(nc * nc, -1, dtype=np.int64)
         self._grid_next = np.full(self.n, -1, dtype=np.int64)
-        self._consts = np.array([c.robot_radius, c.arena_size, c.max_speed, c.max_turn_rate, c.dt,
-                                 self._cell, float(nc), c.puck_speed, c.puck_radius, _TOUCH])
-        self._actuate_args = (
-            self.robot_pose, self.body_heading, self.fuel, self.fuel_spent, self.signal,
-            self.method, self._coord_rates, self._motion_rate, cost.limited, self.puck_moving,
-            self.puck_state, self.puck_heading, self._walk_u, self._touched, self._pushed,
-            self.puck_vel, self.robot_vel,
-            self._robot_rows, self._puck_rows, self._set_buf, _SVEL, _SOMG, self._grid_head,
-            self._grid_next, self._consts)
-        self._touch_args = (self.robot_pose, self.puck_pos, self.puck_moving, self.puck_state,
-                            self._touched, self._pushed, self._grid_head, self._grid_next,
-                            self._consts)
-        self._vel_args = (self._puck_rows, self.puck_vel, _N_GET, _VEL)
+        self._consts = np.array(TeamBotsConsts(
+            radius=c.robot_radius, arena=c.arena_size, max_speed=c.max_speed,
+            max_turn=c.max_turn_rate, dt=c.dt, cell=self._cell, nc=float(nc), puck_speed=c.puck_speed,
+            puck_radius=c.puck_radius, touch=_TOUCH), dtype=np.float64)
+        self._actuate_args = positional(
+            _move_robots, 5, pose=self.robot_pose, body=self.body_heading, fuel=self.fuel,
+            fuel_spent=self.fuel_spent, signal=self.signal, method=self.method,
+            coord_rates=self._coord_rates, motion_rate=self._motion_rate, limited=cost.limited,
+            puck_moving=self.puck_moving, puck_state=self.puck_state, puck_heading=self.puck_heading,
+            u=self._walk_u, touched=self._touched, pushed=self._pushed, puck_vel=self.puck_vel,
+            robot_vel=self.robot_vel, robot_rows=self._robot_rows, puck_rows=self._puck_rows,
+            set_buf=self._set_buf, vel=_SVEL, omg=_SOMG, grid_head=self._grid_head,
+            grid_next=self._grid_next, k=self._consts)
+        self._touch_args = positional(
+            _touching, pose=self.robot_pose, puck_pos=self.puck_pos, puck_moving=self.puck_moving,
+            puck_state=self.puck_state, touched=self._touched, pushed=self._pushed,
+            grid_head=self._grid_head, grid_next=self._grid_next, k=self._consts)
+        self._vel_args = positional(_puck_velocities, 1, puck_rows=self._puck_rows,
+                                    puck_vel=self.puck_vel, width=_N_GET, at_vel=_VEL)
         self._captured = np.zeros(self.n, dtype=np.int64)  # pucks taken by one _capture call
         self._captured_n = np.zeros(1, dtype=np.int64)
-        self._capture_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
-                              self.puck_pos, self.puck_state, c.robot_radius,
-                              c.gripper_capture_radius ** 2, self._captured, self._captured_n)
+        self._capture_args = positional(
+            _capture, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
+            pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
+            offset=c.robot_radius, capture2=c.gripper_capture_radius ** 2, taken=self._captured,
+            n_taken=self._captured_n)
         self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
-        self._release_args = (self.fuel, cost.limited, self.carrying, self.robot_pose,
-                              self.puck_pos, self.puck_state, self.home, c.home_radius,
-                              c.robot_radius, self._drops)
+        self._release_args = positional(
+            _release, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
+            pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
+            home=self.home, home_radius=c.home_radius, offset=c.robot_radius, drops=self._drops)
         # the compiled halves of a step: before pymunk (grasp, drop, move) and after it
         # (read the bodies back, touches, grasp again)
-        self._pre_args = (self._capture_args, self._release_args, self._actuate_args)
-        self._post_args = (self._decode_args, self._vel_args, self._touch_args, self._capture_args)
+        self._pre_args = positional(_before_step, 7, capture_args=self._capture_args,
+                                    release_args=self._release_args, actuate_args=self._actuate_args)
+        self._post_args = positional(_after_step, 2, decode_args=self._decode_args,
+                                     vel_args=self._vel_args, touch_args=self._touch_args,
+                                     capture_args=self._capture_args)
 
     # -- state ------------------------------------------------------------------------
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
@@ -314,8 +363,8 @@ def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fue
     velocities: a moving puck's along its heading (a new one, from ``u``, every period and
     after a touch), a stationary one's what the last contact solve gave it while a robot
     pushes it (pymunk applies a solved velocity in the next step) and zero otherwise."""
-    radius, arena, max_speed, max_turn, dt = k[0], k[1], k[2], k[3], k[4]
-    cell, nc, puck_speed = k[5], int(k[6]), k[7]
+    radius, arena, max_speed, max_turn, dt = k[K_RADIUS], k[K_ARENA], k[K_MAX_SPEED], k[K_MAX_TURN], k[K_DT]
+    cell, nc, puck_speed = k[K_CELL], int(k[K_NC]), k[K_PUCK_SPEED]
     two_r2 = 4.0 * radius * radius
     limit = max_turn * dt
     _build_grid(pose, grid_head, grid_next, cell, nc)
@@ -402,7 +451,8 @@ def _touching(pose, puck_pos, puck_moving, puck_state, touched, pushed, grid_hea
     """After the step: which free pucks touch a robot's rim (``pushed``), and which moving
     ones touch a wall or a robot (``touched``: a new heading next tick).  The grid is the
     one this tick's move was built on; no robot moved more than one step from it."""
-    radius, arena, cell, nc, puck_r, tol = k[0], k[1], k[5], int(k[6]), k[8], k[9]
+    radius, arena, cell, nc = k[K_RADIUS], k[K_ARENA], k[K_CELL], int(k[K_NC])
+    puck_r, tol = k[K_PUCK_RADIUS], k[K_TOUCH]
     reach2 = (radius + tol) * (radius + tol)
     for p in range(puck_pos.shape[0]):
         if puck_state[p] != 0:
