@@ -24,12 +24,17 @@ def active_coordination_cost(i_active: float, c: float) -> float:
     return i_active + c
 
 
+def ei_formula(i_active, i_passive, c):
+    """Eq. (3) itself, EI = (I^a + C) / (I^a + I^p): on floats or elementwise on arrays
+    (the game analysis, :func:`ei_coordination.game.matrix.effectiveness_index`)."""
+    return active_coordination_cost(i_active, c) / (i_active + i_passive)
+
+
 def effectiveness_index(i_active: float, i_passive: float, c: float) -> float:
     """EI, eq. (3): the resource-spending velocity of one conflict event."""
-    total = i_active + i_passive
-    if total <= 0:
+    if i_active + i_passive <= 0:
         raise ValueError("a conflict event must last at least one tick")
-    return active_coordination_cost(i_active, c) / total
+    return ei_formula(i_active, i_passive, c)
 
 
 @dataclass(slots=True)

@@ -12,6 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 
+def q_step(q, reward, rho: float, gamma: float):
+    """The rule itself, Q + rho (R - gamma Q): on floats, or elementwise on arrays (the
+    population of :mod:`ei_coordination.game.matching`)."""
+    return q + rho * (reward - gamma * q)
+
+
 class StatelessQ:
     def __init__(self, n_actions: int, rho: float, gamma: float, beta: float, q_init: float = 0.0):
         self.q = np.full(n_actions, float(q_init))
@@ -21,7 +27,7 @@ class StatelessQ:
 
     def update(self, action: int, reward: float) -> None:
         q = float(self.q[action])  # Python floats: the same IEEE arithmetic, less overhead
-        self.q[action] = q + self.rho * (reward - self.gamma * q)
+        self.q[action] = q_step(q, reward, self.rho, self.gamma)
 
     def choose(self, u_explore: float, u_pick: float) -> int:
         """Epsilon-greedy: with probability beta a uniform action, else a greedy one

@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-
 from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_coordination.game import matrix as gm

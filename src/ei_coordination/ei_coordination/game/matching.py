@@ -44,8 +44,14 @@ from typing import Sequence
 
 import numpy as np
 
-from ei_coordination.game.matrix import Equilibrium, EquilibriumSet, GameError, MatrixGame, symmetric_equilibria
-
+from ei_coordination.game.matrix import (
+    Equilibrium,
+    EquilibriumSet,
+    GameError,
+    MatrixGame,
+    symmetric_equilibria,
+)
+from ei_coordination.learning import q_step
 
 #: bounds on a matching run, so that any accepted one ends in seconds and fits in memory
 MAX_POPULATION = 100_000
@@ -172,8 +178,7 @@ def _choose(q: np.ndarray, beta: float, rng: np.random.Generator) -> np.ndarray:
 def _update(q: np.ndarray, agents: np.ndarray, actions: np.ndarray, reward: np.ndarray,
             params: MatchingParams) -> None:
     """The paper's stateless rule, Q(a) <- Q(a) + rho (R - gamma Q(a)), in place."""
-    cur = q[agents, actions]
-    q[agents, actions] = cur + params.rho * (reward - params.gamma * cur)
+    q[agents, actions] = q_step(q[agents, actions], reward, params.rho, params.gamma)
 
 
 def _shares(actions: np.ndarray, k: int) -> np.ndarray:

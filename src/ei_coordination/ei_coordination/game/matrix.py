@@ -34,6 +34,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ei_coordination.config import ConfigError, read_bounded_text
+from ei_coordination.ei import ei_formula
 
 #: Probabilities within this of each other are the same equilibrium (deduplication).
 DEDUP_TOL = 1e-7
@@ -462,9 +463,9 @@ def linear_gain(rate: float) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def effectiveness_index(i_active, i_passive, c):
-    """Eq. (3): EI = (I^a + C) / (I^a + I^p), elementwise."""
-    i_active = np.asarray(i_active, dtype=float)
-    return (i_active + np.asarray(c, dtype=float)) / (i_active + np.asarray(i_passive, dtype=float))
+    """Eq. (3): EI = (I^a + C) / (I^a + I^p), elementwise (:func:`ei_coordination.ei.ei_formula`)."""
+    return ei_formula(np.asarray(i_active, dtype=float), np.asarray(i_passive, dtype=float),
+                      np.asarray(c, dtype=float))
 
 
 def conflict_count(total_time: float, i_active, i_passive):

@@ -12,8 +12,8 @@ from typing import Sequence
 import numpy as np
 
 from ei_coordination.game.empirical import QUANTITIES, GroupSizeDrift, HalvesDrift
-from ei_coordination.game.matrix import Equilibrium
 from ei_coordination.game.matching import MatchingResult, SweepRow
+from ei_coordination.game.matrix import Equilibrium
 
 _LABEL = {"i_active": "I_active (s)", "i_passive": "I_passive (s)", "c": "C", "ei": "EI"}
 
