@@ -72,3 +72,18 @@ def test_a_selector_in_one_module_runs_a_trial(toy_selector):
         assert [e.method for e in evs] == [Method.REPEL if k % 2 == 0 else Method.NOISE
                                            for k in range(len(evs))]
     assert result.summary.selector == toy_selector
+
+
+def test_a_broken_installed_plugin_is_skipped_with_one_line(monkeypatch, capsys):
+    class BrokenEntryPoint:
+        name, value = "broken", "nowhere.module:register"
+
+        def load(self):
+            raise ImportError("No module named 'nowhere'")
+
+    monkeypatch.setattr(registry, "_SPECS", dict(registry._SPECS))
+    monkeypatch.setattr(registry, "_loaded", False)
+    monkeypatch.setattr(registry.metadata, "entry_points", lambda group: [BrokenEntryPoint()])
+    assert "ei" in registry.names()  # the built-in selectors are all there
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "selector plugin 'broken'" in err and "not loaded" in err

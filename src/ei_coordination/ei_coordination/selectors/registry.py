@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import sys
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Any, Callable
@@ -68,7 +69,11 @@ def _load_builtin() -> None:
         if not info.name.startswith("_") and info.name != "registry":
             importlib.import_module(f"{package}.{info.name}")
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        ep.load()
+        try:
+            ep.load()
+        except Exception as e:  # another package's broken plugin: skipped, said once
+            print(f"ei-foraging: warning: selector plugin {ep.name!r} ({ep.value}) not loaded: "
+                  f"{type(e).__name__}: {e}", file=sys.stderr)
 
 
 def specs() -> list[SelectorSpec]:
