@@ -343,3 +343,38 @@ def test_two_runs_in_one_domain_are_refused(token):
             capture_output=True, text=True, check=True).stdout)["events_digest"]
         assert all(f"events digest: {digest[:16]}" in out for out, _ in results), results
     assert _wait_gone(token) == []
+
+
+def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_path):
+    from ei_sim.ros.dds import _open_shm_files, fastdds_segments
+
+    before = fastdds_segments()
+    run = _Run(["--robots", "3", "--duration", "600", "--realtime"], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(1.5)
+        run.kill()  # SIGKILL: the launcher cleans nothing
+    finally:
+        run.kill()
+    assert _wait_gone(token, 15) == []
+    stale = (fastdds_segments() - before) - _open_shm_files()
+    assert stale, "a killed launcher is expected to leave Fast DDS files"
+    r = _launch(TRIAL, token)
+    assert r.returncode == 0, r.stderr
+    assert not stale & fastdds_segments(), sorted(stale & fastdds_segments())
+
+
+def test_remove_stale_segments_keeps_files_in_use():
+    from ei_sim.ros.dds import remove_stale_segments
+
+    held, stale = (Path(f"/dev/shm/fastdds_test_{os.getpid()}_{k}") for k in ("held", "stale"))
+    held.write_bytes(b"x")
+    stale.write_bytes(b"x")
+    try:
+        with open(held, "rb"):  # open in this live process: in use
+            removed = remove_stale_segments()
+            assert stale.name in removed and held.name not in removed
+            assert held.exists() and not stale.exists()
+    finally:
+        held.unlink(missing_ok=True)
+        stale.unlink(missing_ok=True)

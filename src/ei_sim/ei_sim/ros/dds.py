@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "pick_domain_id",
-           "remove_segments", "shm_cleanup"]
+           "remove_segments", "remove_stale_segments", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
 DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
@@ -127,10 +127,21 @@ def remove_segments(before: set[str]) -> list[str]:
     return removed
 
 
+def remove_stale_segments() -> list[str]:
+    """Remove every Fast DDS file in /dev/shm that no live process uses: what killed runs
+    left (a launcher killed with SIGKILL cannot clean up; its children die with it), and
+    the segments a process kept mapped until it exited.  A file in use is open or mapped
+    by its user, so nobody's live graph loses one (what Fast DDS's own ``fastdds shm
+    clean`` removes too); files of other users are not ours to unlink and stay."""
+    return remove_segments(set())
+
+
 @contextmanager
 def shm_cleanup() -> Iterator[set[str]]:
-    """Remove, at the end of the block however it ends, the Fast DDS shared-memory files
-    that appeared during it and that no live process uses."""
+    """Around one run: first the stale files earlier runs left (:func:`remove_stale_segments`),
+    then, at the end of the block however it ends, the Fast DDS shared-memory files that
+    appeared during it and that no live process uses."""
+    remove_stale_segments()
     before = fastdds_segments()
     try:
         yield before
