@@ -281,3 +281,56 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
         assert run.sim.summary == run_trial(cfg, 4).summary
         assert run.sim.dropped.get(topics.command(1), 0) >= 8
         assert run.robots[2].dropped >= 4 and run.sim.dead == set()
+
+
+def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain):
+    """Well-formed commands on a robot's topic (the tick asked for, every field in range),
+    observations to a robot and telemetry for a robot, from a node that is not of this run:
+    they lack the run token, so they are dropped and counted, the run is not mistaken for
+    a second one, and the result is the headless one exactly."""
+    import rclpy
+
+    from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
+    from ei_msgs_py.records import Command, ConflictEvent, Method
+    from ei_sim.world.runner import build
+
+    cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
+    with InProcessRun(cfg, 4, domain_id=ros_domain) as run:
+        assert run.run_token != 0
+        stranger = rclpy.create_node("stranger", context=run.context)
+        twist_t = topics.message_class(topics.TWIST_TYPE)
+        arr_t = topics.message_class(topics.ARRAY_TYPE)
+        cmd_pub = stranger.create_publisher(twist_t, topics.command(0), to_rclpy(COMMAND))
+        tel_pub = stranger.create_publisher(arr_t, topics.telemetry(1), to_rclpy(TELEMETRY))
+        obs_pub = stranger.create_publisher(arr_t, topics.observation(2), to_rclpy(STREAM))
+        period = codecs.dt_ns(cfg.world.dt)
+        world, sensors, *_ = build(cfg, 4)
+        full_speed = Command.zeros(1)
+        full_speed.v[:] = cfg.world.max_speed
+        fake = ConflictEvent(robot=1, index=0, method=Method.REPEL, other=0, start_tick=0,
+                             active_end_tick=1, next_start_tick=2, fuel=0.0, c=0.0, dt=0.1,
+                             ei=0.5, reward=-0.5)
+
+        def attack():
+            tick = run.sim.tick
+            for token in (0, run.run_token + 1):  # none, and another run's
+                cmd_pub.publish(codecs.encode_command(full_speed, 0, tick * period,
+                                                      topics.robot_frame(0), token))
+                tel_pub.publish(codecs.encode_telemetry(1, tick, [fake], total=1, selector="ei",
+                                                        token=token))
+                obs = sensors.observe(world)
+                obs.tick = tick
+                obs_pub.publish(codecs.encode_observations(obs, rows=[2], token=token)[0])
+
+        stranger.create_timer(0.02, attack)
+        run.executor.add_node(stranger)
+        try:
+            assert run.run(timeout=90), run.sim.error
+        finally:
+            run.executor.remove_node(stranger)
+            stranger.destroy_node()
+        assert not run.sim.collision
+        assert run.sim.summary == run_trial(cfg, 4).summary
+        assert run.sim.dropped.get(topics.command(0), 0) >= 4
+        assert run.sim.dropped.get(topics.telemetry(1), 0) >= 4
+        assert run.robots[2].dropped >= 4 and run.sim.dead == set()

@@ -15,16 +15,18 @@ from dataclasses import replace
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ei_msgs_py.codecs import MAX_RUN_TOKEN
+
 from ei_coordination.config import ConfigError, TrialConfig, flatten, from_mapping, load_file, to_mapping
 
-__all__ = ["NODE_OPTIONS", "config_json", "declare_trial_parameters", "trial_config_from_parameters",
-           "trial_parameters"]
+__all__ = ["NODE_OPTIONS", "config_json", "declare_trial_parameters", "run_token_of",
+           "trial_config_from_parameters", "trial_parameters"]
 
 # Cheaper nodes: no parameter services (6 services each) and no /rosout publisher.
 NODE_OPTIONS = dict(start_parameter_services=False, enable_rosout=False)
 
 _TRIAL_PARAMETERS = (("seed", 0), ("robots", 0), ("selector", ""), ("config", ""),
-                     ("config_file", ""))
+                     ("config_file", ""), ("run_token", 0))
 
 
 def config_json(cfg: TrialConfig) -> str:
@@ -32,10 +34,20 @@ def config_json(cfg: TrialConfig) -> str:
     return json.dumps(to_mapping(cfg), sort_keys=True)
 
 
-def trial_parameters(cfg: TrialConfig, seed: int) -> list[Parameter]:
-    """The parameters that give a node of the graph this trial."""
+def trial_parameters(cfg: TrialConfig, seed: int, run_token: int = 0) -> list[Parameter]:
+    """The parameters that give a node of the graph this trial (``run_token``: the run's
+    token, :mod:`ei_msgs_py.codecs.robot`; 0 for none)."""
     return [Parameter("seed", value=int(seed)), Parameter("robots", value=int(cfg.robots)),
-            Parameter("selector", value=cfg.selector), Parameter("config", value=config_json(cfg))]
+            Parameter("selector", value=cfg.selector), Parameter("config", value=config_json(cfg)),
+            Parameter("run_token", value=int(run_token))]
+
+
+def run_token_of(node: Node) -> int:
+    """The node's ``run_token`` parameter; ConfigError unless 0 <= token < 2**51."""
+    token = node.get_parameter("run_token").value
+    if not isinstance(token, int) or isinstance(token, bool) or not 0 <= token < MAX_RUN_TOKEN:
+        raise ConfigError(f"parameter run_token must be an integer in [0, 2**51), got {str(token)[:40]}")
+    return token
 
 
 def declare_trial_parameters(node: Node) -> None:

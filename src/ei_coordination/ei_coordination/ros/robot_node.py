@@ -43,7 +43,8 @@ from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.controller import Controller, RobotBatch
 from ei_coordination.rng import robot_generator
 from ei_coordination.selectors import load_needs
-from ei_coordination.ros.parameters import NODE_OPTIONS, declare_trial_parameters, trial_config_from_parameters
+from ei_coordination.ros.parameters import (NODE_OPTIONS, declare_trial_parameters, run_token_of,
+                                            trial_config_from_parameters)
 from ei_coordination.ros.process import serve
 
 __all__ = ["RobotNode", "main"]
@@ -61,6 +62,7 @@ class RobotNode(Node):
         self.declare_parameter("robot_id", -1)
         declare_trial_parameters(self)
         self.cfg, self.seed = trial_config_from_parameters(self)
+        self.run_token = run_token_of(self)
         i = int(self.get_parameter("robot_id").value)
         if not 0 <= i < self.cfg.robots:
             raise ConfigError(f"robot_id must be in [0, {self.cfg.robots}), got {i}")
@@ -86,6 +88,8 @@ class RobotNode(Node):
 
     def _on_observation(self, data: bytes) -> None:
         try:
+            if codecs.observation_token(data) != self.run_token:
+                return self._drop("not this run's simulator (its run token differs)")
             obs, final = codecs.decode_observation(data)
         except codecs.CodecError as e:
             return self._drop(e)
@@ -102,7 +106,8 @@ class RobotNode(Node):
             return
         self.last_tick = obs.tick
         cmd, closed = self.controller.step(obs, self.batch)
-        self.command_pub.publish(codecs.encode_command(cmd, 0, obs.tick * self.period_ns, self.frame))
+        self.command_pub.publish(codecs.encode_command(cmd, 0, obs.tick * self.period_ns, self.frame,
+                                                       self.run_token))
         if closed:
             self._publish_telemetry(obs.tick, closed)
 
@@ -116,7 +121,7 @@ class RobotNode(Node):
         self.events_sent += len(events)
         self.telemetry_pub.publish(codecs.encode_telemetry(
             self.robot_id, tick, events, total=self.events_sent, selector=self.cfg.selector,
-            final=final))
+            final=final, token=self.run_token))
 
 
 def _warm_up(cfg: TrialConfig, thresholds) -> None:

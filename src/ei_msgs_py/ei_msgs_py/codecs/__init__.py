@@ -39,6 +39,7 @@ from ei_msgs_py.codecs.cdr import (
 from ei_msgs_py.codecs.robot import (
     FINAL_FLAG,
     OBSERVATION_LABEL,
+    MAX_RUN_TOKEN,
     OBS_DATA_OFFSET,
     OBS_FUEL,
     OBS_TICK,
@@ -53,6 +54,7 @@ from ei_msgs_py.codecs.robot import (
     encode_observations,
     encode_telemetry,
     observation_tick,
+    observation_token,
     telemetry_tick,
 )
 from ei_msgs_py.codecs.standard import (
@@ -82,6 +84,7 @@ __all__ = [
     "FINAL_FLAG",
     "METHOD_COLORS",
     "OBSERVATION_LABEL",
+    "MAX_RUN_TOKEN",
     "OBS_DATA_OFFSET",
     "OBS_FUEL",
     "OBS_TICK",
@@ -110,6 +113,7 @@ __all__ = [
     "header_stamp_ns",
     "marker_array_stamp_ns",
     "observation_tick",
+    "observation_token",
     "robot_markers",
     "stamp_to_tick",
     "telemetry_tick",

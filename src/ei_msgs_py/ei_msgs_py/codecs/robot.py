@@ -5,7 +5,8 @@
 ``layout.dim`` = one dimension, label ``ei_observation.v1``, size = stride = number of
 values; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact)::
 
-    [0] tick       [1] flags (bit 0: final observation, the trial has ended)
+    [0] tick       [1] flags (bit 0: final observation, the trial has ended;
+                              the bits above: the run token, ``flags >> 1``)
     [2] robot id   [3] K = pucks seen   [4] L = robots seen
     [5:8]   pose x, y, theta          [8:11] velocity vx, vy, omega
     [11]    fuel gauge                [12]   carrying (0/1)
@@ -25,7 +26,7 @@ simulator matches replies by it); ``header.frame_id`` = ``robot_<i>/base_link``.
 A unicycle uses ``twist.linear.x`` (forward speed, m/s) and ``twist.angular.z`` (turn
 rate, rad/s), with the usual meaning, so any Twist consumer reads the motion
 correctly.  The axes a planar unicycle cannot use carry the rest of the command:
-``linear.y`` = 0, ``linear.z`` = gripper (bit 0: grasp, bit 1: drop), ``angular.x`` =
+``linear.y`` = the run token (0 when none), ``linear.z`` = gripper (bit 0: grasp, bit 1: drop), ``angular.x`` =
 displayed signal (the aggression level, 0 = none), ``angular.y`` = coordination method
 (-1 none, 0 noise, 1 aggression, 2 repel).  One message per robot per tick.
 
@@ -33,7 +34,7 @@ displayed signal (the aggression level, 0 = none), ``angular.y`` = coordination 
 conflict events the robot closed at one tick.  ``layout.dim[0]``: label
 ``ei_telemetry.v1/<selector>``, size = number of events E, stride = E x C;
 ``layout.dim[1]``: label = the C column names joined by commas, size = stride = C;
-``layout.data_offset`` = 5, the preamble ``[tick, flags (bit 0: final), robot id, E,
+``layout.data_offset`` = 5, the preamble ``[tick, flags (bit 0: final; above it the run token), robot id, E,
 events published so far including these]``; then E rows of C values.  The columns are
 ``robot, index, method, other, start_tick, active_end_tick, next_start_tick, fuel, c,
 dt, ei, reward`` and one ``q.<name>`` per Q-value (NaN where an event has none).
@@ -41,6 +42,15 @@ dt, ei, reward`` and one ``q.<name>`` per Q-value (NaN where an event has none).
 **Poses** (``geometry_msgs/msg/PoseArray``, frame ``world``): robots in index order,
 yaw as a quaternion about z.  Pucks in index order with ``position.z`` = puck state
 (0 free, 1 carried, 2 delivered; a delivered puck lies where the world parks it).
+
+**The run token.**  A launcher draws a random token below 2**51 for its run and gives it to
+the simulator and every robot (parameter ``run_token``); each side puts it in what it
+sends (observation and telemetry flags, a command's ``linear.y``) and drops, and counts,
+what does not carry it.  So a stranger's well-formed message, or a message of another run
+in the same domain, is never taken for this run's.  It is not security (anyone who reads
+the topics learns the token; the Fast DDS build has no DDS-Security); it is what the
+publisher GID would give, and the GID is not available here (rclpy's EventsExecutor, which
+the graph spins on, fails on subscriptions that ask for message info).
 
 """
 
@@ -71,6 +81,13 @@ EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_
                  "next_start_tick", "fuel", "c", "dt", "ei", "reward")
 GRASP_BIT, DROP_BIT = 1, 2
 FINAL_FLAG = 1
+#: a run's token (``run_token``) is below this: it rides in the flags above bit 0 (an
+#: integer-valued float64 stays exact below 2**53) and in a command's ``linear.y``
+MAX_RUN_TOKEN = 2 ** 51
+
+
+def _flags(final: bool, token: int) -> int:
+    return (FINAL_FLAG if final else 0) | (int(token) << 1)
 class _ObsPrefix:
     """Cached byte prefix of an observation message of n values (everything before data)."""
 
@@ -95,7 +112,7 @@ _obs_prefix = _ObsPrefix()
 
 
 def encode_observations(obs: Observation, final: bool = False,
-                        rows: Iterable[int] | None = None) -> list[bytes]:
+                        rows: Iterable[int] | None = None, token: int = 0) -> list[bytes]:
     """One observation message per robot of the batch (or of ``rows``), in batch order.
 
     Row i carries exactly :meth:`Observation.row(i) <Observation.row>`: the masked
@@ -107,7 +124,7 @@ def encode_observations(obs: Observation, final: bool = False,
     rk_n = obs.robot_mask.sum(axis=1)
     head = np.empty((n, OBS_HEAD))
     head[:, 0] = obs.tick
-    head[:, 1] = FINAL_FLAG if final else 0
+    head[:, 1] = _flags(final, token)
     head[:, 2] = obs.robot_id
     head[:, 3] = pk_n
     head[:, 4] = rk_n
@@ -161,6 +178,12 @@ def _obs_values(data: bytes) -> np.ndarray:
     if not dims or dims[0][0] != OBSERVATION_LABEL:
         raise CodecError(f"not an {OBSERVATION_LABEL} message (dims {dims!r})")
     return values
+
+
+def observation_token(data: bytes) -> int:
+    """The run token an observation message carries (0 from a sender that sets none)."""
+    flags = float(_obs_values(data)[OBS_FLAGS])
+    return int(flags) >> 1 if 0.0 <= flags < 2.0 * MAX_RUN_TOKEN else -1
 
 
 def observation_tick(data: bytes) -> int:
@@ -233,17 +256,19 @@ class TwistCommand:
     drop: bool
     signal: float
     method: int
+    token: int = 0  # the run token (linear.y)
 
 
-def encode_command(cmd: Command, row: int, stamp_ns: int, frame_id: str) -> bytes:
-    """Row ``row`` of a Command batch as a ``geometry_msgs/msg/TwistStamped``."""
+def encode_command(cmd: Command, row: int, stamp_ns: int, frame_id: str, token: int = 0) -> bytes:
+    """Row ``row`` of a Command batch as a ``geometry_msgs/msg/TwistStamped`` (``linear.y``
+    carries the run's token)."""
     grip = (GRASP_BIT if cmd.grasp[row] else 0) | (DROP_BIT if cmd.drop[row] else 0)
     sec, nsec = _split_ns(stamp_ns)
     fid = frame_id.encode("utf-8") + b"\x00"
     rel = 12 + len(fid)  # stamp (8) + length (4) + chars, relative to the payload
     pad = b"\x00" * ((-rel) % 8)
     return (ENCAPSULATION + struct.pack("<iII", sec, nsec, len(fid)) + fid + pad
-            + _TWIST.pack(float(cmd.v[row]), 0.0, float(grip), float(cmd.signal[row]),
+            + _TWIST.pack(float(cmd.v[row]), float(token), float(grip), float(cmd.signal[row]),
                           float(cmd.method[row]), float(cmd.w[row])))
 
 
@@ -255,7 +280,7 @@ def decode_command(data: bytes) -> TwistCommand:
     rel += (-rel) % 8
     if 4 + rel + 48 > len(data):
         raise CodecError("TwistStamped ends early")
-    vx, _vy, grip, signal, method, wz = _TWIST.unpack_from(data, 4 + rel)
+    vx, vy, grip, signal, method, wz = _TWIST.unpack_from(data, 4 + rel)
     # every field checked: a stranger's NaN or out-of-range value is a CodecError (the
     # receiver drops and counts it), never a crash or a poisoned world
     if not (math.isfinite(vx) and math.isfinite(wz) and abs(vx) <= MAX_COMMAND
@@ -269,9 +294,11 @@ def decode_command(data: bytes) -> TwistCommand:
         raise CodecError("TwistStamped: angular.y (method) is not a method")
     if sec < 0:
         raise CodecError("TwistStamped: negative stamp")
+    if not (0.0 <= vy < MAX_RUN_TOKEN and vy == math.floor(vy)):
+        raise CodecError("TwistStamped: linear.y (the run token) is not a token")
     g = int(grip)
     return TwistCommand(sec * 1_000_000_000 + nsec, vx, wz, bool(g & GRASP_BIT),
-                        bool(g & DROP_BIT), signal, int(method))
+                        bool(g & DROP_BIT), signal, int(method), int(vy))
 
 
 #: commands beyond this are refused (m/s, rad/s): far past any robot, short of overflow
@@ -292,10 +319,11 @@ class Telemetry:
     total: int  # events this robot has published so far, these included
     selector: str
     events: list[ConflictEvent]
+    token: int = 0  # the run token (the flags above bit 0)
 
 
 def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, total: int,
-                     selector: str, final: bool = False) -> bytes:
+                     selector: str, final: bool = False, token: int = 0) -> bytes:
     qkeys: list[str] = []
     for e in events:
         for k in e.q:
@@ -311,7 +339,7 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for m, k in enumerate(qkeys):
             if k in e.q:
                 rows[j, 12 + m] = e.q[k]
-    pre = np.array([tick, FINAL_FLAG if final else 0, robot, len(events), total], dtype=float)
+    pre = np.array([tick, _flags(final, token), robot, len(events), total], dtype=float)
     dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
             (",".join(columns), c, c)]
     return encode_float64_array(np.concatenate([pre, rows.ravel()]), dims,
@@ -349,8 +377,11 @@ def decode_telemetry(data: bytes) -> Telemetry:
             start_tick=int(r[4]), active_end_tick=int(r[5]), next_start_tick=int(r[6]),
             fuel=float(r[7]), c=float(r[8]), dt=float(r[9]), ei=float(r[10]),
             reward=float(r[11]), q=q, selector=selector))
+    flags = float(values[1])
+    if not (0.0 <= flags < 2.0 * MAX_RUN_TOKEN and flags == math.floor(flags)):
+        raise CodecError("telemetry flags are not flags")
     return Telemetry(robot=int(values[2]), tick=int(values[0]),
-                     final=bool(int(values[1]) & FINAL_FLAG), total=int(values[4]),
-                     selector=selector, events=events)
+                     final=bool(int(flags) & FINAL_FLAG), total=int(values[4]),
+                     selector=selector, events=events, token=int(flags) >> 1)
 
 

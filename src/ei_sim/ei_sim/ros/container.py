@@ -51,6 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--ids", required=True, help="robot ids hosted here, e.g. 0-4 or 0,2,4")
     p.add_argument("--config", required=True, help="the trial config as JSON (config_json)")
     p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--run-token", type=int, default=0, help="the run's token (the launcher's)")
     p.add_argument("--executor", default="events", choices=("events", "single"))
     p.add_argument("--sim-time", action=argparse.BooleanOptionalAction, default=True,
                    help="robot nodes use /clock (use_sim_time, default true)")
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
 
     with RosProcess("robot_container", args=[], executor=args.executor) as proc:
         params = [Parameter("config", value=args.config), Parameter("seed", value=args.seed),
+                  Parameter("run_token", value=args.run_token),
                   Parameter("use_sim_time", value=bool(args.sim_time))]
         try:
             for i in parse_ids(args.ids):

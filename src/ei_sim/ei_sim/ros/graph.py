@@ -5,7 +5,10 @@ executor), the composition the integration tests use.
 
 from __future__ import annotations
 
+import secrets
+
 from ei_coordination.ros.parameters import trial_parameters
+from ei_msgs_py.codecs import MAX_RUN_TOKEN
 from ei_coordination.ros.process import RosProcess
 
 __all__ = ["InProcessRun", "recorder_parameters", "robot_parameters", "sim_parameters"]
@@ -16,10 +19,10 @@ __all__ = ["InProcessRun", "recorder_parameters", "robot_parameters", "sim_param
 
 def sim_parameters(cfg, seed: int, *, mode: str = "lockstep", record: bool = False,
                    dead_timeout_s: float = 10.0, graph_timeout_s: float = 60.0,
-                   marker_every: int = 5) -> list:
+                   marker_every: int = 5, run_token: int = 0) -> list:
     from rclpy.parameter import Parameter
 
-    return trial_parameters(cfg, seed) + [
+    return trial_parameters(cfg, seed, run_token) + [
         Parameter("mode", value=mode), Parameter("wait_for_recorder", value=bool(record)),
         Parameter("dead_timeout_s", value=float(dead_timeout_s)),
         Parameter("final_timeout_s", value=float(dead_timeout_s)),
@@ -34,10 +37,10 @@ def recorder_parameters(cfg, seed: int, path: str, marker_every: int = 5) -> lis
                                           Parameter("marker_every", value=int(marker_every))]
 
 
-def robot_parameters(cfg, seed: int, sim_time: bool = True) -> list:
+def robot_parameters(cfg, seed: int, sim_time: bool = True, run_token: int = 0) -> list:
     from rclpy.parameter import Parameter
 
-    return trial_parameters(cfg, seed) + [Parameter("use_sim_time", value=bool(sim_time))]
+    return trial_parameters(cfg, seed, run_token) + [Parameter("use_sim_time", value=bool(sim_time))]
 
 
 class InProcessRun:
@@ -57,13 +60,14 @@ class InProcessRun:
         self.process = RosProcess("in-process graph", domain_id=domain_id, executor=executor,
                                   handle_signals=False).__enter__()
         self.context = self.process.context
+        self.run_token = secrets.randbelow(MAX_RUN_TOKEN)  # a launcher's, as in a launched run
         try:
             self.sim = self.process.add(SimNode(parameter_overrides=sim_parameters(
-                cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s),
-                context=self.context))
+                cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
+                run_token=self.run_token), context=self.context))
             ids = range(cfg.robots) if robot_ids is None else robot_ids
             self.robots = [self.process.add(RobotNode(i, parameter_overrides=robot_parameters(
-                cfg, seed, sim_time), context=self.context)) for i in ids]
+                cfg, seed, sim_time, self.run_token), context=self.context)) for i in ids]
             self.recorder = None
             if record is not None:
                 self.recorder = RecorderNode(parameter_overrides=recorder_parameters(cfg, seed, record),

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Callable
 
 from ei_sim.world.summary import TrialSummary
+from ei_msgs_py.codecs import MAX_RUN_TOKEN
 from ei_coordination.config import ConfigError, TrialConfig
 
 __all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
@@ -142,13 +143,14 @@ class _Children:
         self.recorder = self._popen(cmd)
 
     def start_robots(self, cfg: TrialConfig, seed: int, processes: int, executor: str,
-                     sim_time: bool) -> None:
+                     sim_time: bool, run_token: int) -> None:
         from ei_coordination.ros.parameters import config_json
 
         text = config_json(cfg)
         for ids in _split(cfg.robots, processes):
             cmd = [sys.executable, "-m", "ei_sim.ros.container", "--ids", ",".join(map(str, ids)),
-                   "--config", text, "--seed", str(seed), "--executor", executor,
+                   "--config", text, "--seed", str(seed), "--run-token", str(run_token),
+                   "--executor", executor,
                    "--parent-pid", str(os.getpid()), "--sim-time" if sim_time else "--no-sim-time"]
             self.robots.append(self._popen(cmd))
 
@@ -255,6 +257,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     domain = pick_domain_id() if domain_id is None else domain_id
     env = isolated_env(domain)
     env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
+    run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
     children = _Children(env)
     failure: str | None = None
     # the simulator's own discovery is as isolated as the children's environment
@@ -267,10 +270,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
         try:
             if record is not None:
                 children.start_recorder(cfg, seed, record)
-            children.start_robots(cfg, seed, processes, executor, sim_time)
+            children.start_robots(cfg, seed, processes, executor, sim_time, run_token)
             sim = proc.add(SimNode(parameter_overrides=sim_parameters(
                 cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
-                graph_timeout_s=graph_timeout_s), context=proc.context, on_progress=on_progress))
+                graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
+                on_progress=on_progress))
             ex = proc.executor
             reported: set[str] = set()
             last_poll = [0.0]

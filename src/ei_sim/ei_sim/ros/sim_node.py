@@ -50,7 +50,8 @@ from rclpy.node import Node
 
 from ei_coordination.config import ConfigError
 from ei_coordination.rng import robot_generators
-from ei_coordination.ros.parameters import NODE_OPTIONS, declare_trial_parameters, trial_config_from_parameters
+from ei_coordination.ros.parameters import (NODE_OPTIONS, declare_trial_parameters, run_token_of,
+                                            trial_config_from_parameters)
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import CLOCK, COMMAND, LATCHED, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
@@ -80,6 +81,7 @@ class SimNode(Node):
         for name, default in _SIM_PARAMETERS:
             self.declare_parameter(name, default)
         self.cfg, self.seed = trial_config_from_parameters(self)
+        self.run_token = run_token_of(self)
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         self.mode = str(get("mode"))
         if self.mode not in (LOCKSTEP, REALTIME):
@@ -184,12 +186,19 @@ class SimNode(Node):
                 f"telemetry {tel}/{self.n}{rec}")
 
     def _other_graph(self) -> str:
-        """Non-empty if a second simulator or a second robot i is in our domain (two
-        launchers that picked the same free domain id at the same moment)."""
-        for topic in (topics.observation(0), topics.command(0)):
-            publishers = self.count_publishers(topic)
-            if publishers > 1:
-                return f"{publishers} publishers of {topic}"
+        """Non-empty if a second simulator or a second robot 0 is in our domain (two
+        launchers that picked the same free domain id at the same moment).  Another node
+        publishing on a robot's topics is a stranger, not another run: its messages lack
+        the run token and are dropped and counted; only a publisher that is a second
+        ``robot_0`` node (or a second simulator) means another run."""
+        publishers = self.count_publishers(topics.observation(0))
+        if publishers > 1:
+            return f"{publishers} publishers of {topics.observation(0)}"
+        if self.count_publishers(topics.command(0)) > 1:  # cheap; names only when needed
+            robots = sum(e.node_name == topics.robot_node_name(0)
+                         for e in self.get_publishers_info_by_topic(topics.command(0)))
+            if robots > 1:
+                return f"{robots} robot_0 nodes publishing {topics.command(0)}"
         return ""
 
     def _graph_up(self) -> bool:
@@ -264,7 +273,7 @@ class SimNode(Node):
         stamp = w.tick * self.period_ns
         obs = self.sensors.observe(w)
         live = [i for i in range(self.n) if i not in self.dead]
-        msgs = codecs.encode_observations(obs, final=final, rows=live)
+        msgs = codecs.encode_observations(obs, final=final, rows=live, token=self.run_token)
         if final:
             self._final_pending = set(live)
         else:
@@ -292,6 +301,9 @@ class SimNode(Node):
         except codecs.CodecError as e:
             self._drop(topics.command(i), e)
             return
+        if c.token != self.run_token:
+            self._drop(topics.command(i), "not this run's robot (its run token differs)")
+            return
         if codecs.stamp_to_tick(c.stamp_ns, self.period_ns) != self.world.tick:
             self.late_commands += 1  # realtime: answered after the step; lockstep: a repeat
             return
@@ -307,11 +319,11 @@ class SimNode(Node):
                 self._advance()
 
     def _drop(self, topic: str, why: Exception) -> None:
-        """A malformed message: dropped and counted (``dropped``), logged once a topic."""
+        """A malformed or foreign message: dropped and counted (``dropped``), logged once a topic."""
         n = self.dropped.get(topic, 0)
         self.dropped[topic] = n + 1
         if n == 0:
-            self.get_logger().warning(f"dropped a malformed message on {topic}: {why} "
+            self.get_logger().warning(f"dropped a message on {topic}: {why} "
                                       "(further ones are counted, not logged)")
 
     def _advance(self) -> None:
@@ -369,6 +381,9 @@ class SimNode(Node):
             t = codecs.decode_telemetry(data)
         except codecs.CodecError as e:
             self._drop(topics.telemetry(i), e)
+            return
+        if t.token != self.run_token or t.robot != i or any(e.robot != i for e in t.events):
+            self._drop(topics.telemetry(i), "not this run's robot %d (run token or robot id differs)" % i)
             return
         self.events.extend(t.events)
         self._received[i] += len(t.events)
