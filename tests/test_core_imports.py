@@ -10,6 +10,8 @@ CORE = [
     "ei_coordination.ei", "ei_coordination.learning", "ei_coordination.selectors",
     "ei_coordination.controller", "ei_coordination.selectors.acim",
     "ei_sim.world.solver", "ei_sim.world.teambots", "ei_sim.world.sensing", "ei_sim.world.runner", "ei_sim.world.summary",
+    "ei_sim.world.schedule", "ei_sim.world.models", "ei_coordination.params",
+    "ei_coordination.selectors.registry", "ei_coordination.game.matrix",
 ]
 
 

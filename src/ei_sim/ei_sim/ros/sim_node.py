@@ -60,12 +60,14 @@ from ei_coordination.ros.process import steady_clock
 from ei_sim.world.sensing import Sensors
 from ei_sim.world.summary import TrialSummary, summarize
 from ei_sim.world.models import make_world
+from ei_sim.world.schedule import Phase, TickSchedule
 from ei_sim.world.solver import PuckState
 
 __all__ = ["SimNode", "LOCKSTEP", "REALTIME", "main"]
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
-WAITING, RUNNING, FINISHING, DONE, FAILED = "waiting", "running", "finishing", "done", "failed"
+WAITING, RUNNING, FINISHING, DONE, FAILED = (Phase.WAITING, Phase.RUNNING, Phase.FINISHING,
+                                             Phase.DONE, Phase.FAILED)
 
 _SIM_PARAMETERS = (("mode", LOCKSTEP), ("dead_timeout_s", 10.0), ("final_timeout_s", 10.0),
                    ("marker_every", 5), ("wait_for_recorder", False), ("graph_timeout_s", 60.0),
@@ -113,28 +115,20 @@ class SimNode(Node):
         self.signal = np.zeros(n)
         self.method = np.full(n, NO_METHOD, dtype=np.int64)
 
-        self.state = WAITING
-        self.error: str | None = None
-        self.collision = False  # another graph in our domain (see _other_graph)
+        self.schedule = TickSchedule(
+            robots=n, ticks=self.ticks, lockstep=self.mode == LOCKSTEP, driver=self,
+            dead_timeout_s=self.dead_timeout_s, final_timeout_s=self.final_timeout_s,
+            graph_timeout_s=self.graph_timeout_s, record_window=self.record_window,
+            created=time.monotonic())
         self.summary: TrialSummary | None = None
         self.events: list[ConflictEvent] = []
-        self.dead: set[int] = set()  # declared unresponsive (lockstep)
         self.late_commands = 0
         self.dropped: dict[str, int] = {}  # malformed messages dropped, per topic
-        self.missing_final: set[int] = set()
         self.telemetry_lost: dict[int, int] = {}
         self.recorder_ready = False
-        self.recorder_tick = -1  # last tick the recorder reported written
-        self.throttled_s = 0.0  # wall time spent waiting for the recorder
-        self._throttled_since: float | None = None
         self.wall_s = 0.0
-        self._pending: set[int] = set()
-        self._final_pending: set[int] = set()
         self._received = np.zeros(n, dtype=np.int64)  # events received per robot
         self._final_total: dict[int, int] = {}
-        self._created = time.monotonic()
-        self._tick_wall = 0.0
-        self._t0 = 0.0
 
         arr_t = topics.message_class(topics.ARRAY_TYPE)
         twist_t = topics.message_class(topics.TWIST_TYPE)
@@ -167,9 +161,15 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ status
 
-    @property
-    def finished(self) -> bool:
-        return self.state in (DONE, FAILED)
+    # the schedule's state, as the launcher and the tests read it
+    state = property(lambda self: self.schedule.phase)
+    finished = property(lambda self: self.schedule.finished)
+    error = property(lambda self: self.schedule.error)
+    collision = property(lambda self: self.schedule.collision)  # another graph in our domain
+    dead = property(lambda self: self.schedule.dead)  # declared unresponsive (lockstep)
+    missing_final = property(lambda self: self.schedule.missing_final)
+    throttled_s = property(lambda self: self.schedule.throttled_s)  # waiting for the recorder
+    recorder_tick = property(lambda self: self.schedule.recorder_tick)
 
     @property
     def tick(self) -> int:
@@ -212,73 +212,58 @@ class SimNode(Node):
     # ------------------------------------------------------------------ timers
 
     def _on_watch(self) -> None:
-        now = time.monotonic()
-        if self.state == WAITING:
-            others = self._other_graph()
-            if others:
-                self.collision = True
-                self._fail(f"another run shares this ROS domain ({others}); "
-                           "each run needs a domain of its own")
-            elif self._graph_up():
-                self._start()
-            elif now - self._created > self.graph_timeout_s:
-                self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
-                           f"({self.graph_status()})")
-        elif self.state == RUNNING and (others := self._other_graph()):
-            # discovered only after both graphs were up: the two runs would now cross-talk
-            self.collision = True
-            self._fail(f"another run appeared in this ROS domain ({others}); "
-                       "each run needs a domain of its own")
-        elif self.state == RUNNING and self._throttled_since is not None:
-            if now - self._throttled_since > self.dead_timeout_s:
-                self.get_logger().warning(
-                    f"the recorder reported nothing for {self.dead_timeout_s:g} s; "
-                    "running on without waiting for it (the bag may miss messages)")
-                self.record_window = 0
-                self._resume()
-        elif self.state == RUNNING and self.mode == LOCKSTEP:
-            if self._pending and now - self._tick_wall > self.dead_timeout_s:
-                for i in sorted(self._pending):
-                    self._declare_dead(i)
-                self._pending.clear()
-                self._advance()
-            while (self.state == RUNNING and not self._pending
-                   and self._throttled_since is None):  # every robot is dead
-                self._advance()
-        elif self.state == FINISHING:
-            if now - self._tick_wall > self.final_timeout_s:
-                self.missing_final = set(self._final_pending)
-                self.get_logger().warning(
-                    f"no final telemetry from robots {sorted(self.missing_final)} within "
-                    f"{self.final_timeout_s:g} s; their last events are missing from the summary")
-                self._final_pending.clear()
-                self._complete()
-
-    def _start(self) -> None:
-        self.state = RUNNING
-        self._t0 = time.monotonic()
-        self._publish_tick()
-        if self.mode == REALTIME:
-            self._rt_timer = self.create_timer(self.cfg.world.dt, self._on_realtime_step,
-                                               clock=self._clock)
+        sched = self.schedule
+        waiting = sched.phase is Phase.WAITING
+        sched.watch(time.monotonic(),
+                    other_graph=self._other_graph() if waiting or sched.phase is Phase.RUNNING else "",
+                    graph_up=waiting and self._graph_up(),
+                    graph_status=self.graph_status() if waiting else "")
 
     def _on_realtime_step(self) -> None:
-        if self.state == RUNNING:
-            self._advance()
+        self.schedule.realtime_step(time.monotonic())
+
+    # ------------------------------------------------- the schedule's driver (TickSchedule)
+
+    def step(self) -> int:
+        cmd = Command(v=self.v.copy(), w=self.w.copy(), grasp=self.grasp.copy(),
+                      drop=self.drop.copy(), signal=self.signal.copy(), method=self.method.copy())
+        self.world.step(cmd)
+        if self.on_progress is not None:
+            self.on_progress(self.world.tick)
+        return self.world.tick
+
+    def publish(self, final: bool, live: list[int]) -> None:
+        self._publish_tick(live, final)
+
+    def declare_dead(self, i: int) -> None:
+        self.v[i] = self.w[i] = self.signal[i] = 0.0
+        self.grasp[i] = self.drop[i] = False
+        self.method[i] = NO_METHOD
+        self.get_logger().warning(
+            f"robot {i} did not answer tick {self.world.tick} within {self.dead_timeout_s:g} s: "
+            "declared dead, it gets zero commands from now on")
+
+    def warn(self, message: str) -> None:
+        self.get_logger().warning(message)
+
+    def failed(self, message: str) -> None:
+        self.get_logger().error(message)
+
+    def start_realtime(self) -> None:
+        self._rt_timer = self.create_timer(self.cfg.world.dt, self._on_realtime_step,
+                                           clock=self._clock)
+
+    def stop_realtime(self) -> None:
+        if self._rt_timer is not None:
+            self._rt_timer.cancel()
 
     # --------------------------------------------------------------- the tick
 
-    def _publish_tick(self, final: bool = False) -> None:
+    def _publish_tick(self, live: list[int], final: bool = False) -> None:
         w = self.world
         stamp = w.tick * self.period_ns
         obs = self.sensors.observe(w)
-        live = [i for i in range(self.n) if i not in self.dead]
         msgs = codecs.encode_observations(obs, final=final, rows=live, token=self.run_token)
-        if final:
-            self._final_pending = set(live)
-        else:
-            self._pending = set(live) if self.mode == LOCKSTEP else set()
-        self._tick_wall = time.monotonic()
         for i, data in zip(live, msgs):
             self.obs_pubs[i].publish(data)
         self.clock_pub.publish(codecs.encode_clock(stamp))
@@ -294,7 +279,7 @@ class SimNode(Node):
             self.markers_pub.publish(codecs.encode_marker_array(markers, stamp, topics.FRAME))
 
     def _on_command(self, i: int, data: bytes) -> None:
-        if self.state != RUNNING or i in self.dead:
+        if not self.schedule.accepts_command(i):
             return
         try:
             c = codecs.decode_command(data)
@@ -313,10 +298,7 @@ class SimNode(Node):
         self.drop[i] = c.drop
         self.signal[i] = c.signal
         self.method[i] = c.method
-        if self.mode == LOCKSTEP:
-            self._pending.discard(i)
-            if not self._pending:
-                self._advance()
+        self.schedule.answered(i, time.monotonic())
 
     def _drop(self, topic: str, why: Exception) -> None:
         """A malformed or foreign message: dropped and counted (``dropped``), logged once a topic."""
@@ -326,53 +308,14 @@ class SimNode(Node):
             self.get_logger().warning(f"dropped a message on {topic}: {why} "
                                       "(further ones are counted, not logged)")
 
-    def _advance(self) -> None:
-        cmd = Command(v=self.v.copy(), w=self.w.copy(), grasp=self.grasp.copy(),
-                      drop=self.drop.copy(), signal=self.signal.copy(), method=self.method.copy())
-        self.world.step(cmd)
-        k = self.world.tick
-        if self.on_progress is not None:
-            self.on_progress(k)
-        if k >= self.ticks:
-            if self._rt_timer is not None:
-                self._rt_timer.cancel()
-            self.state = FINISHING
-            self._publish_tick(final=True)
-            if not self._final_pending:
-                self._complete()
-        elif (self.record_window and self.mode == LOCKSTEP
-              and self.recorder_tick < k - self.record_window):
-            self._throttled_since = time.monotonic()  # resumed by the recorder's progress
-        else:
-            self._publish_tick()
-
     def _on_recorder_progress(self, data: bytes) -> None:
-        self.recorder_tick = codecs.stamp_to_tick(codecs.decode_clock(data), self.period_ns)
-        if (self._throttled_since is not None
-                and self.recorder_tick >= self.world.tick - self.record_window):
-            self._resume()
+        self.schedule.recorder_progress(
+            codecs.stamp_to_tick(codecs.decode_clock(data), self.period_ns), time.monotonic())
 
     def recorder_lost(self) -> None:
         """The recorder died: stop pacing the run by it (the trial goes on unrecorded)."""
-        self.record_window = 0
         self.wait_for_recorder = False
-        if self._throttled_since is not None:
-            self._resume()
-
-    def _resume(self) -> None:
-        self.throttled_s += time.monotonic() - self._throttled_since
-        self._throttled_since = None
-        if self.state == RUNNING:
-            self._publish_tick()
-
-    def _declare_dead(self, i: int) -> None:
-        self.dead.add(i)
-        self.v[i] = self.w[i] = self.signal[i] = 0.0
-        self.grasp[i] = self.drop[i] = False
-        self.method[i] = NO_METHOD
-        self.get_logger().warning(
-            f"robot {i} did not answer tick {self.world.tick} within {self.dead_timeout_s:g} s: "
-            "declared dead, it gets zero commands from now on")
+        self.schedule.recorder_lost(time.monotonic())
 
     # --------------------------------------------------------------- the end
 
@@ -389,13 +332,10 @@ class SimNode(Node):
         self._received[i] += len(t.events)
         if t.final:
             self._final_total[i] = t.total
-            self._final_pending.discard(i)
-            if self.state == FINISHING and not self._final_pending:
-                self._complete()
+            self.schedule.final_received(i)
 
-    def _complete(self) -> None:
-        if self.state == DONE:
-            return
+    def complete(self) -> None:
+        """The schedule's end of the trial: the summary, published latched."""
         for i, total in self._final_total.items():
             if total != self._received[i]:
                 self.telemetry_lost[i] = int(total - self._received[i])
@@ -404,14 +344,8 @@ class SimNode(Node):
         w = self.world
         self.summary = summarize(self.cfg, self.seed, [d.tick for d in w.deliveries], self.events,
                                  float(w.fuel_spent.sum()), int((~w.alive).sum()))
-        self.wall_s = time.monotonic() - self._t0
+        self.wall_s = time.monotonic() - self.schedule.started
         self.summary_pub.publish(codecs.encode_string(self.summary.to_json()))
-        self.state = DONE
-
-    def _fail(self, message: str) -> None:
-        self.error = message
-        self.state = FAILED
-        self.get_logger().error(message)
 
     def _on_recorder_ready(self, data: bytes) -> None:
         self.recorder_ready = True

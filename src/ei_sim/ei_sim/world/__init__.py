@@ -4,5 +4,7 @@
 world model, and the base class), :mod:`.teambots` the TeamBots world model (its
 cancel-the-move contacts, squiggle pucks and gripper), :mod:`.sensing` what each robot's
 sensors see, :mod:`.runner` the headless trial (every robot's controller in one loop),
-:mod:`.summary` a trial's summary.  No rclpy: the ROS shell is :mod:`ei_sim.ros`.
+:mod:`.summary` a trial's summary, :mod:`.schedule` when the simulator node steps
+the world (lockstep, realtime, recorder back-pressure) as a pure state machine, :mod:`.models`
+the world models by name.  No rclpy: the ROS shell is :mod:`ei_sim.ros`.
 """
