@@ -264,3 +264,17 @@ def test_flipped_bytes_are_found_by_crc_and_reported_as_damage(headless, tmp_pat
         assert reader.truncated and isinstance(reader.truncation(), BagError)
         assert "damaged" in str(reader.truncation()) and n < sum(1 for _ in open_bag(bag).iter_messages())
     assert 0 in outcomes  # at least some damaged bags are still summarized up to the damage
+
+
+def test_the_diagnostics_line_takes_only_the_simulators_layout():
+    from ei_sim.bags.summary import describe_diagnostics
+
+    assert describe_diagnostics(None) is None
+    assert describe_diagnostics({"dropped": {}, "dead": [], "missing_final": []}) is None
+    line = describe_diagnostics({"dropped": {"/robot_0/command": 8}, "dead": [1]})
+    assert line == "messages dropped by the simulator: /robot_0/command 8; robots declared dead: [1]"
+    for bad in ({"dropped": [1, 2]}, {"dropped": {"/t": -1}}, {"dropped": {"/t": 1.5}},
+                {"dropped": {"/t": True}}):
+        assert "not the simulator's layout" in describe_diagnostics(bad)
+    many = describe_diagnostics({"dropped": {f"/t{k}": 1 for k in range(50)}})
+    assert many.endswith("and 30 more topics")

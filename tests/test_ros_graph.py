@@ -283,7 +283,7 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
         assert run.robots[2].dropped >= 4 and run.sim.dead == set()
 
 
-def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain):
+def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain, tmp_path, capfd):
     """Well-formed commands on a robot's topic (the tick asked for, every field in range),
     observations to a robot and telemetry for a robot, from a node that is not of this run:
     they lack the run token, so they are dropped and counted, the run is not mistaken for
@@ -295,7 +295,8 @@ def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain):
     from ei_sim.world.runner import build
 
     cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
-    with InProcessRun(cfg, 4, domain_id=ros_domain) as run:
+    bag = tmp_path / "stranger.mcap"
+    with InProcessRun(cfg, 4, domain_id=ros_domain, record=str(bag)) as run:
         assert run.run_token != 0
         stranger = rclpy.create_node("stranger", context=run.context)
         twist_t = topics.message_class(topics.TWIST_TYPE)
@@ -334,3 +335,12 @@ def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain):
         assert run.sim.dropped.get(topics.command(0), 0) >= 4
         assert run.sim.dropped.get(topics.telemetry(1), 0) >= 4
         assert run.robots[2].dropped >= 4 and run.sim.dead == set()
+        dropped = dict(run.sim.dropped)
+    # the bag says what was dropped (/trial/diagnostics), and the report says it
+    from ei_sim.bags.summary import read_run
+    from ei_sim.cli.main import main as cli_main
+
+    assert read_run(bag).diagnostics["dropped"] == dropped
+    assert cli_main(["report", str(bag), "--no-plots", "--out", str(tmp_path / "r")]) == 0
+    err = capfd.readouterr().err
+    assert f"{topics.command(0)} {dropped[topics.command(0)]}" in err and "dropped by the simulator" in err

@@ -56,13 +56,13 @@ from ei_msgs_py.records import ConflictEvent, Method
 from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest,
                                method_uses)
 
-__all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "read_run", "recompute_summary",
+__all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "describe_diagnostics", "read_run", "recompute_summary",
            "compare_summaries", "method_timeline", "method_share", "q_timeline"]
 
 SUMMARY_FIELDS = FIELDS  # the recorded summary message's fields (world.summary's schema)
 
 _ROBOT_TOPIC = re.compile(r"^/robot_(\d+)/(observation|command|telemetry)$")
-_OBS, _TEL, _CLOCK, _ROBOTS, _PUCKS, _SUMMARY = range(6)
+_OBS, _TEL, _CLOCK, _ROBOTS, _PUCKS, _SUMMARY, _DIAGNOSTICS = range(7)
 _REQUIRED = (topics.CLOCK, topics.ROBOT_POSES, topics.PUCK_POSES)
 
 
@@ -101,6 +101,8 @@ class BagRun:
     message_count: int
     truncation: TruncatedBagError | None
     notes: list[str] = field(default_factory=list)
+    #: the /trial/diagnostics message (what the graph dropped, lost, declared dead), if any
+    diagnostics: dict | None = None
 
     @property
     def dt(self) -> float:
@@ -130,7 +132,8 @@ def _classify(names: list[str]) -> tuple[dict[str, tuple[int, int]], int]:
     kinds: dict[str, tuple[int, int]] = {topics.CLOCK: (_CLOCK, -1),
                                         topics.ROBOT_POSES: (_ROBOTS, -1),
                                         topics.PUCK_POSES: (_PUCKS, -1),
-                                        topics.SUMMARY: (_SUMMARY, -1)}
+                                        topics.SUMMARY: (_SUMMARY, -1),
+                                        topics.DIAGNOSTICS: (_DIAGNOSTICS, -1)}
     robots = -1
     out: dict[str, tuple[int, int]] = {}
     for name in names:
@@ -164,9 +167,32 @@ def _check_topics(reader: BagReader, names: list[str], n_robots: int) -> None:
 def _summary_record(data: bytes) -> dict | None:
     try:
         value = json.loads(codecs.decode_string(data))
-    except (codecs.CodecError, ValueError, UnicodeDecodeError):
+    except (codecs.CodecError, ValueError, UnicodeDecodeError, RecursionError):
         return None
     return value if isinstance(value, dict) else None
+
+
+def describe_diagnostics(diagnostics: dict | None) -> str | None:
+    """One line for what a run's graph dropped, lost or declared dead (None when nothing
+    was, or the bag has no /trial/diagnostics); a value of the wrong shape is said so."""
+    if diagnostics is None:
+        return None
+    dropped = diagnostics.get("dropped", {})
+    ok = (isinstance(dropped, dict) and all(isinstance(k, str) and type(v) is int and v >= 0
+                                            for k, v in dropped.items()))
+    if not ok:
+        return "the /trial/diagnostics message is not the simulator's layout; ignored"
+    parts = [f"{k} {v}" for k, v in sorted(dropped.items())[:20]]
+    more = len(dropped) - len(parts)
+    out = []
+    if parts:
+        out.append(f"messages dropped by the simulator: {', '.join(parts)}"
+                   + (f" and {more} more topics" if more > 0 else ""))
+    for key, what in (("dead", "robots declared dead"), ("missing_final", "no final telemetry from")):
+        v = diagnostics.get(key)
+        if isinstance(v, list) and v and all(type(x) is int for x in v):
+            out.append(f"{what}: {v[:20]}")
+    return "; ".join(out) or None
 
 
 def _config_from(record: dict | None, reader: BagReader
@@ -268,6 +294,7 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     pucks_raw: list[bytes] = []
     telemetry_raw: list[bytes] = []
     summary_raw: bytes | None = None
+    diagnostics_raw: bytes | None = None
     obs_tick = [bytearray() for _ in range(n_robots)]
     obs_fuel = [bytearray() for _ in range(n_robots)]
     obs_off = -1
@@ -292,11 +319,17 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
             pucks_raw.append(data)
         elif code == _TEL:
             telemetry_raw.append(data)
+        elif code == _DIAGNOSTICS:
+            diagnostics_raw = data
         else:
             summary_raw = data
     truncation = reader.truncation()
     # the truncation is reported by the caller, with the counts; drop the reader's note
     notes = [n for n in reader.notes if "ends before its footer" not in n]
+
+    diagnostics = _summary_record(diagnostics_raw) if diagnostics_raw is not None else None
+    if diagnostics_raw is not None and diagnostics is None:
+        notes.append("/trial/diagnostics is not a JSON object; ignored")
 
     # -- config and recorded summary
     record = _summary_record(summary_raw) if summary_raw is not None else None
@@ -365,7 +398,8 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
                   cost=cost, recorded_summary=recorded, n_robots=n_robots,
                   period_ns=period_ns, clock_ns=clock, robots=robots, pucks=pucks,
                   delivery_ticks=delivery_ticks, events=events, fuel_ticks=fuel_ticks,
-                  fuel=fuel, message_count=count, truncation=truncation, notes=notes)
+                  fuel=fuel, message_count=count, truncation=truncation, notes=notes,
+                  diagnostics=diagnostics)
 
 
 def quiet_bag_log() -> None:

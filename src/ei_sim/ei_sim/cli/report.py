@@ -70,7 +70,7 @@ def _warn(kind: str, message: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
 
-    from ei_sim.bags.summary import compare_summaries, read_run, recompute_summary
+    from ei_sim.bags.summary import compare_summaries, describe_diagnostics, read_run, recompute_summary
     from ei_sim.cli.main import fail
     from ei_sim.world.summary import format_summary, to_json
 
@@ -109,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"cannot write to {out}: {e.strerror or e}")
     print(to_json(summary) if args.json else format_summary(summary, unknown="?"))
 
+    said = describe_diagnostics(rec.diagnostics)
+    if said:
+        _warn("note", f"the run's graph: {said}")
     status = 0
     if rec.recorded_summary is None:
         _warn("note", "the bag has no /trial/summary message; nothing to compare with")

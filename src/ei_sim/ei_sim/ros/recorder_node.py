@@ -27,7 +27,8 @@ ticks of ``/clock`` it has written it publishes that sim time on
 would fall more than the QoS depth behind and lose messages, which a 39-robot run on a
 busy 2-core machine did).  With
 ``exit_when_done`` it closes the bag by itself after the trial summary arrived and the
-topics have been quiet for ``quiet_s``; on shutdown (SIGINT/SIGTERM) it closes the bag
+topics have been quiet for ``quiet_s``, or at the latest ``linger_s`` after the summary
+(a stranger that keeps publishing on a run's topics cannot hold the bag open); on shutdown (SIGINT/SIGTERM) it closes the bag
 too (:meth:`close` is idempotent).
 """
 
@@ -50,7 +51,7 @@ from ei_coordination.ros.process import steady_clock
 __all__ = ["RecorderNode", "main"]
 
 _REC_PARAMETERS = (("path", ""), ("marker_every", 5), ("exit_when_done", True),
-                   ("quiet_s", 0.3), ("flush_s", 0.5))
+                   ("quiet_s", 0.3), ("flush_s", 0.5), ("linger_s", 3.0))
 
 
 class RecorderNode(Node):
@@ -67,6 +68,8 @@ class RecorderNode(Node):
             raise ConfigError("recorder: parameter path (the .mcap file to write) is required")
         self.exit_when_done = bool(get("exit_when_done"))
         self.quiet_s = float(get("quiet_s"))
+        self.linger_s = float(get("linger_s"))
+        self._summary_wall: float | None = None  # when the summary arrived
         self.flush_s = float(get("flush_s"))
         self.period_ns = codecs.dt_ns(self.cfg.world.dt)
         try:
@@ -130,6 +133,8 @@ class RecorderNode(Node):
         self._last_wall = time.monotonic()
         if topic == topics.SUMMARY:
             self.summary_seen = True
+            if self._summary_wall is None:
+                self._summary_wall = time.monotonic()
         elif topic == topics.CLOCK:
             tick = t // self.period_ns
             if tick - self._progress_tick >= topics.PROGRESS_EVERY:
@@ -146,7 +151,8 @@ class RecorderNode(Node):
         if self._unflushed and idle >= self.flush_s:
             self.bag.flush()
             self._unflushed = 0
-        if self.exit_when_done and self.summary_seen and idle >= self.quiet_s:
+        if self.exit_when_done and self.summary_seen and (
+                idle >= self.quiet_s or time.monotonic() - self._summary_wall >= self.linger_s):
             self.close()
             self.done = True
 

@@ -42,6 +42,7 @@ The node's timers run on a steady clock: it is the source of sim time, not a fol
 
 from __future__ import annotations
 
+import json
 import time
 from typing import Callable
 
@@ -143,6 +144,7 @@ class SimNode(Node):
         self.markers_pub = self.create_publisher(topics.message_class(topics.MARKERS_TYPE),
                                                  topics.MARKERS, to_rclpy(STREAM))
         self.summary_pub = self.create_publisher(string_t, topics.SUMMARY, to_rclpy(LATCHED))
+        self.diagnostics_pub = self.create_publisher(string_t, topics.DIAGNOSTICS, to_rclpy(LATCHED))
         self.cmd_subs = [self.create_subscription(
             twist_t, topics.command(i), lambda data, i=i: self._on_command(i, data),
             to_rclpy(COMMAND), raw=True) for i in range(n)]
@@ -320,6 +322,8 @@ class SimNode(Node):
     # --------------------------------------------------------------- the end
 
     def _on_telemetry(self, i: int, data: bytes) -> None:
+        if self.schedule.finished:  # the trial is over (its diagnostics are published)
+            return
         try:
             t = codecs.decode_telemetry(data)
         except codecs.CodecError as e:
@@ -345,10 +349,18 @@ class SimNode(Node):
         self.summary = summarize(self.cfg, self.seed, [d.tick for d in w.deliveries], self.events,
                                  float(w.fuel_spent.sum()), int((~w.alive).sum()))
         self.wall_s = time.monotonic() - self.schedule.started
+        self.diagnostics_pub.publish(codecs.encode_string(json.dumps(self.diagnostics(), sort_keys=True)))
         self.summary_pub.publish(codecs.encode_string(self.summary.to_json()))
 
     def _on_recorder_ready(self, data: bytes) -> None:
         self.recorder_ready = True
+
+    def diagnostics(self) -> dict:
+        """What the graph did not take or lost: the ``/trial/diagnostics`` message (the
+        summary itself stays the headless run's)."""
+        return {"dropped": dict(sorted(self.dropped.items())), "late_commands": self.late_commands,
+                "dead": sorted(self.dead), "missing_final": sorted(self.missing_final),
+                "telemetry_lost": {str(k): v for k, v in sorted(self.telemetry_lost.items())}}
 
     @property
     def ticks_per_s(self) -> float:
