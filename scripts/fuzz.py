@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Fuzzing the inputs a user or a stranger controls: configs and ``--set`` values, bags
-(byte flips and cuts), game files.  Every case must end with exit status 0 and a possible
+(byte flips and cuts) read by ``report`` and played by ``replay``, game files, and a
+stranger node on a live run's topics (random and mutated messages; the run must still
+give exactly the headless result).  Every case must end with exit status 0 and a possible
 result, or exit status 2 and exactly one line on stderr, never a traceback, within a time
 bound.  Seeded: the same ``--seed`` tries the same cases.
 
@@ -221,6 +223,131 @@ def fuzz_games(rng: random.Random, cases: int, tally: Tally, workdir: Path) -> N
         judge(tally, f"{m}x{n} game", status, out, err, secs, ok)
 
 
+def fuzz_replays(rng: random.Random, cases: int, tally: Tally, bag: Path, workdir: Path) -> None:
+    """Damaged bags played by ``ei-forage replay`` (in this process, on the ROS domain of
+    the environment: the caller isolates it)."""
+    data = bag.read_bytes()
+    for k in range(cases):
+        damaged = bytearray(data)
+        if rng.random() < 0.4:
+            damaged = damaged[:rng.randrange(0, len(data))]
+            what = f"replay, cut at {len(damaged)}"
+        else:
+            spots = [rng.randrange(len(data)) for _ in range(rng.randint(1, 8))]
+            for at in spots:
+                damaged[at] ^= rng.randrange(1, 256)
+            what = f"replay, flipped {spots}"
+        path = workdir / f"replay{k}.mcap"
+        path.write_bytes(bytes(damaged))
+        argv = ["replay", str(path), "--quiet", "--rate", "1000", "--delay", "0"]
+        status, out, err, secs = run_cli(argv)
+        judge(tally, what, status, out, err, secs, lambda out: None)
+
+
+# ------------------------------------------------------------------ a stranger on the bus
+
+
+def _random_message(rng: random.Random, good: bytes) -> bytes:
+    """Random bytes, or a well-formed message with a few bytes flipped, cut or grown."""
+    r = rng.random()
+    if r < 0.2:
+        return bytes(rng.randrange(256) for _ in range(rng.randrange(0, 200)))
+    data = bytearray(good)
+    if r < 0.4:
+        return bytes(data[:rng.randrange(len(data) + 1)])
+    if r < 0.5:
+        return bytes(data) + bytes(rng.randrange(256) for _ in range(rng.randrange(1, 64)))
+    for _ in range(rng.randint(1, 6)):
+        data[rng.randrange(len(data))] ^= rng.randrange(1, 256)
+    return bytes(data)
+
+
+def fuzz_graph(rng: random.Random, cases: int, tally: Tally) -> None:
+    """Each case a short lockstep run in this process with a stranger node publishing
+    random and mutated commands, telemetry and observations on the robots' topics
+    (well-formed ones too, with another run's token): the run must end, exactly as the
+    headless run of its config and seed, with no robot declared dead."""
+    import rclpy
+
+    from ei_coordination.config import TrialConfig
+    from ei_msgs_py import codecs, topics
+    from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
+    from ei_msgs_py.records import Command, ConflictEvent, Method
+    from ei_sim.ros.graph import InProcessRun
+    from ei_sim.world.runner import build, run_trial
+
+    for k in range(cases):
+        seed = rng.randrange(1000)
+        cfg = TrialConfig(robots=3, selector=rng.choice(["ei", "repel", "rnd"]),
+                          duration_s=rng.choice([2.0, 4.0])).validate()
+        t0 = time.monotonic()
+        problem = None
+        err = ""
+        try:
+            with InProcessRun(cfg, seed) as run:
+                node = rclpy.create_node(f"stranger_{k}", context=run.context)
+                twist_t = topics.message_class(topics.TWIST_TYPE)
+                arr_t = topics.message_class(topics.ARRAY_TYPE)
+                pubs = {
+                    "command": [node.create_publisher(twist_t, topics.command(i), to_rclpy(COMMAND))
+                                for i in range(cfg.robots)],
+                    "telemetry": [node.create_publisher(arr_t, topics.telemetry(i), to_rclpy(TELEMETRY))
+                                  for i in range(cfg.robots)],
+                    "observation": [node.create_publisher(arr_t, topics.observation(i), to_rclpy(STREAM))
+                                    for i in range(cfg.robots)],
+                }
+                world, sensors, *_ = build(cfg, seed)
+                period = codecs.dt_ns(cfg.world.dt)
+                event = ConflictEvent(robot=0, index=0, method=Method.NOISE, other=1, start_tick=0,
+                                      active_end_tick=1, next_start_tick=2, fuel=0.0, c=0.0,
+                                      dt=0.1, ei=0.5, reward=-0.5)
+                other_token = (run.run_token + 1 + rng.randrange(1000)) % codecs.MAX_RUN_TOKEN
+
+                def attack():
+                    i = rng.randrange(cfg.robots)
+                    tick = run.sim.tick
+                    kind = rng.choice(["command", "telemetry", "observation"])
+                    if kind == "command":
+                        good = codecs.encode_command(Command.zeros(1), 0, tick * period,
+                                                     topics.robot_frame(i), other_token)
+                    elif kind == "telemetry":
+                        good = codecs.encode_telemetry(i, tick, [event], total=1, selector="ei",
+                                                       token=other_token)
+                    else:
+                        obs = sensors.observe(world)
+                        obs.tick = tick
+                        good = codecs.encode_observations(obs, rows=[i], token=other_token)[0]
+                    msg = good if rng.random() < 0.3 else _random_message(rng, good)
+                    pubs[kind][i].publish(msg)
+
+                node.create_timer(0.005, attack)
+                run.executor.add_node(node)
+                try:
+                    finished = run.run(timeout=CASE_SECONDS)
+                finally:
+                    run.executor.remove_node(node)
+                    node.destroy_node()
+                if not finished:
+                    problem = f"the run did not end ({run.sim.error or run.sim.state})"
+                elif run.sim.summary != run_trial(cfg, seed).summary:
+                    problem = "the result differs from the headless run"
+                elif run.sim.dead:
+                    problem = f"robots declared dead: {sorted(run.sim.dead)}"
+        except Exception:  # noqa: BLE001  (what the fuzzer looks for)
+            import traceback
+
+            err = traceback.format_exc()
+            problem = "traceback"
+        secs = time.monotonic() - t0
+        tally.tried += 1
+        if problem is None and secs > 2 * CASE_SECONDS:
+            problem = f"took {secs:.1f} s"
+        if problem is None:
+            tally.ok += 1
+        else:
+            tally.failures.append(f"graph case {k} ({cfg.selector}, seed {seed}): {problem}: {err[-300:]}")
+
+
 def make_bag(workdir: Path) -> tuple[Path, int]:
     """A small bag of a headless trial (the tests' bag maker)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -244,6 +371,11 @@ def run(cases: int, seed: int, only: set[str] | None = None) -> dict[str, Tally]
             fuzz_bags(rng, cases, tallies.setdefault("bag", Tally()), bag, delivered, work)
         if only is None or "game" in only:
             fuzz_games(rng, cases, tallies.setdefault("game", Tally()), work)
+        if only is None or "replay" in only:
+            bag, _ = make_bag(work)
+            fuzz_replays(rng, cases, tallies.setdefault("replay", Tally()), bag, work)
+        if only is None or "graph" in only:
+            fuzz_graph(rng, max(1, cases // 10), tallies.setdefault("graph", Tally()))
     return tallies
 
 
@@ -251,14 +383,23 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", type=int, default=100, help="cases per category (default 100)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--only", default="", help="comma-separated categories: config,bag,game")
+    ap.add_argument("--only", default="",
+                    help="comma-separated categories: config,bag,game,replay,graph")
     args = ap.parse_args()
+    import os
+
+    from ei_sim.ros.dds import isolated_env, pick_domain_id, shm_cleanup
+
+    os.environ.update(isolated_env(pick_domain_id()))  # replay and graph: a domain of our own
+    for gone in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
+        os.environ.pop(gone, None)
     import logging
 
     logging.disable(logging.WARNING)  # the bag reader's own truncation warnings
     only = set(args.only.split(",")) if args.only else None
     t = time.monotonic()
-    tallies = run(args.cases, args.seed, only)
+    with shm_cleanup():
+        tallies = run(args.cases, args.seed, only)
     for name, tally in tallies.items():
         print(tally.line(name))
         for f in tally.failures[:10]:

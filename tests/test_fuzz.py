@@ -33,3 +33,17 @@ def test_fuzz_cases_end_in_a_result_or_one_line(fuzz, category, cases):
         logging.disable(logging.NOTSET)
     assert tally.tried == cases and not tally.failures, tally.failures
     assert tally.ok > 0 and tally.refused > 0  # both outcomes are exercised
+
+
+@pytest.mark.parametrize("category, cases, ran", [("replay", 10, 10), ("graph", 20, 2)])
+def test_fuzz_replay_and_a_stranger_on_the_bus(fuzz, ros_domain, category, cases, ran):
+    """Damaged bags played by replay end in a result or one line; a stranger publishing
+    random and mutated messages on a live run's topics leaves its result the headless one
+    (``graph`` runs ``cases // 10`` trials)."""
+    logging.disable(logging.WARNING)
+    try:
+        tally = fuzz.run(cases, seed=5, only={category})[category]
+    finally:
+        logging.disable(logging.NOTSET)
+    assert tally.tried == ran and not tally.failures, tally.failures
+    assert tally.ok > 0

@@ -133,7 +133,7 @@ def test_the_recorder_paces_lockstep_and_is_given_up_on_after_the_dead_timeout()
 
 def test_another_run_in_the_domain_fails_the_run_before_and_after_start():
     s, d = schedule()
-    s.watch(0.0, other_graph="2 publishers of /robot_0/observation", graph_up=True)
+    s.watch(0.0, other_graph="2 ei_sim nodes publishing /robot_0/observation", graph_up=True)
     assert s.phase is Phase.FAILED and s.collision and "shares this ROS domain" in s.error
     s, d = schedule()
     s.watch(0.0, graph_up=True)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
+import sys
 import threading
 import time
 from typing import Callable
@@ -94,6 +95,16 @@ def make_executor(kind: str = "events", context=None):
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
+        # it calls faulthandler.enable(), which needs a real file behind sys.stderr (not so
+        # under a notebook, or with stderr captured in memory): lend it the process's own
+        try:
+            sys.stderr.fileno()
+        except (AttributeError, OSError, ValueError):
+            saved, sys.stderr = sys.stderr, sys.__stderr__
+            try:
+                return EventsExecutor(context=context)
+            finally:
+                sys.stderr = saved
         return EventsExecutor(context=context)
     if kind == "single":
         from rclpy.executors import SingleThreadedExecutor

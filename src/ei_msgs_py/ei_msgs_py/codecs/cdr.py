@@ -147,7 +147,10 @@ class CdrReader:
         n = self.u32()
         if n == 0 or self.pos + n > len(self.data):
             raise CodecError("bad string length")
-        s = bytes(self.data[self.pos:self.pos + n - 1]).decode("utf-8")
+        try:
+            s = bytes(self.data[self.pos:self.pos + n - 1]).decode("utf-8")
+        except UnicodeDecodeError:
+            raise CodecError("a string is not UTF-8") from None
         self.pos += n
         return s
 

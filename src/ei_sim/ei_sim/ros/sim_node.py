@@ -190,17 +190,16 @@ class SimNode(Node):
     def _other_graph(self) -> str:
         """Non-empty if a second simulator or a second robot 0 is in our domain (two
         launchers that picked the same free domain id at the same moment).  Another node
-        publishing on a robot's topics is a stranger, not another run: its messages lack
-        the run token and are dropped and counted; only a publisher that is a second
-        ``robot_0`` node (or a second simulator) means another run."""
-        publishers = self.count_publishers(topics.observation(0))
-        if publishers > 1:
-            return f"{publishers} publishers of {topics.observation(0)}"
-        if self.count_publishers(topics.command(0)) > 1:  # cheap; names only when needed
-            robots = sum(e.node_name == topics.robot_node_name(0)
-                         for e in self.get_publishers_info_by_topic(topics.command(0)))
-            if robots > 1:
-                return f"{robots} robot_0 nodes publishing {topics.command(0)}"
+        publishing on a run's topics is a stranger, not another run: its messages lack
+        the run token and are dropped and counted; only a second node named like ours
+        (the simulator publishing robot 0's observations, robot 0 its commands) means
+        another run."""
+        for topic, name in ((topics.observation(0), topics.SIM_NODE),
+                            (topics.command(0), topics.robot_node_name(0))):
+            if self.count_publishers(topic) > 1:  # cheap; the names only when needed
+                same = sum(e.node_name == name for e in self.get_publishers_info_by_topic(topic))
+                if same > 1:
+                    return f"{same} {name} nodes publishing {topic}"
         return ""
 
     def _graph_up(self) -> bool:
