@@ -344,3 +344,47 @@ def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain, tmp_pa
     assert cli_main(["report", str(bag), "--no-plots", "--out", str(tmp_path / "r")]) == 0
     err = capfd.readouterr().err
     assert f"{topics.command(0)} {dropped[topics.command(0)]}" in err and "dropped by the simulator" in err
+
+
+def test_the_bag_gets_a_dead_robots_events_from_the_simulator(ros_domain, tmp_path):
+    """A robot killed right after publishing telemetry can reach the simulator and not the
+    recorder (its dead writer repairs nothing; seen in 1 of 6 killed-container runs): the
+    simulator publishes every event it received from a robot it declared dead on
+    /trial/dead_telemetry, and the bag reader merges it with the robot's own stream."""
+    from ei_msgs_py.bag import open_bag
+    from ei_sim.bags.summary import read_run, recompute_summary
+
+    cfg = TrialConfig(robots=5, selector="repel", duration_s=60.0).validate()
+    bag = tmp_path / "dead.mcap"
+    with InProcessRun(cfg, 2, domain_id=ros_domain, dead_timeout_s=1.0, record=str(bag)) as run:
+        assert spin_until(run.executor, lambda: any(e.robot == 1 for e in run.sim.events),
+                          timeout=60, context=run.context)
+        run.executor.remove_node(run.robots[1])  # robot 1 stops answering at once
+        assert run.run(timeout=60), run.sim.error
+        assert run.sim.dead == {1}
+        received = sorted((e.robot, e.index) for e in run.sim.events if e.robot == 1)
+        summary = run.sim.summary
+    assert received  # robot 1 had events before it fell silent
+    copies = [codecs.decode_telemetry(m.data) for m in open_bag(bag).iter_messages([topics.DEAD_TELEMETRY])]
+    assert [(t.robot, t.final, t.total) for t in copies] == [(1, True, len(received))]
+    assert sorted((e.robot, e.index) for e in copies[0].events) == received
+    assert recompute_summary(read_run(bag)) == summary
+
+
+def test_the_reader_fills_a_dead_robots_lost_telemetry_from_the_simulators_copy(tmp_path):
+    from ei_msgs_py.records import ConflictEvent, Method
+    from ei_sim.bags.summary import _events
+
+    def ev(k):
+        return ConflictEvent(robot=1, index=k, method=Method.REPEL, other=0, start_tick=10 * k,
+                             active_end_tick=10 * k + 2, next_start_tick=10 * k + 5, fuel=0.0,
+                             c=0.0, dt=0.1, ei=0.5, reward=-0.5)
+    own = [codecs.encode_telemetry(1, 10 * k, [ev(k)], total=k + 1, selector="repel") for k in range(3)]
+    copy = codecs.encode_telemetry(1, 50, [ev(k) for k in range(5)], total=5, selector="repel",
+                                   final=True)
+    notes: list[str] = []
+    events, _ = _events(own, notes)  # the recorder missed events 3 and 4
+    assert len(events) == 3
+    notes = []
+    events, _ = _events(own + [copy], notes)
+    assert [e.index for e in events] == [0, 1, 2, 3, 4] and not notes

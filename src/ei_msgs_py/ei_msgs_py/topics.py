@@ -18,7 +18,7 @@ from ei_msgs_py.qos import CLOCK as CLOCK_QOS
 from ei_msgs_py.qos import COMMAND as COMMAND_QOS
 from ei_msgs_py.qos import LATCHED, STREAM, TELEMETRY as TELEMETRY_QOS, Qos
 
-__all__ = ["CLOCK", "ROBOT_POSES", "PUCK_POSES", "MARKERS", "SUMMARY", "DIAGNOSTICS", "RECORDER_READY",
+__all__ = ["CLOCK", "ROBOT_POSES", "PUCK_POSES", "MARKERS", "SUMMARY", "DIAGNOSTICS", "DEAD_TELEMETRY", "RECORDER_READY",
            "RECORDER_PROGRESS",
            "FRAME", "TopicSpec", "observation", "command", "telemetry", "robot_frame",
            "run_topics", "message_class", "table_markdown"]
@@ -38,6 +38,10 @@ PUCK_POSES = "/world/pucks"
 MARKERS = "/world/markers"
 SUMMARY = "/trial/summary"
 DIAGNOSTICS = "/trial/diagnostics"  # what the graph dropped, lost, declared dead (JSON)
+#: the simulator's copy of the events it received from robots it declared dead: a killed
+#: robot's last telemetry can reach the simulator and not the recorder, and a dead writer
+#: repairs nothing, so the simulator (alive) publishes them again for the bag
+DEAD_TELEMETRY = "/trial/dead_telemetry"
 RECORDER_READY = "/recorder/ready"  # the recorder's own handshake; not recorded
 RECORDER_PROGRESS = "/recorder/progress"  # sim time recorded so far (lockstep back-pressure)
 PROGRESS_EVERY = 10  # ticks between two progress messages
@@ -90,6 +94,9 @@ def run_topics(n_robots: int, marker_every: int = 5) -> list[TopicSpec]:
         TopicSpec(MARKERS, MARKERS_TYPE, STREAM, SIM_NODE, "recorder, Foxglove", per_marker),
         TopicSpec(SUMMARY, STRING_TYPE, LATCHED, SIM_NODE, "recorder (latched: late joiners get it)",
                   "once, at the end"),
+        TopicSpec(DEAD_TELEMETRY, ARRAY_TYPE, TELEMETRY_QOS, SIM_NODE, "recorder",
+                  "at the end, one message per robot declared dead: every event the simulator "
+                  "received from it (a killed writer cannot repair what the recorder missed)"),
         TopicSpec(DIAGNOSTICS, STRING_TYPE, LATCHED, SIM_NODE, "recorder (latched)",
                   "once, at the end, before the summary: messages dropped per topic, late "
                   "commands, robots declared dead"),

@@ -133,7 +133,8 @@ def _classify(names: list[str]) -> tuple[dict[str, tuple[int, int]], int]:
                                         topics.ROBOT_POSES: (_ROBOTS, -1),
                                         topics.PUCK_POSES: (_PUCKS, -1),
                                         topics.SUMMARY: (_SUMMARY, -1),
-                                        topics.DIAGNOSTICS: (_DIAGNOSTICS, -1)}
+                                        topics.DIAGNOSTICS: (_DIAGNOSTICS, -1),
+                                        topics.DEAD_TELEMETRY: (_TEL, -1)}
     robots = -1
     out: dict[str, tuple[int, int]] = {}
     for name in names:

@@ -145,6 +145,7 @@ class SimNode(Node):
                                                  topics.MARKERS, to_rclpy(STREAM))
         self.summary_pub = self.create_publisher(string_t, topics.SUMMARY, to_rclpy(LATCHED))
         self.diagnostics_pub = self.create_publisher(string_t, topics.DIAGNOSTICS, to_rclpy(LATCHED))
+        self.dead_telemetry_pub = self.create_publisher(arr_t, topics.DEAD_TELEMETRY, to_rclpy(TELEMETRY))
         self.cmd_subs = [self.create_subscription(
             twist_t, topics.command(i), lambda data, i=i: self._on_command(i, data),
             to_rclpy(COMMAND), raw=True) for i in range(n)]
@@ -348,6 +349,11 @@ class SimNode(Node):
         self.summary = summarize(self.cfg, self.seed, [d.tick for d in w.deliveries], self.events,
                                  float(w.fuel_spent.sum()), int((~w.alive).sum()))
         self.wall_s = time.monotonic() - self.schedule.started
+        for i in sorted(self.dead):  # what the bag may have missed of robots that died
+            mine = [e for e in self.events if e.robot == i]
+            self.dead_telemetry_pub.publish(codecs.encode_telemetry(
+                i, w.tick, mine, total=len(mine), selector=self.cfg.selector, final=True,
+                token=self.run_token))
         self.diagnostics_pub.publish(codecs.encode_string(json.dumps(self.diagnostics(), sort_keys=True)))
         self.summary_pub.publish(codecs.encode_string(self.summary.to_json()))
 
