@@ -111,11 +111,17 @@ def test_solver_world_launch_equals_its_sim(token):
 
 
 def test_launch_text_summary_and_one_process(token):
+    from ei_sim.ros.dds import fastdds_segments
+
+    before = fastdds_segments()
     out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
                    "--no-robot-clock", "--executor", "single"], token)
     assert out.returncode == 0, out.stderr
     assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 1 robot processes" in out.stdout
     assert _wait_gone(token) == []
+    # a clean run leaves no Fast DDS file of its own in /dev/shm (this test process's own
+    # participants, if any, are not the run's)
+    assert fastdds_segments() - before == set()
 
 
 def _bad(args: list[str], token: str) -> str:

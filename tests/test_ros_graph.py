@@ -260,7 +260,7 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
         def attack():
             stamp = run.sim.tick * period
             for bad in (dict(vx=nan), dict(wz=float("inf")), dict(method=nan), dict(method=7.0),
-                        dict(grip=0.5), dict(signal=-3.0), dict(vx=1e300)):
+                        dict(grip=0.5), dict(grip=nan), dict(signal=-3.0), dict(vx=1e300)):
                 cmd_pub.publish(_twist_bytes(stamp, **bad))
             cmd_pub.publish(b"\x00\x01\x00\x00" + b"\x00" * 8)  # too short
             msg = arr_t()
