@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Benchmark: headless cost per tick against the number of robots, at the paper's density.
+
+For each N the arena is 5 m x sqrt(N / 39) on a side and holds 40 x N / 39 pucks (half of
+them moving), the density of 39 robots and 40 pucks in 5 x 5 m; one home, as today (issue
+16 asks for one home per 25 m^2 tile: not built yet).  Each size is built, warmed up
+(``--warm`` ticks, so numba's kernels are loaded and the robots have spread), then
+``--ticks`` ticks of the headless loop are timed (sensing, controllers, world, physics;
+the trial's end, which builds a dense all-robot observation, is not part of it).  Prints
+ms per tick, the real-time factor (0.1 s of sim per tick), the peak memory the size
+added per robot, the log-log slope fitted over the sizes, and draws
+``docs/figures/scaling.png`` with ``--plot``.
+
+    .venv/bin/python scripts/bench_scale.py                      # 39 100 300 1000
+    .venv/bin/python scripts/bench_scale.py --robots 39 100 300 1000 3000 --plot
+
+A size the config refuses (``MAX_DENSE_BYTES``: the dense observation of 10,000 robots
+would take 4.9 GB) is reported as refused, with the config's one-line reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ei_coordination.config import ConfigError, TrialConfig
+from ei_sim.world.runner import HeadlessLoop, build
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def config_for(n: int, base: TrialConfig) -> TrialConfig:
+    scale = math.sqrt(n / 39.0)
+    pucks = round(40 * n / 39)
+    world = replace(base.world, arena_size=5.0 * scale, stationary_pucks=pucks // 2,
+                    moving_pucks=pucks - pucks // 2)
+    return replace(base, robots=n, world=world, duration_s=3600.0, checkpoints_s=()).validate()
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def measure(n: int, ticks: int, warm: int, seed: int) -> dict:
+    cfg = config_for(n, replace(TrialConfig(), selector="ei"))
+    before = _rss_mb()
+    world, sensors, ctrl, batch = build(cfg, seed)
+    loop = HeadlessLoop(world, sensors, ctrl, batch)
+    for _ in range(warm):
+        loop.tick()
+    t = time.perf_counter()
+    for _ in range(ticks):
+        loop.tick()
+    per_tick = (time.perf_counter() - t) / ticks
+    return {"robots": n, "arena": cfg.world.arena_size, "pucks": cfg.world.stationary_pucks
+            + cfg.world.moving_pucks, "ms": per_tick * 1e3, "rtf": cfg.world.dt / per_tick,
+            "kb_per_robot": max(0.0, _rss_mb() - before) * 1024.0 / n}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--robots", type=int, nargs="+", default=[39, 100, 300, 1000])
+    ap.add_argument("--ticks", type=int, default=100, help="timed ticks per size (default 100)")
+    ap.add_argument("--warm", type=int, default=50, help="untimed ticks first (default 50)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--plot", action="store_true", help="write docs/figures/scaling.png")
+    args = ap.parse_args()
+    if any(n < 1 for n in args.robots) or args.ticks < 1 or args.warm < 0:
+        print("bench_scale: robots and ticks must be >= 1, warm >= 0", file=sys.stderr)
+        return 2
+    measure(39, 5, 5, args.seed)  # load the kernels and the modules first: not a size's memory
+    rows = []
+    print(f"{'robots':>7} {'arena m':>8} {'pucks':>6} {'ms/tick':>9} {'x real time':>12} {'KB/robot':>9}")
+    for n in sorted(set(args.robots)):
+        try:
+            r = measure(n, args.ticks, args.warm, args.seed)
+        except ConfigError as e:
+            print(f"{n:>7} refused: {e}")
+            continue
+        rows.append(r)
+        print(f"{r['robots']:>7} {r['arena']:>8.1f} {r['pucks']:>6} {r['ms']:>9.3f} {r['rtf']:>12.1f} "
+              f"{r['kb_per_robot']:>9.1f}", flush=True)
+    if len(rows) >= 2:
+        x = np.log([r["robots"] for r in rows])
+        y = np.log([r["ms"] for r in rows])
+        slope = float(np.polyfit(x, y, 1)[0])
+        print(f"log-log slope of ms/tick against robots: {slope:.2f} (1 = linear)")
+        by = {r["robots"]: r["ms"] for r in rows}
+        if 100 in by and 1000 in by:
+            print(f"100 -> 1000 robots: {by[1000] / by[100]:.1f}x the cost per tick")
+    if args.plot and rows:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        ns = [r["robots"] for r in rows]
+        ax.loglog(ns, [r["ms"] for r in rows], "o-", label="headless, measured")
+        ax.loglog(ns, [rows[0]["ms"] * n / ns[0] for n in ns], "k:", label="linear from the first")
+        ax.axhline(100.0, color="0.6", lw=0.8)
+        ax.set_ylim(top=max(300.0, 2 * max(r["ms"] for r in rows)))
+        ax.text(ns[0], 100.0, " real time (100 ms a tick)", va="bottom", fontsize=8, color="0.4")
+        ax.set_xlabel("robots (paper density)")
+        ax.set_ylabel("ms per tick")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        fig.tight_layout()
+        out = ROOT / "docs" / "figures" / "scaling.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=120)
+        print(f"figure: {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
