@@ -91,3 +91,13 @@ def test_only_ros_subpackages_import_rclpy():
             assert in_ros, f"{name} imports rclpy at module level"
         if _imports_rclpy(ast.walk(tree)):
             assert in_ros or name.startswith("ei_msgs_py."), f"{name} imports rclpy"
+
+
+def test_pyproject_lists_every_subpackage():
+    """A plain (non-editable) ``pip install .`` ships only the packages pyproject.toml names:
+    a subpackage missing there would import in the editable checkout and fail installed."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    on_disk = {name for name, path in modules().items() if path.name == "__init__.py"}
+    assert listed == on_disk
