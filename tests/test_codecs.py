@@ -177,7 +177,7 @@ def test_marker_array_decodes_in_rclpy_and_mcap():
     robots = msg.markers[2]
     assert robots.type == codecs.SPHERE_LIST and len(robots.points) == 3
     assert robots.header.stamp.sec == 2 and robots.header.frame_id == "world"
-    red = codecs.METHOD_COLORS[int(Method.AGGRESSION)]
+    red = Method.AGGRESSION.rgba
     assert math.isclose(robots.colors[1].r, red[0], rel_tol=1e-6)
     assert robots.colors[2].r == pytest.approx(codecs.DEAD_COLOR[0])
     assert len(msg.markers[4].points) == 1 and msg.markers[1].type == codecs.CYLINDER

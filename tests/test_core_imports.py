@@ -6,7 +6,7 @@ import sys
 CORE = [
     "ei_msgs_py.records", "ei_msgs_py.bag", "ei_msgs_py.codecs.msgdefs", "ei_msgs_py.bag.errors",
     "ei_coordination.config", "ei_coordination.rng", "ei_coordination.geometry",
-    "ei_coordination.fsm", "ei_coordination.detector", "ei_coordination.methods",
+    "ei_coordination.fsm", "ei_coordination.detector", "ei_coordination.methods.core",
     "ei_coordination.ei", "ei_coordination.learning", "ei_coordination.selectors",
     "ei_coordination.controller", "ei_coordination.selectors.acim",
     "ei_sim.world.solver", "ei_sim.world.teambots", "ei_sim.world.sensing", "ei_sim.world.runner", "ei_sim.world.summary",

@@ -10,6 +10,7 @@ from dataclasses import replace
 import pytest
 
 from ei_coordination.config import ConfigError, TrialConfig, selector_names
+from ei_coordination import plugins
 from ei_coordination.selectors import registry
 from ei_msgs_py.records import Method
 
@@ -83,7 +84,126 @@ def test_a_broken_installed_plugin_is_skipped_with_one_line(monkeypatch, capsys)
 
     monkeypatch.setattr(registry, "_SPECS", dict(registry._SPECS))
     monkeypatch.setattr(registry, "_loaded", False)
-    monkeypatch.setattr(registry.metadata, "entry_points", lambda group: [BrokenEntryPoint()])
+    monkeypatch.setattr(plugins.metadata, "entry_points",
+                        lambda group: [BrokenEntryPoint()] if group == registry.ENTRY_POINT_GROUP else [])
     assert "ei" in registry.names()  # the built-in selectors are all there
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "selector plugin 'broken'" in err and "not loaded" in err
+
+
+# ------------------------------------------------------------------ a method in one module
+
+TOY_METHOD = '''
+"""A toy method, Wait: stand still until no collision has been pending for clear_ticks
+ticks (the common timeout still applies); it burns 0.25 units a second."""
+from numba import njit
+
+from ei_coordination.methods import register
+
+
+@njit(cache=True, inline="always")
+def advance(r, p, x, y, th, fuel, seen, is_clear):
+    return is_clear
+
+
+@njit(cache=True, inline="always")
+def command(r, p, theta, target, task_v, task_w, u):
+    return 0.0, 0.0, 0.0, 0
+
+
+register("wait", advance=advance, command=command, rate=0.25, color="#2ca02c",
+         rgba=(0.2, 0.7, 0.2, 1.0))
+'''
+
+
+def _sim(tmp_path, *args, plugin: str | None):
+    import json
+    import os
+    import subprocess
+
+    env = dict(os.environ)
+    env.pop("EI_FORAGING_PLUGINS", None)
+    if plugin is not None:
+        env["EI_FORAGING_PLUGINS"] = plugin
+    out = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "sim", *args], env=env,
+                         capture_output=True, text=True, timeout=300)
+    return out.returncode, (json.loads(out.stdout) if out.returncode == 0 else None), out.stderr
+
+
+def test_a_method_in_one_module_runs_a_trial(tmp_path):
+    """The toy method, written to a temporary file and named in EI_FORAGING_PLUGINS (nothing
+    of the project edited), is a fixed selector of its own, one of RND's choices, a column
+    of the summary and of the events, and its robots really stand still while they wait."""
+    import json
+
+    plugin = tmp_path / "toy_wait.py"
+    plugin.write_text(TOY_METHOD)
+    common = ["--robots", "5", "--duration", "120", "--seed", "3", "--json", "--cost", "known"]
+    code, summary, err = _sim(tmp_path, *common, "--selector", "wait", "--events",
+                              str(tmp_path / "wait.jsonl"), plugin=str(plugin))
+    assert code == 0, err
+    events = [json.loads(line) for line in (tmp_path / "wait.jsonl").read_text().splitlines()]
+    assert len(events) > 4 and {e["method"] for e in events} == {"wait"}
+    assert summary["selector"] == "wait"
+    assert set(summary["method_uses"]) == {"noise", "aggression", "repel", "wait"}
+    assert summary["method_uses"]["wait"] == len(events)
+
+    code, rnd, err = _sim(tmp_path, *common, "--selector", "rnd", "--duration", "300",
+                          "--events", str(tmp_path / "rnd.jsonl"), plugin=str(plugin))
+    assert code == 0, err
+    used = {json.loads(line)["method"] for line in (tmp_path / "rnd.jsonl").read_text().splitlines()}
+    assert used == {"noise", "aggression", "repel", "wait"}  # RND's action set grew by one
+
+    # its command is the one the world gets: while a robot waits, it is told to stand still
+    probe = """
+import numpy as np
+from dataclasses import replace
+from ei_coordination.config import TrialConfig
+from ei_msgs_py.records import Method
+from ei_sim.world.runner import HeadlessLoop, build
+cfg = replace(TrialConfig(), robots=5, selector="wait", duration_s=120.0, checkpoints_s=(120.0,)).validate()
+loop = HeadlessLoop(*build(cfg, 3))
+waiting = 0
+for _ in range(cfg.ticks):
+    loop.tick()
+    mask = loop.command.method == int(Method.parse("wait"))
+    waiting += int(mask.sum())
+    assert np.all(loop.command.v[mask] == 0.0) and np.all(loop.command.w[mask] == 0.0)
+print(int(Method.parse("wait")), waiting)
+"""
+    import os
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "EI_FORAGING_PLUGINS": str(plugin)})
+    assert out.returncode == 0, out.stderr
+    code_, waiting = map(int, out.stdout.split())
+    assert code_ == 3 and waiting > 50  # the fourth method; many robot-ticks of waiting
+
+    # without the plugin there is no such method, and no such selector
+    code, _, err = _sim(tmp_path, *common, "--selector", "wait", plugin=None)
+    assert code == 2 and err.count("\n") == 1 and "unknown selector" in err
+
+
+def test_a_plugin_that_cannot_load_is_one_line(tmp_path):
+    missing = tmp_path / "nowhere.py"
+    code, _, err = _sim(tmp_path, "--robots", "3", "--duration", "5", plugin=str(missing))
+    assert code == 2 and err.count("\n") == 1 and "EI_FORAGING_PLUGINS" in err, err
+    broken = tmp_path / "broken.py"
+    broken.write_text("raise RuntimeError('boom')\n")
+    code, _, err = _sim(tmp_path, "--robots", "3", "--duration", "5", plugin=str(broken))
+    assert code == 2 and err.count("\n") == 1 and "boom" in err, err
+
+
+def test_a_method_registered_after_the_kernels_is_refused():
+    from numba import njit
+
+    from ei_coordination.methods import core, register  # noqa: F401  (core builds the kernels)
+
+    @njit
+    def advance(r, p, x, y, th, fuel, seen, is_clear):
+        return True
+
+    with pytest.raises(RuntimeError, match="EI_FORAGING_PLUGINS"):
+        register("late", advance=advance, command=advance)
+    assert "late" not in [m.label for m in Method]

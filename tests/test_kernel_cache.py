@@ -77,3 +77,28 @@ def test_a_cache_dir_the_user_chose_is_kept(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=120, check=True).stdout
     assert out.strip() == str(tmp_path)
+
+
+def test_a_plugin_is_part_of_the_key_also_in_a_child_of_a_keyed_process(tmp_path):
+    """A method plugin is compiled into the kernels: naming one in EI_FORAGING_PLUGINS
+    (or editing it) is a fresh cache, also in a process that inherits the
+    NUMBA_CACHE_DIR its parent's configure() set (its plugins may differ)."""
+    code = "import os, ei_coordination; print(os.environ['NUMBA_CACHE_DIR'])"
+
+    def cache_dir(env):
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, timeout=120, check=True).stdout.strip()
+
+    plugin = tmp_path / "toy_plugin.py"
+    plugin.write_text("X = 1\n")
+    base = {k: v for k, v in os.environ.items() if k != "EI_FORAGING_PLUGINS"}
+    plain = cache_dir(base)
+    with_plugin = cache_dir({**base, "EI_FORAGING_PLUGINS": str(plugin)})
+    assert with_plugin != plain and os.path.dirname(with_plugin) == os.path.dirname(plain)
+    plugin.write_text("X = 2\n")
+    edited = cache_dir({**base, "EI_FORAGING_PLUGINS": str(plugin)})
+    assert edited not in (plain, with_plugin)
+    # a child of a keyed process: the inherited directory is recognised as not the user's
+    inherited = {**base, "NUMBA_CACHE_DIR": plain, "EI_FORAGING_NUMBA_CACHE_DIR": plain,
+                 "EI_FORAGING_PLUGINS": str(plugin)}
+    assert cache_dir(inherited) == edited

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ei_coordination.config import RobotConfig, WorldConfig, world_config
-from ei_coordination.methods import CoordinationState, MethodParams, advance_one, begin, command_kernel
+from ei_coordination.methods.core import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from ei_coordination.params import as_record
 from ei_msgs_py.records import Command, Method
 

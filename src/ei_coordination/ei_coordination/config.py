@@ -152,11 +152,13 @@ class CostConfig:
         _nonnegative(self, "motion_rate", "noise_rate", "aggression_rate", "repel_rate",
                      "unknown_multiplier")
 
-    def nominal_rates(self) -> tuple[float, float, float]:
-        """Nominal coordination burn rates indexed by Method."""
-        return (self.noise_rate, self.aggression_rate, self.repel_rate)
+    def nominal_rates(self) -> tuple[float, ...]:
+        """Nominal coordination burn rates indexed by Method (each method's ``rate``)."""
+        from ei_coordination.methods import registry
 
-    def actual_rates(self) -> tuple[float, float, float]:
+        return tuple(float(spec.rate(self)) for spec in registry.specs())
+
+    def actual_rates(self) -> tuple[float, ...]:
         """What the world really burns per second of each method."""
         if self.scenario == "none":
             return (0.0, 0.0, 0.0)

@@ -29,12 +29,13 @@ import numpy as np
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
 from numba import njit
 
-from ei_coordination import fsm, methods
+from ei_coordination import fsm
+from ei_coordination.methods import core as methods
 from ei_coordination.config import TrialConfig
 from ei_coordination.detector import DetectParams, detect_one
 from ei_coordination.ei import Timeline
 from ei_coordination.fsm import TaskParams, task_one, wander_one
-from ei_coordination.methods import (
+from ei_coordination.methods.core import (
     CoordinationState,
     MethodParams,
     advance_one,

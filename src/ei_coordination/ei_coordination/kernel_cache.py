@@ -16,8 +16,9 @@ site-packages may be read-only, and importing a library should not write into it
 
 Called once from ``ei_coordination/__init__.py``, before any kernel is decorated.  It
 sets ``NUMBA_CACHE_DIR`` in the environment (numba re-reads its configuration from the
-environment when it compiles, and worker processes inherit it); a ``NUMBA_CACHE_DIR``
-the user set is left alone.
+environment when it compiles) and, to tell it from one the user set (left alone),
+``EI_FORAGING_NUMBA_CACHE_DIR``; a child process that inherits both computes its own key
+(its plugins may differ from its parent's).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import time
 from pathlib import Path
 
 PACKAGES = ("ei_msgs_py", "ei_coordination", "ei_sim")
+_OURS = "EI_FORAGING_NUMBA_CACHE_DIR"  # the NUMBA_CACHE_DIR that configure() set, if it did
 KEEP_OLD_S = 3600.0  # caches of other digests younger than this are left in place
 
 
@@ -47,9 +49,20 @@ def package_dirs() -> list[Path]:
     return dirs
 
 
-def source_digest(dirs: list[Path]) -> str:
+def plugin_files() -> list[tuple[str, Path]]:
+    """(name, file) of every plugin (``ei_coordination.plugins``), found without importing
+    it: a method of a plugin is compiled into the kernels as the built-in ones are."""
+    spec = importlib.util.spec_from_file_location(
+        "_ei_plugins_probe", Path(__file__).with_name("plugins.py"))
+    probe = importlib.util.module_from_spec(spec)  # the package is mid-import: load the file
+    spec.loader.exec_module(probe)
+    return probe.sources()
+
+
+def source_digest(dirs: list[Path], plugins: list[tuple[str, Path]] = ()) -> str:
     """sha256 over the relative paths and bytes of every ``*.py`` file under ``dirs``,
-    subpackages included (sorted; ``__pycache__`` is not source)."""
+    subpackages included (sorted; ``__pycache__`` is not source), then over each plugin's
+    name and bytes (a plugin package: its whole directory)."""
     h = hashlib.sha256()
     for d in dirs:
         paths = (p for p in d.rglob("*.py") if "__pycache__" not in p.parts)
@@ -57,6 +70,16 @@ def source_digest(dirs: list[Path]) -> str:
             h.update(f"{d.name}/{path.relative_to(d).as_posix()}".encode())
             h.update(b"\0")
             h.update(path.read_bytes())
+            h.update(b"\0")
+    for name, path in plugins:
+        files = (sorted(p for p in path.parent.rglob("*.py") if "__pycache__" not in p.parts)
+                 if path.name == "__init__.py" else [path])
+        for f in files:
+            h.update(f"plugin:{name}/{f.name}".encode())
+            try:
+                h.update(f.read_bytes())
+            except OSError:  # unreadable: loading it will say so
+                h.update(b"?")
             h.update(b"\0")
     return h.hexdigest()[:16]
 
@@ -70,10 +93,13 @@ def cache_root() -> Path:
 def configure() -> Path | None:
     """Point numba's cache at ``cache_root()/<digest>``; returns it (None when the user
     chose ``NUMBA_CACHE_DIR`` or the directory cannot be made)."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return None
+    inherited = os.environ.get("NUMBA_CACHE_DIR")
+    if inherited and inherited != os.environ.get(_OURS):
+        return None  # the user's choice
+    # else unset, or set by this function in a parent process (a child of a run inherits
+    # the variable, but its plugins may differ: it keys its own cache)
     root = cache_root()
-    target = root / source_digest(package_dirs())
+    target = root / source_digest(package_dirs(), plugin_files())
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError:  # a read-only install: numba falls back to its own locations
@@ -82,7 +108,7 @@ def configure() -> Path | None:
     for old in root.iterdir():  # other digests; spare recent ones a process may still use
         if old != target and old.is_dir() and now - old.stat().st_mtime > KEEP_OLD_S:
             shutil.rmtree(old, ignore_errors=True)
-    os.environ["NUMBA_CACHE_DIR"] = str(target)
+    os.environ["NUMBA_CACHE_DIR"] = os.environ[_OURS] = str(target)
     if "numba" in sys.modules:  # imported before us: make it re-read the environment
         from numba.core import config
 

@@ -15,29 +15,108 @@ the controller's reductions (min/argmin) give bit-identical results either way.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import IntEnum
 
 import numpy as np
 
 
-class Method(IntEnum):
-    """The paper's three spatial-coordination methods (after Rosenfeld et al. 2008)."""
+class _MethodTable(type):
+    """The registered methods behave as an enumeration: ``Method.NOISE``, ``Method(2)``,
+    ``Method["REPEL"]``, ``for m in Method``, ``len(Method)``."""
 
-    NOISE = 0
-    AGGRESSION = 1
-    REPEL = 2
+    def __call__(cls, code):
+        try:
+            return cls._by_code[int(code)]
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f"{code!r} is not a valid Method") from None
+
+    def __getitem__(cls, name: str):
+        return cls._by_name[name]
+
+    def __iter__(cls):
+        return iter(tuple(cls._by_code.values()))
+
+    def __len__(cls) -> int:
+        return len(cls._by_code)
+
+    def __contains__(cls, item) -> bool:
+        return isinstance(item, cls)
+
+
+class Method(int, metaclass=_MethodTable):
+    """A spatial-coordination method: the paper's three (after Rosenfeld et al. 2008),
+    then any a plugin adds (``ei_coordination.methods``, docs/extending.md).
+
+    A method is an ``int`` (its code: the value of ``Command.method``, the index of its
+    fuel rate and of its Q value) with a name, a label (lower case: config values, event
+    files, plot legends) and two colours (``color``: plots; ``rgba``: the arena markers).
+    The codes are dense, in registration order: 0, 1, 2 are Noise, Aggression and Repel.
+    Members compare, hash, print and serialise as their code, as an ``IntEnum``'s do.
+    """
+
+    _by_code: dict[int, "Method"] = {}
+    _by_name: dict[str, "Method"] = {}
+
+    name: str
+    label: str
+    color: str
+    rgba: tuple[float, float, float, float]
+
+    @classmethod
+    def register(cls, label: str, color: str = "#7f7f7f",
+                 rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1.0)) -> "Method":
+        """A new method called ``label`` with the next code; registering a label again
+        returns the member it already has."""
+        if not isinstance(label, str) or not label.isidentifier() or label != label.lower():
+            raise ValueError(f"a method's label must be a lower-case identifier, not {label!r}")
+        if label.upper() in cls._by_name:
+            return cls._by_name[label.upper()]
+        m = int.__new__(cls, len(cls._by_code))
+        m.name, m.label, m.color, m.rgba = label.upper(), label, color, tuple(rgba)
+        cls._by_code[int(m)] = m
+        cls._by_name[m.name] = m
+        return m
 
     @property
-    def label(self) -> str:
-        return self.name.lower()
+    def value(self) -> int:
+        return int(self)
 
     @classmethod
     def parse(cls, name: str) -> "Method":
         try:
-            return cls[name.upper()]
-        except KeyError:
+            return cls._by_name[name.upper()]
+        except (KeyError, AttributeError):
             raise ValueError(f"unknown coordination method {name!r}; expected one of "
                              f"{', '.join(m.label for m in cls)}") from None
+
+    @classmethod
+    def codes(cls) -> range:
+        return range(len(cls._by_code))
+
+    def __repr__(self) -> str:
+        return f"<Method.{self.name}: {int(self)}>"
+
+    __str__ = int.__repr__
+    __format__ = int.__format__
+
+    def __reduce__(self):
+        return (Method, (int(self),))
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    # The paper's three, always present (set just below the class)
+    NOISE: "Method"
+    AGGRESSION: "Method"
+    REPEL: "Method"
+
+
+Method.NOISE = Method.register("noise", "#d4a017", (0.95, 0.80, 0.10, 1.0))  # yellow
+Method.AGGRESSION = Method.register("aggression", "#d62728", (0.90, 0.15, 0.15, 1.0))  # red
+Method.REPEL = Method.register("repel", "#7b3fbf", (0.60, 0.25, 0.85, 1.0))  # purple
+BUILTIN_METHODS = (Method.NOISE, Method.AGGRESSION, Method.REPEL)  # the paper's, codes 0-2
 
 
 NO_METHOD = -1  # value of Command.method when the robot is not coordinating

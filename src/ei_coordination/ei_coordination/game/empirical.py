@@ -96,12 +96,7 @@ def parse_events(lines: Iterable[str], source: str = "<events>", dt: float = 0.1
         if not line:
             continue
         n_lines += 1
-        try:
-            d = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise EmpiricalError(f"{source}:{lineno}: not valid JSON ({exc.msg})") from None
-        except RecursionError:
-            raise EmpiricalError(f"{source}:{lineno}: not valid JSON (nested too deeply)") from None
+        d = gm.parse_json(line, f"{source}:{lineno}", EmpiricalError, "not valid JSON")
         if not isinstance(d, dict):
             raise EmpiricalError(f"{source}:{lineno}: expected a JSON object per line")
         try:

@@ -224,6 +224,17 @@ def game_from_csv(text: str) -> MatrixGame:
     return MatrixGame(row, col)
 
 
+def parse_json(text: str, where: str, error: type[Exception], wording: str = "invalid JSON"):
+    """``json.loads`` whose failures (bad syntax, nesting too deep) are one line raised as
+    ``error``: ``{where}: {wording} (...)``."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise error(f"{where}: {wording} ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise error(f"{where}: {wording} (nested too deeply)") from None
+
+
 def load_game(path: str | Path) -> MatrixGame:
     """Read a user's game file: JSON (``.json`` or text starting with ``{``) or CSV."""
     p = Path(path)
@@ -232,13 +243,7 @@ def load_game(path: str | Path) -> MatrixGame:
     except ConfigError as exc:
         raise GameError(str(exc)) from None
     if p.suffix.lower() == ".json" or text.lstrip().startswith("{"):
-        try:
-            obj = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise GameError(f"{p}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
-        except RecursionError:
-            raise GameError(f"{p}: invalid JSON (nested too deeply)") from None
-        return game_from_json(obj)
+        return game_from_json(parse_json(text, str(p), GameError))
     return game_from_csv(text)
 
 

@@ -27,6 +27,15 @@ def _pyplot():
     return plt
 
 
+def _finish(plt, fig, ax, path: str | Path, xlabel: str, ylabel: str, title: str) -> Path:
+    """One axes' labels, title and legend, and the figure saved."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
 def _save(plt, fig, path: str | Path) -> Path:
     """Lay out, write the PNG, free the figure."""
     fig.tight_layout()
@@ -90,11 +99,8 @@ def plot_phase(result: MatchingResult, eq: Equilibrium | None, path: str | Path,
         ax.plot([eq.row[action]], [eq.col[action]], "x", color="k", ms=10, label="equilibrium")
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
-    ax.set_xlabel("row population share")
-    ax.set_ylabel("column population share")
-    ax.set_title(title or "population state", fontsize=9)
-    ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return _finish(plt, fig, ax, path, "row population share", "column population share",
+                   title or "population state")
 
 
 def plot_sweep(rows: Sequence[SweepRow], path: str | Path, title: str = "") -> Path:
@@ -106,11 +112,8 @@ def plot_sweep(rows: Sequence[SweepRow], path: str | Path, title: str = "") -> P
     ax.plot(b, [r.mean for r in rows], "o-", label="mean over seeds")
     ax.plot(b, [r.worst for r in rows], "s:", label="worst seed")
     ax.plot(b, [r.floor for r in rows], "k--", label="exploration floor")
-    ax.set_xlabel("exploration rate beta")
-    ax.set_ylabel("max-norm distance to equilibrium")
-    ax.set_title(title or "where population convergence stops", fontsize=9)
-    ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return _finish(plt, fig, ax, path, "exploration rate beta", "max-norm distance to equilibrium",
+                   title or "where population convergence stops")
 
 
 def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "") -> Path:

@@ -8,27 +8,27 @@ from ei_coordination.learning import StatelessQ
 from ei_coordination.selectors.registry import SelectorSpec, register
 from ei_msgs_py.records import ConflictEvent, Method
 
-METHODS = tuple(Method)
-LABELS = tuple(m.label for m in METHODS)
-
 
 class EISelector:
-    """The paper's learner: Q over methods, reward -EI, epsilon-greedy."""
+    """The paper's learner: Q over methods (every registered one), reward -EI,
+    epsilon-greedy."""
 
     def __init__(self, name: str, rho: float, gamma: float, beta: float, q_init: float):
         self.name = name
-        self.learner = StatelessQ(len(METHODS), rho, gamma, beta, q_init)
+        self.methods = tuple(Method)
+        self.labels = tuple(m.label for m in self.methods)
+        self.learner = StatelessQ(len(self.methods), rho, gamma, beta, q_init)
 
     def choose(self, draw, tick: int, timeline: Timeline) -> Method:
         u1, u2 = draw(), draw()
-        return METHODS[self.learner.choose(u1, u2)]
+        return self.methods[self.learner.choose(u1, u2)]
 
     def observe(self, event: ConflictEvent) -> None:
         self.learner.update(int(event.method), event.reward)
         event.q = self.q_values()
 
     def q_values(self) -> dict[str, float]:
-        return dict(zip(LABELS, self.learner.q.tolist()))
+        return dict(zip(self.labels, self.learner.q.tolist()))
 
 
 def _factory(name: str):

@@ -1,22 +1,23 @@
 """The selectors by name: one :class:`SelectorSpec` per selector, registered by the module
 that defines it.
 
-A selector is one module (in this package, or any module imported before the trial,
-or an installed package's entry point in the group ``ei_foraging.selectors``) that
+A selector is one module (in this package, a plugin named in ``EI_FORAGING_PLUGINS``,
+any module imported before the trial, or an installed package's entry point in the group ``ei_foraging.selectors``) that
 calls :func:`register` with its name, factory, label and needs.  Every table of
 selectors (the config's valid names, the figures' labels and order, which selectors
-read a thresholds file) derives from here.  This module imports nothing of the
-project, so the config can validate names against it.
+read a thresholds file) derives from here.  This module imports only
+:mod:`ei_coordination.plugins` (and, when it first loads, the methods' registry), so the
+config can validate names against it.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
-import sys
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any, Callable
+
+from ei_coordination import plugins
 
 __all__ = ["SelectorSpec", "get", "load_needs", "names", "register", "specs"]
 
@@ -59,21 +60,20 @@ def register(spec: SelectorSpec) -> SelectorSpec:
 
 
 def _load_builtin() -> None:
-    """Import every module of this package, and the entry points, once."""
+    """The methods first (a fixed selector per method), then every module of this
+    package and the selector plugins, once."""
     global _loaded
     if _loaded:
         return
     _loaded = True
+    from ei_coordination.methods import registry as methods
+
+    methods.load()  # the built-in methods and EI_FORAGING_PLUGINS
     package = __name__.rpartition(".")[0]
     for info in pkgutil.iter_modules(importlib.import_module(package).__path__):
         if not info.name.startswith("_") and info.name != "registry":
             importlib.import_module(f"{package}.{info.name}")
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            ep.load()
-        except Exception as e:  # another package's broken plugin: skipped, said once
-            print(f"ei-foraging: warning: selector plugin {ep.name!r} ({ep.value}) not loaded: "
-                  f"{type(e).__name__}: {e}", file=sys.stderr)
+    plugins.load_entry_points(ENTRY_POINT_GROUP, "selector")
 
 
 def specs() -> list[SelectorSpec]:

@@ -6,14 +6,18 @@ from ei_coordination.ei import Timeline
 from ei_coordination.selectors.registry import SelectorSpec, register
 from ei_msgs_py.records import ConflictEvent, Method
 
-METHODS = tuple(Method)
-
 
 class RandomSelector:
+    """Uniform over every registered method."""
+
     name = "rnd"
 
+    def __init__(self):
+        self.methods = tuple(Method)
+
     def choose(self, draw, tick: int, timeline: Timeline) -> Method:
-        return METHODS[min(int(draw() * len(METHODS)), len(METHODS) - 1)]
+        k = len(self.methods)
+        return self.methods[min(int(draw() * k), k - 1)]
 
     def observe(self, event: ConflictEvent) -> None:
         pass

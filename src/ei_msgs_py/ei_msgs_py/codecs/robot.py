@@ -290,7 +290,7 @@ def decode_command(data: bytes) -> TwistCommand:
         raise CodecError("TwistStamped: linear.z (gripper) is not 0-3")
     if not 0.0 <= signal <= 1.0:
         raise CodecError("TwistStamped: angular.x (signal) is not in [0, 1]")
-    if method not in _METHOD_CODES:
+    if not (-1.0 <= method < len(Method) and method == math.floor(method)):  # NO_METHOD or one
         raise CodecError("TwistStamped: angular.y (method) is not a method")
     if sec < 0:
         raise CodecError("TwistStamped: negative stamp")
@@ -303,7 +303,6 @@ def decode_command(data: bytes) -> TwistCommand:
 
 #: commands beyond this are refused (m/s, rad/s): far past any robot, short of overflow
 MAX_COMMAND = 1e6
-_METHOD_CODES = frozenset(float(m) for m in range(-1, 3))  # NO_METHOD and the three methods
 
 
 # ---------------------------------------------------------------- telemetry

@@ -23,7 +23,7 @@ from ei_msgs_py.codecs.cdr import (
     _split_ns,
     header_stamp_ns,
 )
-from ei_msgs_py.records import NO_METHOD, Method
+from ei_msgs_py.records import Method
 
 # ------------------------------------------------------- std_msgs & friends
 
@@ -131,13 +131,19 @@ def decode_pose_array(data: bytes) -> tuple[int, str, np.ndarray]:
 LINE_STRIP, LINE_LIST, SPHERE_LIST, CYLINDER = 4, 5, 7, 3
 ADD = 0
 
-# method -> RGBA, used for robots in the MarkerArray (documented in docs/ros.md)
-METHOD_COLORS = {
-    NO_METHOD: (0.20, 0.45, 0.90, 1.0),  # foraging: blue
-    int(Method.NOISE): (0.95, 0.80, 0.10, 1.0),  # yellow
-    int(Method.AGGRESSION): (0.90, 0.15, 0.15, 1.0),  # red
-    int(Method.REPEL): (0.60, 0.25, 0.85, 1.0),  # purple
-}
+# method -> RGBA, used for robots in the MarkerArray (documented in docs/ros.md); a
+# method's colour is its ``Method.rgba``, so a plugin's method has its own
+FORAGING_RGBA = (0.20, 0.45, 0.90, 1.0)  # foraging (no method): blue
+
+
+def method_rgba(code: int) -> tuple[float, float, float, float]:
+    """The marker colour of a robot whose ``Command.method`` is ``code``."""
+    try:
+        return Method(code).rgba
+    except ValueError:
+        return FORAGING_RGBA
+
+
 DEAD_COLOR = (0.15, 0.15, 0.15, 1.0)
 
 
@@ -218,7 +224,7 @@ def robot_markers(pos: np.ndarray, theta: np.ndarray, method: np.ndarray, alive:
     n = pos.shape[0]
     pts = np.zeros((n, 3))
     pts[:, :2] = pos
-    cols = np.array([METHOD_COLORS.get(int(m), METHOD_COLORS[NO_METHOD]) for m in method])
+    cols = np.array([method_rgba(int(m)) for m in method]).reshape(n, 4)
     if n:
         cols[~alive] = DEAD_COLOR
     nose = np.zeros((2 * n, 3))

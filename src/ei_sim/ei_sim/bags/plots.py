@@ -5,7 +5,7 @@ Rendering only: everything drawn here comes from a :class:`~ei_sim.bags.summary.
 computing its summary never imports matplotlib; ``ei-forage report`` imports this module
 only when it writes pictures.
 
-Colours follow the arena markers of the ROS graph (:data:`ei_msgs_py.codecs.METHOD_COLORS`:
+Colours are each method's ``Method.color``, after its arena marker (``Method.rgba``:
 foraging blue, Noise yellow, Aggression red, Repel purple), darkened where a pale colour
 would vanish on white.
 """
@@ -22,10 +22,9 @@ from ei_msgs_py.records import Method
 
 from ei_sim.bags.summary import BagRun, fuel_at, method_at, method_share, method_timeline, q_timeline
 
-__all__ = ["METHOD_COLOR", "write_all", "plot_deliveries", "plot_methods", "plot_ei_q",
+__all__ = ["write_all", "plot_deliveries", "plot_methods", "plot_ei_q",
            "plot_method_share", "plot_fuel", "plot_arena", "animate", "snapshot_ticks"]
 
-METHOD_COLOR = {Method.NOISE: "#d4a017", Method.AGGRESSION: "#d62728", Method.REPEL: "#7b3fbf"}
 FORAGING_COLOR = "#3373e6"
 DEAD_COLOR = "#262626"
 PUCK_COLOR = "#ff8c00"
@@ -40,6 +39,18 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _finish_over_time(fig, ax, path: Path, end: float, ylabel: str, title: str) -> Path:
+    """A quantity against sim time, from 0 to ``end``: axes, labels, grid, saved."""
+    ax.set_xlim(0, end)
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel("sim time (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
 
 
 def _save(fig, path: Path) -> Path:
@@ -75,20 +86,14 @@ def plot_deliveries(run: BagRun, path: Path) -> Path:
             ax.axvline(tick * run.dt, color="0.6", ls="--", lw=1)
             ax.text(tick * run.dt, 0.02, f" {label} s", transform=ax.get_xaxis_transform(),
                     color="0.4", fontsize=8)
-    ax.set_xlim(0, end)
-    ax.set_ylim(bottom=0)
-    ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("pucks delivered (cumulative count)")
-    ax.set_title(_title(run, f"{t.size} deliveries"), fontsize=10)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish_over_time(fig, ax, path, end, "pucks delivered (cumulative count)",
+                             _title(run, f"{t.size} deliveries"))
 
 
 def _method_legend(ax, extra: Sequence[tuple[str, str]] = ()) -> None:
     from matplotlib.patches import Patch
 
-    handles = [Patch(color=METHOD_COLOR[m], label=m.label) for m in Method]
+    handles = [Patch(color=m.color, label=m.label) for m in Method]
     handles += [Patch(color=c, label=name) for name, c in extra]
     ax.legend(handles=handles, fontsize=8, loc="upper right", framealpha=0.9)
 
@@ -105,7 +110,7 @@ def plot_methods(run: BagRun, path: Path) -> Path:
         for m in Method:
             bars = [(s, max(e - s, min_w)) for s, e, mm in evs if mm == m]
             if bars:
-                ax.broken_barh(bars, (robot - 0.4, 0.8), facecolors=METHOD_COLOR[m])
+                ax.broken_barh(bars, (robot - 0.4, 0.8), facecolors=m.color)
     ax.set_xlim(0, _end_s(run))
     ax.set_ylim(-0.6, n - 0.4)
     if n <= 40:
@@ -133,8 +138,8 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
             continue
         t = np.array([e.start_tick for e in evs]) * run.dt
         ei = np.array([e.ei for e in evs])
-        ax1.scatter(t, ei, s=14, color=METHOD_COLOR[m], alpha=0.6, lw=0)
-        ax1.plot(t, np.cumsum(ei) / np.arange(1, ei.size + 1), color=METHOD_COLOR[m], lw=2,
+        ax1.scatter(t, ei, s=14, color=m.color, alpha=0.6, lw=0)
+        ax1.plot(t, np.cumsum(ei) / np.arange(1, ei.size + 1), color=m.color, lw=2,
                  label=f"{m.label} (n={ei.size}, running mean)")
     ax1.set_ylabel("EI per event\n(ACC per second of event)")
     ax1.set_ylim(bottom=0)
@@ -146,7 +151,7 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
     if q:
         for name, (t, v) in q.items():
             try:
-                color = METHOD_COLOR[Method.parse(name)]
+                color = Method.parse(name).color
             except ValueError:
                 color = "0.3"
             ax2.step(np.concatenate([[0.0], t]), np.concatenate([[np.nan], v]), where="post",
@@ -171,7 +176,7 @@ def plot_method_share(run: BagRun, path: Path) -> Path:
     t, shares = method_share(run, bins=min(400, max(20, run.last_tick // 10)))
     ys = [np.nan_to_num(shares[m]) for m in Method]
     if any(y.any() for y in ys):
-        ax.stackplot(t, *ys, colors=[METHOD_COLOR[m] for m in Method],
+        ax.stackplot(t, *ys, colors=[m.color for m in Method],
                      labels=[m.label for m in Method], alpha=0.85, step="post")
         ax.legend(fontsize=8, loc="upper right")
     else:
@@ -194,14 +199,8 @@ def plot_fuel(run: BagRun, path: Path) -> Path:
     for i in range(run.n_robots):
         if run.fuel[i].size:
             ax.plot(run.fuel_ticks[i] * run.dt, run.fuel[i], lw=1, alpha=0.7)
-    ax.set_xlim(0, _end_s(run))
-    ax.set_ylim(bottom=0)
-    ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("fuel gauge (fuel units)")
-    ax.set_title(_title(run, f"fuel, cost scenario {run.cost or 'unknown'}"), fontsize=10)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish_over_time(fig, ax, path, _end_s(run), "fuel gauge (fuel units)",
+                             _title(run, f"fuel, cost scenario {run.cost or 'unknown'}"))
 
 
 # ------------------------------------------------------------------ arena
@@ -254,7 +253,7 @@ class _Arena:
             yaw = 2.0 * np.arctan2(p[:, 5], p[:, 6])
             methods = method_at(run, tick)
             fuel = fuel_at(run, tick)
-            colors = [METHOD_COLOR[Method(m)] if m >= 0 else FORAGING_COLOR for m in methods]
+            colors = [Method(m).color if m >= 0 else FORAGING_COLOR for m in methods]
             limited = run.cost not in (None, "none")
             for i in range(len(colors)):
                 if limited and fuel[i] <= 0.0:
@@ -282,7 +281,7 @@ def _arena_legend(ax) -> None:
         return Line2D([], [], marker="o", ls="", mfc=color, mec=edge, ms=size, label=label)
 
     handles = [dot(FORAGING_COLOR, "robot, foraging")]
-    handles += [dot(METHOD_COLOR[m], f"robot, {m.label}") for m in Method]
+    handles += [dot(m.color, f"robot, {m.label}") for m in Method]
     handles += [dot(DEAD_COLOR, "robot, out of fuel"), dot(PUCK_COLOR, "puck", "none", 5),
                 dot(PUCK_COLOR, "puck, carried", "k", 5)]
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.selectors.acim import table_to_json
+from ei_msgs_py.records import Method
 
 from ei_sim.cli.common import number, positive_int
 from ei_sim.experiments.acim_train import (
@@ -19,7 +20,6 @@ from ei_sim.experiments.acim_train import (
     DEFAULT_SEED_BASE,
     DEFAULT_SIZES,
     DEFAULT_TRIALS,
-    METHODS,
     VARIANTS,
     format_table,
     train,
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         seeds = _seed_list(args)
         for v in VARIANTS:  # every trial config must be valid before any trial runs
             for s in args.sizes:
-                trial_config(base, v, s, METHODS[0], args.duration)
+                trial_config(base, v, s, Method.NOISE, args.duration)
     except ConfigError as e:
         return fail(str(e))
     out = Path(args.out)

@@ -66,8 +66,27 @@ def _load(module: str):
         raise
 
 
+def _load_plugins() -> str | None:
+    """Import the plugins the user named (EI_FORAGING_PLUGINS) before any table is read;
+    the error's one line when one cannot be loaded."""
+    from ei_coordination import plugins
+
+    if not plugins.entries():
+        return None
+    from ei_coordination.methods import registry
+
+    try:
+        registry.load()
+    except plugins.PluginError as e:
+        return str(e)
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    problem = _load_plugins()
+    if problem is not None:
+        return fail(problem)
     try:
         args = build_parser(argv).parse_args(argv)
     except UsageError as e:

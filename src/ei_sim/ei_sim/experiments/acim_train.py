@@ -51,7 +51,6 @@ DEFAULT_TRIALS = 4
 DEFAULT_SEED_BASE = 7000  # training seeds, kept away from the evaluation sweeps' 0, 1, ...
 DEFAULT_DURATION = 1200.0
 DEFAULT_OUT = "acim_thresholds.json"
-METHODS = tuple(Method)
 ROUND = 6  # decimals kept in the file: readable, and what the loaded table uses
 
 
@@ -150,7 +149,7 @@ def run_jobs(jobs: dict[tuple, tuple[TrialConfig, int, float]], workers: int,
 
 def best_method(stats: dict[Method, dict[str, float]]) -> Method:
     """Most mean deliveries; ties: larger time-averaged delivered count, then method order."""
-    return min(METHODS, key=lambda m: (-stats[m]["deliveries_mean"],
+    return min(Method, key=lambda m: (-stats[m]["deliveries_mean"],
                                        -stats[m]["delivered_time_avg_mean"], int(m)))
 
 
@@ -191,7 +190,7 @@ def summarize_variant(results: dict[tuple, dict[str, Any]], variant: Variant,
     rows = []
     for s in sizes:
         per_size[s] = {}
-        for m in METHODS:
+        for m in Method:
             trials = [results[(variant.key, s, int(m), seed)] for seed in seeds]
             st = {
                 "deliveries_mean": round(_mean([t["deliveries"] for t in trials]), ROUND),
@@ -237,7 +236,7 @@ def train(base: TrialConfig, sizes: tuple[int, ...], seeds: tuple[int, ...], dur
     for v in VARIANTS:
         fw = base.acim.fuel_weight if v.fuel_aware else 0.0
         for s in sizes:
-            for m in METHODS:
+            for m in Method:
                 cfg = trial_config(base, v, s, m, duration)
                 for seed in seeds:
                     jobs[(v.key, s, int(m), seed)] = (cfg, seed, fw)
@@ -253,13 +252,13 @@ def train(base: TrialConfig, sizes: tuple[int, ...], seeds: tuple[int, ...], dur
         "sizes": list(sizes),
         "seeds": list(seeds),
         "duration_s": duration,
-        "methods": [m.label for m in METHODS],
+        "methods": [m.label for m in Method],
         "ccc": {"window_s": base.acim.window_s, "fuel_weight": base.acim.fuel_weight,
                 "dt": base.world.dt,
                 "measure": "per robot the mean of its CCC at its conflict starts "
                            "(ei_coordination.selectors.acim.decision_costs), then the mean over robots "
                            "with at least one conflict, then over trials"},
-        "nominal_rates": dict(zip((m.label for m in METHODS), base.cost.nominal_rates())),
+        "nominal_rates": dict(zip((m.label for m in Method), base.cost.nominal_rates())),
         "rule": RULE,
         "variants": variants,
     }

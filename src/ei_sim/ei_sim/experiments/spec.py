@@ -48,7 +48,9 @@ from ei_coordination.config import (
     selector_names,
     world_config,
 )
+from ei_coordination.methods import registry as method_registry
 from ei_coordination.selectors import registry as selector_registry
+from ei_msgs_py.records import BUILTIN_METHODS, Method
 
 #: Cost scenarios a spec may list (the values of ``cost.scenario``).
 COST_SCENARIOS = ("none", "known", "unknown")
@@ -209,7 +211,8 @@ def uses_thresholds(selector: str) -> bool:
 
 def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
     """Short sha256 of every config field except the grid axes (robots, selector,
-    cost scenario), plus the ACIM thresholds' digest for ACIM trials.
+    cost scenario), plus the ACIM thresholds' digest for ACIM trials, plus the methods
+    plugins added (``EI_FORAGING_PLUGINS``), if any: they are choices of the learners.
 
     Two rows with the same key but a different hash come from different settings
     (another override, trial length, a changed project default, retrained ACIM
@@ -221,6 +224,10 @@ def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
         flat.pop(k, None)
     if thresholds_digest:
         flat["acim.thresholds_digest"] = thresholds_digest
+    method_registry.load()
+    plugin_methods = [m.label for m in Method][len(BUILTIN_METHODS):]
+    if plugin_methods:  # a plugin's method enlarges the learners' action set
+        flat["methods.plugins"] = plugin_methods
     text = json.dumps(flat, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 

@@ -394,18 +394,14 @@ class DaskExecutor:
             raise
 
     def close(self) -> None:
-        if self.client is not None:
-            try:
-                self.client.close()
-            except Exception:
-                pass
-            self.client = None
-        if self.cluster is not None:
-            try:
-                self.cluster.close()
-            except Exception:
-                pass
-            self.cluster = None
+        for name in ("client", "cluster"):  # the client first: it talks to the cluster
+            part = getattr(self, name)
+            if part is not None:
+                try:
+                    part.close()
+                except Exception:
+                    pass
+                setattr(self, name, None)
 
 
 # ------------------------------------------------------------------ the sweep

@@ -33,7 +33,7 @@ from ei_coordination.controller import (
     RobotBatch,
     perceive_one,
 )
-from ei_coordination.methods import write_command
+from ei_coordination.methods.core import write_command
 from ei_coordination.params import positional
 from ei_coordination.rng import robot_generators
 from ei_msgs_py.records import Command, ConflictEvent

@@ -1,18 +1,11 @@
-"""The three spatial-coordination methods of the paper, over a batch of robots.
+"""What every coordination method shares, over a batch of robots.
 
-Each method is a controller that runs from the conflict's start until its own
-completion condition (and never longer than ``max_coordination_s``):
-
-* **Noise**: keep doing the task but with strong random heading noise (uniform in
-  +-``noise_angle_deg`` each tick) at full speed; collisions are allowed.  Complete
-  when no pending collision has been seen for ``clear_ticks`` ticks.
-* **Aggression** (Vaughan et al. 2000): draw an aggression level in (0, 1] and show
-  it on the displayed signal.  A robot that sees the robot it is in conflict with
-  display a higher level concedes: it backs away for ``aggression_backoff_s`` and is
-  then done.  Otherwise it keeps going and is done when clear (as Noise).
-* **Repel**: move directly away from the other robot (forwards or backwards,
-  whichever turns less) for a random distance in [``repel_min_distance``,
-  ``repel_max_distance``], then done.
+Each method (:mod:`.noise`, :mod:`.aggression`, :mod:`.repel`, a plugin's) is a
+controller that runs from the conflict's start until its own completion condition, and
+never longer than ``max_coordination_s`` nor past an empty fuel tank: that common part,
+the robot's coordination memory and the kernels that run a tick of every robot's method
+live here; what a method itself does is its module's (:mod:`.registry` says what a
+method module provides), reached through the generated :mod:`.dispatch`.
 
 Random numbers come from the robot's own stream (``rng.py``), drawn in a fixed order.
 """
@@ -20,6 +13,7 @@ Random numbers come from the robot's own stream (``rng.py``), drawn in a fixed o
 from __future__ import annotations
 
 import math
+
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -37,44 +31,39 @@ from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
 from ei_coordination.fsm import Task
-from ei_coordination.geometry import head_for, steer, steer_either_way
+from ei_coordination.methods import registry
+from ei_coordination.methods.dispatch import advance_method, command_method
 
-_NOISE, _AGGRESSION, _REPEL = int(Method.NOISE), int(Method.AGGRESSION), int(Method.REPEL)
 _NO_METHOD = int(NO_METHOD)
 _APPROACH, _GRASP, _DROP = int(Task.APPROACH), int(Task.GRASP), int(Task.DROP)
 
 
 # Each robot's coordination memory: fields of the batch's memory record
 # (``controller.MEMORY``), so that the compiled per-robot code reads and writes them as
-# one struct (``r.method``) with no reference counting.
-FIELDS = [
+# one struct (``r.method``) with no reference counting.  The common fields, then each
+# method's own (``registry.fields()``).
+COMMON_FIELDS = [
     ("method", np.int64),  # Method or NO_METHOD
     ("start_tick", np.int64),
     ("other", np.int64),  # the robot the conflict is with
     ("clear", np.int64),  # consecutive ticks without a pending collision
-    ("level", np.float64),  # Aggression level shown (0 = none)
-    ("backoff", np.int64),  # Aggression: ticks left backing away (0 = not conceding)
-    ("repel_dir", np.float64, (2,)),  # unit vector away from the other robot
-    ("repel_origin", np.float64, (2,)),
-    ("repel_target", np.float64),  # m
     ("ended_tick", np.int64),  # when the last method completed, and the fuel gauge then:
     ("ended_fuel", np.float64),  # the end of the active interval, for the robot's timeline
 ]
+FIELDS = COMMON_FIELDS + registry.fields()
 
 
 class CoordinationState:
     """Per-robot coordination memory of a batch: a view of each field of ``records``
-    (a structured array of shape (B,) with at least ``FIELDS``), so Python code reads
-    and writes ``state.method[i]`` while the compiled code works on ``records[i]``.
-    Takes fresh records and starts every robot with no method."""
+    (a structured array of shape (B,) with at least ``FIELDS``) as an attribute of the
+    same name, so Python code reads and writes ``state.method[i]`` while the compiled
+    code works on ``records[i]``.  Takes fresh records and starts every robot with no
+    method."""
 
     def __init__(self, records: np.ndarray):
         self.records = records
-        self.method, self.start_tick, self.other, self.clear, self.level, self.backoff = (
-            records[f] for f in ("method", "start_tick", "other", "clear", "level", "backoff"))
-        self.repel_dir, self.repel_origin, self.repel_target, self.ended_tick, self.ended_fuel = (
-            records[f] for f in ("repel_dir", "repel_origin", "repel_target", "ended_tick",
-                                 "ended_fuel"))
+        for f in FIELDS:
+            setattr(self, f[0], records[f[0]])
         self.method[:] = NO_METHOD
         self.other[:] = -1
 
@@ -127,23 +116,7 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     if m < 0:
         return False
     elapsed = tick - r.start_tick
-    is_clear = r.clear >= p.clear_ticks
-    finished = False
-    if m == _NOISE:
-        finished = is_clear
-    elif m == _AGGRESSION:
-        if r.backoff > 0:  # conceding: back away until the time is up
-            r.backoff -= 1
-            finished = r.backoff == 0
-        elif seen > r.level:
-            r.backoff = p.backoff_ticks
-            if p.teambots:  # back away along the line it faces now
-                r.repel_dir[0], r.repel_dir[1] = -math.cos(th), -math.sin(th)
-        else:
-            finished = is_clear
-    elif m == _REPEL:
-        moved = math.hypot(x - r.repel_origin[0], y - r.repel_origin[1])
-        finished = moved >= r.repel_target
+    finished = advance_method(m, r, p, x, y, th, fuel, seen, r.clear >= p.clear_ticks)
     if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
     return finished and elapsed >= 1
@@ -151,11 +124,9 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
 
 @njit(cache=True, inline="always")
 def end_one(r, tick, fuel):
-    """The method completed at ``tick``: the robot shows nothing and backs off no more;
-    the tick and its fuel gauge are kept as the end of the active interval."""
+    """The method completed at ``tick``: the robot has none; the tick and its fuel gauge
+    are kept as the end of the active interval."""
     r.method = _NO_METHOD
-    r.level = 0.0
-    r.backoff = 0
     r.ended_tick = tick
     r.ended_fuel = fuel
 
@@ -164,33 +135,12 @@ def end_one(r, tick, fuel):
 def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
     """A robot's command (v, w, grasp, drop, signal, method, numbers read): its
     method's if coordinating, its task's otherwise.  ``theta``, ``fuel`` and the task's
-    state, command and target heading are its own, ``r`` its memory record; a Noise
-    robot reads one number, ``u``, the next of its stream.  ``p``: ``MethodParams``."""
+    state, command and target heading are its own, ``r`` its memory record; a method
+    may read one number, ``u``, the next of its stream.  ``p``: ``MethodParams``."""
     m = r.method
     v, w, signal, used = task_v, task_w, 0.0, 0
-    if m == _NOISE:
-        used = 1
-        noisy = target + p.noise_angle * (2.0 * u - 1.0)
-        if p.teambots:
-            v, w = head_for(noisy, theta, p.max_speed, p.inv_dt)
-        else:
-            _, w = steer(noisy, theta, p.gain, p.max_speed, p.max_turn)
-            v = p.max_speed
-    elif m == _AGGRESSION:
-        signal = r.level
-        if r.backoff > 0:
-            if p.teambots:  # straight back: the body reverses at once
-                v, w = head_for(math.atan2(r.repel_dir[1], r.repel_dir[0]), theta,
-                                p.backoff_speed * p.max_speed, p.inv_dt)
-            else:
-                v = -p.backoff_speed * p.max_speed
-                w = 0.0
-    elif m == _REPEL:
-        away = math.atan2(r.repel_dir[1], r.repel_dir[0])
-        if p.teambots:  # the world drives in reverse where that turns less
-            v, w = head_for(away, theta, p.max_speed, p.inv_dt)
-        else:
-            v, w = steer_either_way(away, theta, p.gain, p.max_speed, p.max_turn)
+    if m >= 0:
+        v, w, signal, used = command_method(m, r, p, theta, target, task_v, task_w, u)
     if fuel <= 0.0:
         return 0.0, 0.0, False, False, 0.0, m, used
     # TeamBots' forage arms the gripper (trigger mode) all the while it acquires a puck
@@ -226,19 +176,9 @@ def command_kernel(pose, fuel, task_state, task_v, task_w, target, records, rand
 def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,
           other: int, offset: np.ndarray, robot: RobotConfig, draw: Callable[[], float]) -> None:
     """Robot ``i`` starts ``method`` at ``tick`` against robot ``other`` (at ``offset``);
-    Aggression draws its level, Repel its distance, from the robot's own stream."""
+    the method's own ``begin`` sets its fields, drawing from the robot's own stream."""
     st.method[i] = int(method)
     st.start_tick[i] = tick
     st.other[i] = other
     st.clear[i] = 0
-    st.backoff[i] = 0
-    st.level[i] = 0.0
-    if method == Method.AGGRESSION:
-        st.level[i] = 1.0 - draw()  # in (0, 1]
-    elif method == Method.REPEL:
-        ox, oy = float(offset[0]), float(offset[1])
-        d = math.hypot(ox, oy)
-        st.repel_dir[i] = (-ox / d, -oy / d) if d > 0 else (1.0, 0.0)
-        st.repel_origin[i] = pose[i, 0:2]
-        st.repel_target[i] = (robot.repel_min_distance
-                              + draw() * (robot.repel_max_distance - robot.repel_min_distance))
+    registry.get(method).begin(st, i, pose, offset, robot, draw)
