@@ -64,7 +64,9 @@ from ei_sim.world.solver import (
 
 _FREE, _CARRIED, _DELIVERED = (int(PuckState.FREE), int(PuckState.CARRIED),
                                 int(PuckState.DELIVERED))
-_PARK = (-10.0, -10.0)  # where a carried puck's body waits, far outside the walls
+_PARK = (-10.0, -10.0)  # where carried and delivered pucks' bodies wait, far outside the walls
+_PARK_ROW, _PARK_GAP = 128, 1.0  # a world of many pucks parks each on a spot of its own
+SHARED_PARK_MAX = 64  # pucks up to which all share the one spot (see park_spot)
 _WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
 _TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
 
@@ -89,6 +91,25 @@ class TeamBotsConsts(NamedTuple):
  K_TOUCH) = (TeamBotsConsts._fields.index(f) for f in (
      "radius", "arena", "max_speed", "max_turn", "dt", "cell", "nc", "puck_speed", "puck_radius",
      "touch"))
+
+
+def park_spot(k: int, pucks: int) -> tuple[float, float]:
+    """Where puck ``k``'s body waits while carried or once delivered (it touches nothing
+    there; the walls hold only the arena).
+
+    Pucks in one spot all overlap, and pymunk's broad phase pairs every two of them each
+    step (pairs the shape filter then rejects): a cost growing with the square of the
+    pucks put away, most of a step's time in a long trial of thousands of robots
+    (docs/benchmarks.md, "Scale").  So a world of more than ``SHARED_PARK_MAX`` pucks
+    gives each its own spot, on a grid of rows 1 m apart.  Smaller worlds keep the one
+    spot: where a parked body sits is physically irrelevant, but it changes the order in
+    which pymunk's tree finds the other pairs, and so the last bits of its contact
+    solution; the committed results (40 pucks) were made with the one spot and stay
+    bit for bit (``scripts/check_results.py``), for at most 2,016 rejected pairs a step.
+    """
+    if pucks <= SHARED_PARK_MAX:
+        return _PARK
+    return (_PARK[0] - _PARK_GAP * (k % _PARK_ROW), _PARK[1] - _PARK_GAP * (k // _PARK_ROW))
 
 
 class TeamBotsWorld(World):
@@ -225,7 +246,7 @@ class TeamBotsWorld(World):
     def _park(self) -> None:
         """The pucks just taken (``_capture``): their bodies wait outside the walls."""
         for k in self._captured[:self._captured_n[0]]:
-            self.puck_bodies[k].position = _PARK
+            self.puck_bodies[k].position = park_spot(int(k), self.m)
             self.puck_bodies[k].velocity = (0.0, 0.0)
 
     def _drop(self, robots: np.ndarray) -> None:
