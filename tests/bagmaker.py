@@ -114,7 +114,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
             world.step(cmd)
         t = cfg.ticks * period
         obs = world_state(t, cfg.ticks, final=True)
-        last = ctrl.finish(obs, batch)
+        last = ctrl.finish(obs.tick, obs.fuel, batch)
         events_all.extend(last)
         for i in range(n):
             telemetry(i, cfg.ticks, t, [e for e in last if e.robot == i], final=True)

@@ -48,8 +48,11 @@ def test_a_trial_that_would_never_end_is_refused(capsys):
 
 
 def test_memory_that_cannot_exist_is_refused_before_anything_is_built(capsys):
-    status, err = run_main(SIM + ["--robots", "20000", "--set", "world.arena_size=10000",
-                                  "--set", "world.moving_pucks=100000"], capsys)
+    """The ROS graph's simulator senses densely: a world whose all-robot observation would
+    take more than 4 GiB is refused by launch before any process starts (the headless
+    runner senses row by row: no such limit)."""
+    status, err = run_main(["launch", "--robots", "20000", "--set", "world.arena_size=10000",
+                            "--set", "world.moving_pucks=100000", "--duration", "1"], capsys)
     assert status == 2 and "GiB" in err and err.count("\n") == 1, err
 
 

@@ -53,7 +53,8 @@ def run_one_robot_per_batch(cfg: TrialConfig, seed: int) -> dict:
         world.step(Command.concat(parts))
     obs = sensors.observe(world)
     for i, rb in enumerate(batches):
-        events.extend(ctrl.finish(obs.row(i), rb))
+        row = obs.row(i)
+        events.extend(ctrl.finish(row.tick, row.fuel, rb))
     return summarize(cfg, seed, [d.tick for d in world.deliveries], events,
                      float(world.fuel_spent.sum()), int((~world.alive).sum()))
 
@@ -85,7 +86,8 @@ def run_dense(cfg: TrialConfig, seed: int) -> dict:
         cmd, closed = ctrl.step(sensors.observe(world), rb)
         events.extend(closed)
         world.step(cmd)
-    events.extend(ctrl.finish(sensors.observe(world), rb))
+    obs = sensors.observe(world)
+    events.extend(ctrl.finish(obs.tick, obs.fuel, rb))
     return summarize(cfg, seed, [d.tick for d in world.deliveries], events,
                      float(world.fuel_spent.sum()), int((~world.alive).sum()))
 

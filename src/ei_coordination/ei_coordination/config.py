@@ -282,15 +282,21 @@ class TrialConfig:
         if not 1 <= self.ticks <= MAX_TICKS:
             raise ConfigError(f"a trial of {self.duration_s:g} s at world.dt = {self.world.dt:g} s is "
                               f"{self.ticks} ticks; it must be 1 to {MAX_TICKS}")
-        n, m = self.robots, self.world.stationary_pucks + self.world.moving_pucks
-        dense = n * m * 17 + n * n * 49  # bytes of one dense all-robot observation
-        if dense > MAX_DENSE_BYTES:
-            raise ConfigError(f"{n} robots and {m} pucks: the all-robot observation would take "
-                              f"{dense / 2 ** 30:.1f} GiB (at most {MAX_DENSE_BYTES >> 30})")
         fit = self.world.max_robots()
         if self.robots > fit:
             raise ConfigError(f"{self.robots} robots do not fit in a {self.world.arena_size:g} m arena "
                               f"(at most {fit} at random start poses)")
+        return self
+
+    def check_dense(self) -> "TrialConfig":
+        """The ROS graph's simulator senses for all robots at once, densely (one column per
+        puck and per robot); refuse a world whose dense observation would not fit in
+        ``MAX_DENSE_BYTES``.  The headless runner senses row by row and has no such limit."""
+        n, m = self.robots, self.world.stationary_pucks + self.world.moving_pucks
+        dense = n * m * 17 + n * n * 49  # bytes of one dense all-robot observation
+        if dense > MAX_DENSE_BYTES:
+            raise ConfigError(f"{n} robots and {m} pucks: the ROS graph's all-robot observation "
+                              f"would take {dense / 2 ** 30:.1f} GiB (at most {MAX_DENSE_BYTES >> 30})")
         return self
 
     @property
@@ -376,7 +382,7 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 MAX_TICKS = 100_000_000  # a trial's length in control periods
 MAX_CHECKPOINTS = 100
-MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation (the ROS graph, a trial's end)
+MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation of the ROS graph's simulator
 MAX_CONFIG_BYTES = 1 << 20  # a config, spec or thresholds file
 
 

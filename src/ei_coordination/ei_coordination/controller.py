@@ -234,12 +234,13 @@ class Controller:
         begin(rb.coord, i, method, tick, pose, other, offset, self.cfg.robot, draw)
         return ev
 
-    def finish(self, obs: Observation, rb: RobotBatch) -> list[ConflictEvent]:
-        """The trial ends at ``obs.tick``: close every robot's last event."""
+    def finish(self, tick: int, fuel: np.ndarray, rb: RobotBatch) -> list[ConflictEvent]:
+        """The trial ends at ``tick`` (``fuel``: the robots' gauges then): close every
+        robot's last event."""
         closed = []
         for i, (tl, sel) in enumerate(zip(rb.timelines, rb.selectors)):
             _settle(tl, rb.coord, i)
-            ev = tl.finish(obs.tick, float(obs.fuel[i]))
+            ev = tl.finish(tick, float(fuel[i]))
             if ev is not None:
                 sel.observe(ev)
                 closed.append(ev)

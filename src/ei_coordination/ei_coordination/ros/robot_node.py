@@ -99,7 +99,7 @@ class RobotNode(Node):
             return
         if final:
             self.finished = True
-            events = self.controller.finish(obs, self.batch)
+            events = self.controller.finish(obs.tick, obs.fuel, self.batch)
             self._publish_telemetry(obs.tick, events, final=True)
             return
         if obs.tick <= self.last_tick:  # a repeat (transient delivery); answered already
@@ -142,7 +142,7 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
             robot_signal=np.zeros((1, 1)), robot_ids=np.array([[1]]),
             robot_mask=np.ones((1, 1), dtype=bool))
         ctrl.step(obs, batch)
-    ctrl.finish(obs, batch)
+    ctrl.finish(obs.tick, obs.fuel, batch)
     assert math.isfinite(float(batch.wander_heading[0]))
 
 

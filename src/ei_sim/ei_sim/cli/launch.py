@@ -4,6 +4,7 @@ input is checked before any process starts."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ei_coordination.config import ConfigError, TrialConfig
@@ -22,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_trial_arguments(p)
     p.add_argument("--processes", "-P", type=int, default=None, metavar="P",
                    help="robot processes (containers); the N robots are split over them "
-                        "(default min(2, N))")
+                        "(default: one per core, at most N)")
     p.add_argument("--realtime", action="store_true",
                    help="step at a fixed wall rate (dt); late commands are dropped "
                         "(default: lockstep, reproducible, as fast as possible)")
@@ -45,10 +46,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="say on stderr when the processes started, the graph is up, the trial ended")
 
 
+def default_processes(robots: int) -> int:
+    """Robot containers by default: one per core this process may run on (the simulator
+    shares them), never more than the robots."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, robots))
+
+
 def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
     """The config, P and the record path; ConfigError for any bad input."""
-    cfg = config_from_args(args)
-    p = args.processes if args.processes is not None else min(2, cfg.robots)
+    cfg = config_from_args(args).check_dense()
+    p = args.processes if args.processes is not None else default_processes(cfg.robots)
     if not 1 <= p <= cfg.robots:
         raise ConfigError(f"--processes must be between 1 and the number of robots "
                           f"({cfg.robots}), got {p}")

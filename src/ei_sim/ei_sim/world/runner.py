@@ -40,9 +40,20 @@ from ei_msgs_py.records import Command, ConflictEvent
 from numba import njit
 
 from ei_sim.world.models import make_world
-from ei_sim.world.sensing import R_COS_HALF_FOV, R_SENSE2, R_VISION2, Sensors, sense_one
-from ei_sim.world.solver import World
+from ei_sim.world.grid import Grid, worthwhile
+from ei_sim.world.grid import build as build_grid
+from ei_sim.world.sensing import (
+    R_COS_HALF_FOV,
+    R_SENSE2,
+    R_VISION2,
+    Sensors,
+    sense_one,
+    sense_one_grid,
+)
+from ei_sim.world.solver import PuckState, World
 from ei_sim.world.summary import TrialSummary, summarize
+
+_FREE = int(PuckState.FREE)
 
 
 @dataclass
@@ -64,8 +75,9 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 
 @njit(cache=True)
 def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
-                        scratch, memory, params, out, command):
-    """Every robot: its contacts (``sense_one``) into the scratch row, ``perceive_one`` on
+                        scratch, memory, params, out, command, grids):
+    """Every robot: its contacts (``sense_one``, or ``sense_one_grid`` through the
+    neighbour grids when ``grids`` says so) into the scratch row, ``perceive_one`` on
     that row, and, unless it begins a conflict (Python chooses its method first), its
     command (``methods.write_command``).  Returns the number of robots beginning a
     conflict (their indices are in ``out``'s ``starts``)."""
@@ -74,10 +86,23 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     records, rand_buf, rand_ptr = memory
     mp = params[K_METHOD][0]
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
+    use_grid, robot_grid, puck_grid, puck_ids = grids
+    if use_grid:  # this tick's positions, once for every robot's queries
+        r_start, r_items, r_cidx, r_cell, r_nc, _ = robot_grid
+        build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx)
+        p_start, p_items, p_cidx, p_cell, p_nc, _ = puck_grid
+        build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items, p_cidx)
+    rg = (robot_grid[0], robot_grid[1], robot_grid[3], robot_grid[4], robot_grid[5])
+    pg = (puck_grid[0], puck_grid[1], puck_grid[3], puck_grid[4], puck_grid[5])
     n_starts = 0
     for i in range(pose.shape[0]):
-        k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
-                         sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
+        if use_grid:
+            k, n = sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov,
+                                  sense_range2, rg, pg, puck_offset, robot_offset, robot_signal,
+                                  robot_ids, puck_ids)
+        else:
+            k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
+                             sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
         home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
         if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],
                         ones[:k], robot_offset[:n], ones[:n], robot_ids[:n], robot_signal[:n],
@@ -93,12 +118,23 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
 class HeadlessLoop:
     """A trial's sense-decide-act cycle over all robots, one ``tick()`` a control period."""
 
-    def __init__(self, world: World, sensors: Sensors, ctrl: Controller, batch: RobotBatch):
+    def __init__(self, world: World, sensors: Sensors, ctrl: Controller, batch: RobotBatch,
+                 grid: bool | None = None):
+        """``grid``: sense through neighbour grids (True), or scan all pairs (False);
+        by default the grid wherever the arena is more than 3 cells a side
+        (:func:`ei_sim.world.grid.worthwhile`).  Both give the same rows in the same order."""
         self.world, self.ctrl, self.batch = world, ctrl, batch
         self.ranges = sensors.ranges
         n, m = world.n, world.m
         self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
                         np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
+        wc = sensors.cfg
+        robots, pucks = Grid(wc.arena_size, wc.robot_sense_range, n), Grid(wc.arena_size, wc.vision_range, m)
+        if grid is None:
+            grid = worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
+        self.grid = bool(grid)
+        self.grids = (self.grid, (*robots.arrays, robots.cell, robots.nc, 1),
+                      (*pucks.arrays, pucks.cell, pucks.nc, 1), np.zeros(max(m, 1), dtype=np.int64))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
         self._args = positional(
@@ -106,7 +142,7 @@ class HeadlessLoop:
             puck_pos=world.puck_pos, puck_state=world.puck_state, fuel=world.fuel,
             carrying=world.carrying, home=world.home, ranges=self.ranges, scratch=self.scratch,
             memory=batch.memory, params=ctrl.params, out=batch.perception.arrays,
-            command=self.command.arrays)
+            command=self.command.arrays, grids=self.grids)
 
     def tick(self) -> list[ConflictEvent]:
         """One control period; returns the conflict events it closed."""
@@ -133,7 +169,7 @@ def run_trial(cfg: TrialConfig, seed: int, *, thresholds: object | None = None,
         events.extend(loop.tick())
         if progress is not None and (k + 1) % report_every == 0:
             progress(report_every)
-    events.extend(ctrl.finish(sensors.observe(world), batch))
+    events.extend(ctrl.finish(world.tick, world.fuel, batch))
     summary = summarize(cfg, seed, [d.tick for d in world.deliveries], events,
                         float(world.fuel_spent.sum()), int((~world.alive).sum()))
     return TrialResult(summary, events, world)

@@ -20,6 +20,7 @@ from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
 from numba import njit
 
+from ei_sim.world.grid import cell_of
 from ei_sim.world.solver import PuckState, World
 
 _FREE = int(PuckState.FREE)
@@ -89,6 +90,56 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
             robot_signal[n_robots] = signal[j]
             robot_ids[n_robots] = j
             n_robots += 1
+    return n_pucks, n_robots
+
+
+@njit(cache=True, inline="always")
+def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense_range2,
+                   robot_grid, puck_grid, puck_offset, robot_offset, robot_signal, robot_ids,
+                   puck_ids):
+    """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
+    rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
+    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` is scratch."""
+    x, y = pose[i, 0], pose[i, 1]
+    hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+    start, items, cell, nc, reach = puck_grid
+    cx, cy = cell_of(x, y, cell, nc)
+    n_pucks = 0
+    for gy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
+        for gx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
+            c = gy * nc + gx
+            for t in range(start[c], start[c + 1]):
+                k = items[t]
+                ox, oy = puck_pos[k, 0] - x, puck_pos[k, 1] - y
+                if puck_seen(ox, oy, hx, hy, True, vision_range2, cos_half_fov):
+                    j = n_pucks  # insert in index order
+                    while j > 0 and puck_ids[j - 1] > k:
+                        puck_ids[j] = puck_ids[j - 1]
+                        puck_offset[j, 0], puck_offset[j, 1] = puck_offset[j - 1, 0], puck_offset[j - 1, 1]
+                        j -= 1
+                    puck_ids[j] = k
+                    puck_offset[j, 0], puck_offset[j, 1] = ox, oy
+                    n_pucks += 1
+    start, items, cell, nc, reach = robot_grid
+    cx, cy = cell_of(x, y, cell, nc)
+    n_robots = 0
+    for gy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
+        for gx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
+            c = gy * nc + gx
+            for t in range(start[c], start[c + 1]):
+                k = items[t]
+                ox, oy = pose[k, 0] - x, pose[k, 1] - y
+                if robot_sensed(i, k, ox, oy, sense_range2):
+                    j = n_robots
+                    while j > 0 and robot_ids[j - 1] > k:
+                        robot_ids[j] = robot_ids[j - 1]
+                        robot_offset[j, 0], robot_offset[j, 1] = robot_offset[j - 1, 0], robot_offset[j - 1, 1]
+                        robot_signal[j] = robot_signal[j - 1]
+                        j -= 1
+                    robot_ids[j] = k
+                    robot_offset[j, 0], robot_offset[j, 1] = ox, oy
+                    robot_signal[j] = signal[k]
+                    n_robots += 1
     return n_pucks, n_robots
 
 

@@ -53,6 +53,30 @@ class Delivery:
     puck: int
 
 
+_PARK = (-1.0, -1.0)  # where carried and delivered pucks' bodies wait, outside the walls
+_PARK_ROW, _PARK_GAP = 128, 1.0  # a world of many pucks parks each on a spot of its own
+SHARED_PARK_MAX = 64  # pucks up to which all share the one spot (see park_spot)
+
+
+def park_spot(k: int, pucks: int, base: tuple[float, float] = _PARK) -> tuple[float, float]:
+    """Where puck ``k``'s body waits while carried or once delivered (it touches nothing
+    there; the walls hold only the arena).
+
+    Pucks in one spot all overlap, and pymunk's broad phase pairs every two of them each
+    step (pairs the shape filter then rejects): a cost growing with the square of the
+    pucks put away, most of a step's time in a long trial of thousands of robots
+    (docs/benchmarks.md, "Scale").  So a world of more than ``SHARED_PARK_MAX`` pucks
+    gives each its own spot, on a grid of rows 1 m apart.  Smaller worlds keep the one
+    spot: where a parked body sits is physically irrelevant, but it changes the order in
+    which pymunk's tree finds the other pairs, and so the last bits of its contact
+    solution; the committed results (40 pucks) were made with the one spot and stay
+    bit for bit (``scripts/check_results.py``), for at most 2,016 rejected pairs a step.
+    """
+    if pucks <= SHARED_PARK_MAX:
+        return base
+    return (base[0] - _PARK_GAP * (k % _PARK_ROW), base[1] - _PARK_GAP * (k // _PARK_ROW))
+
+
 class World:
     """One trial's physical state.  ``step(command)`` advances one control period."""
 
@@ -180,17 +204,27 @@ class World:
         return body
 
     def _random_start_poses(self) -> list[tuple[np.ndarray, float]]:
-        """Random sequential placement of non-overlapping robots (rejection sampling)."""
+        """Random sequential placement of non-overlapping robots (rejection sampling; the
+        placed robots are looked up in a grid, so placing N robots is O(N))."""
         c = self.cfg
         lo = c.robot_radius + c.start_clearance
         hi = c.arena_size - lo
         min_d = 2 * c.robot_radius + c.start_clearance
         placed: list[np.ndarray] = []
+        cells: dict[tuple[int, int], list[np.ndarray]] = {}  # the placed, by cells of side min_d
+
+        def clear_of_all(p: np.ndarray) -> bool:  # the robots closer than min_d are in 3 x 3 cells
+            cx, cy = int(p[0] // min_d), int(p[1] // min_d)
+            return all(math.hypot(p[0] - q[0], p[1] - q[1]) >= min_d
+                       for gx in (cx - 1, cx, cx + 1) for gy in (cy - 1, cy, cy + 1)
+                       for q in cells.get((gx, gy), ()))
+
         for i in range(self.n):
             for _attempt in range(5000):
                 p = self.rng.uniform(lo, hi, 2)
-                if all(np.hypot(*(p - q)) >= min_d for q in placed):
+                if clear_of_all(p):
                     placed.append(p)
+                    cells.setdefault((int(p[0] // min_d), int(p[1] // min_d)), []).append(p)
                     break
             else:
                 raise ConfigError(f"could not place {self.n} robots without overlap in a "
@@ -287,7 +321,7 @@ class World:
                 k = free[np.flatnonzero(ok)[np.argmin(dist[ok])]]
                 self.puck_state[k] = PuckState.CARRIED
                 self.carrying[i] = k
-                self.puck_bodies[k].position = (-1.0, -1.0)  # parked outside the walls
+                self.puck_bodies[k].position = park_spot(int(k), self.m)  # outside the walls
                 self.puck_bodies[k].velocity = (0.0, 0.0)
 
     def _drop(self, robots: np.ndarray) -> None:

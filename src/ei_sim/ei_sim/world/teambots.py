@@ -46,6 +46,8 @@ import pymunk.batch as pbatch
 from ei_coordination.params import positional
 from numba import njit
 
+from ei_sim.world.grid import Grid, cell_of, worthwhile
+from ei_sim.world.grid import build as build_grid
 from ei_sim.world.solver import _FIELDS_GET as _FIELDS_GET_ALL
 from ei_sim.world.solver import (
     _FIELDS_SET,
@@ -60,13 +62,12 @@ from ei_sim.world.solver import (
     PuckState,
     World,
     _decode,
+    park_spot,
 )
 
 _FREE, _CARRIED, _DELIVERED = (int(PuckState.FREE), int(PuckState.CARRIED),
                                 int(PuckState.DELIVERED))
 _PARK = (-10.0, -10.0)  # where carried and delivered pucks' bodies wait, far outside the walls
-_PARK_ROW, _PARK_GAP = 128, 1.0  # a world of many pucks parks each on a spot of its own
-SHARED_PARK_MAX = 64  # pucks up to which all share the one spot (see park_spot)
 _WALL_THICKNESS = 0.5  # m: thick walls, so that no squeezed puck tunnels through one
 _TOUCH = 1e-3  # m: a moving puck closer than this to a wall or a robot's rim touches it
 
@@ -91,25 +92,6 @@ class TeamBotsConsts(NamedTuple):
  K_TOUCH) = (TeamBotsConsts._fields.index(f) for f in (
      "radius", "arena", "max_speed", "max_turn", "dt", "cell", "nc", "puck_speed", "puck_radius",
      "touch"))
-
-
-def park_spot(k: int, pucks: int) -> tuple[float, float]:
-    """Where puck ``k``'s body waits while carried or once delivered (it touches nothing
-    there; the walls hold only the arena).
-
-    Pucks in one spot all overlap, and pymunk's broad phase pairs every two of them each
-    step (pairs the shape filter then rejects): a cost growing with the square of the
-    pucks put away, most of a step's time in a long trial of thousands of robots
-    (docs/benchmarks.md, "Scale").  So a world of more than ``SHARED_PARK_MAX`` pucks
-    gives each its own spot, on a grid of rows 1 m apart.  Smaller worlds keep the one
-    spot: where a parked body sits is physically irrelevant, but it changes the order in
-    which pymunk's tree finds the other pairs, and so the last bits of its contact
-    solution; the committed results (40 pucks) were made with the one spot and stay
-    bit for bit (``scripts/check_results.py``), for at most 2,016 rejected pairs a step.
-    """
-    if pucks <= SHARED_PARK_MAX:
-        return _PARK
-    return (_PARK[0] - _PARK_GAP * (k % _PARK_ROW), _PARK[1] - _PARK_GAP * (k // _PARK_ROW))
 
 
 class TeamBotsWorld(World):
@@ -165,6 +147,12 @@ class TeamBotsWorld(World):
         # a grid cell holds every robot that can come within 2R (or touch a puck) this tick
         self._cell = 2.0 * c.robot_radius + 2.0 * max_step + 2.0 * _TOUCH
         nc = max(1, int(math.ceil(c.arena_size / self._cell)))
+        pucks = Grid(c.arena_size, self._cell, self.m)  # the gripper's: free pucks
+        # whether the gripper looks pucks up in the grid (an array: switchable, e.g. to
+        # the index-order scan the tests hold it against)
+        self.neighbour_grid = np.array([worthwhile(c.arena_size, self._cell)])
+        self._puck_grid = (self.neighbour_grid, *pucks.arrays, pucks.cell, pucks.nc,
+                           max(1, int(math.ceil(c.gripper_capture_radius / pucks.cell))))
         self._grid_head = np.full(nc * nc, -1, dtype=np.int64)
         self._grid_next = np.full(self.n, -1, dtype=np.int64)
         self._consts = np.array(TeamBotsConsts(
@@ -192,7 +180,7 @@ class TeamBotsWorld(World):
             _capture, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
             pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
             offset=c.robot_radius, capture2=c.gripper_capture_radius ** 2, taken=self._captured,
-            n_taken=self._captured_n)
+            n_taken=self._captured_n, grid=self._puck_grid)
         self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
         self._release_args = positional(
             _release, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
@@ -246,7 +234,7 @@ class TeamBotsWorld(World):
     def _park(self) -> None:
         """The pucks just taken (``_capture``): their bodies wait outside the walls."""
         for k in self._captured[:self._captured_n[0]]:
-            self.puck_bodies[k].position = park_spot(int(k), self.m)
+            self.puck_bodies[k].position = park_spot(int(k), self.m, _PARK)
             self.puck_bodies[k].velocity = (0.0, 0.0)
 
     def _drop(self, robots: np.ndarray) -> None:
@@ -320,27 +308,54 @@ def _after_step(rec, grasp, decode_args, vel_args, touch_args, capture_args):
 
 @njit(cache=True)
 def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, capture2, taken,
-             n_taken):
+             n_taken, grid):
     """Every robot that asks to grasp, can move and carries nothing takes the first free
     puck (index order) whose centre is within the capture radius of its gripper point,
     ``offset`` ahead along its turret; robots in index order.  The pucks taken go to
-    ``taken[:n_taken[0]]``; returns their number."""
+    ``taken[:n_taken[0]]``; returns their number.  ``grid`` (on, start, items, cell
+    index, cell, nc, reach): with ``on[0]``, the free pucks are looked up in a neighbour
+    grid (:mod:`ei_sim.world.grid`, built at the first robot that asks) and the lowest
+    index within the radius is the one taken, as the scan in index order takes it."""
+    on, start, items, cidx, cell, nc, reach = grid
+    use = on[0]
+    built = False
     n = 0
     for i in range(ask.shape[0]):
         if not ask[i] or carrying[i] >= 0 or (limited and fuel[i] <= 0.0):
             continue
         gx = pose[i, 0] + offset * math.cos(pose[i, 2])
         gy = pose[i, 1] + offset * math.sin(pose[i, 2])
-        for k in range(puck_pos.shape[0]):
-            if puck_state[k] == _FREE:
-                dx, dy = puck_pos[k, 0] - gx, puck_pos[k, 1] - gy
-                if dx * dx + dy * dy < capture2:
-                    puck_state[k] = _CARRIED
-                    carrying[i] = k
-                    puck_pos[k, 0], puck_pos[k, 1] = pose[i, 0], pose[i, 1]
-                    taken[n] = k
-                    n += 1
-                    break
+        best = -1
+        if use:
+            if not built:
+                build_grid(puck_pos, puck_state, _FREE, cell, nc, start, items, cidx)
+                built = True
+            cx, cy = cell_of(gx, gy, cell, nc)
+            for qy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
+                for qx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
+                    c = qy * nc + qx
+                    for t in range(start[c], start[c + 1]):
+                        k = items[t]
+                        if best >= 0 and k > best:
+                            break  # a cell lists its pucks in index order
+                        if puck_state[k] == _FREE:  # not taken by a robot before this one
+                            dx, dy = puck_pos[k, 0] - gx, puck_pos[k, 1] - gy
+                            if dx * dx + dy * dy < capture2:
+                                best = k
+                                break
+        else:
+            for k in range(puck_pos.shape[0]):
+                if puck_state[k] == _FREE:
+                    dx, dy = puck_pos[k, 0] - gx, puck_pos[k, 1] - gy
+                    if dx * dx + dy * dy < capture2:
+                        best = k
+                        break
+        if best >= 0:
+            puck_state[best] = _CARRIED
+            carrying[i] = best
+            puck_pos[best, 0], puck_pos[best, 1] = pose[i, 0], pose[i, 1]
+            taken[n] = best
+            n += 1
     n_taken[0] = n
     return n
 

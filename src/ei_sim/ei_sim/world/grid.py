@@ -1,0 +1,90 @@
+"""A uniform neighbour grid over the arena, for queries "every object within r of a point".
+
+Pure core, compiled.  The arena (side ``arena``) is cut into ``nc x nc`` square cells
+of side ``cell``; :func:`build` sorts objects into cells by counting (CSR layout: the
+objects of cell ``c`` are ``items[start[c]:start[c + 1]]``), scanning them in index
+order, so that **each cell lists its objects in ascending index order**.  A query
+visits the cells within ``reach = ceil(r / cell)`` of the point's cell; what it keeps,
+it keeps in cell order, and the caller restores index order (a few contacts a robot:
+an insertion sort, :func:`ei_sim.world.sensing.sense_one_grid`).  So the grid's answer is the all-pairs scan's answer, row
+for row, in the same order: the consumers (the FSM's nearest puck, the detector's
+nearest robot, the gripper's first puck) see the same numbers.
+
+Positions outside the arena (a gripper point R ahead of a robot at the wall, a parked
+puck) are clamped into the edge cells; clamping never separates two points by more
+cells than their distance does, so no neighbour is missed.
+
+Cost per tick: O(N) to build, O(N x objects per neighbourhood) to query, against the
+O(N^2) of all pairs; in a small arena (at most 3 cells a side, the paper's 5 m world)
+the neighbourhood is the whole arena and :func:`worthwhile` says to scan all pairs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["Grid", "build", "cell_of", "worthwhile"]
+
+
+class Grid:
+    """A grid's arrays for ``n`` objects, allocated once and rebuilt in place."""
+
+    def __init__(self, arena: float, cell: float, n: int):
+        if not (cell > 0.0 and math.isfinite(cell)):
+            raise ValueError(f"a grid cell must be a positive size, not {cell!r}")
+        self.cell = float(cell)
+        self.nc = max(1, int(math.ceil(arena / cell)))
+        self.start = np.zeros(self.nc * self.nc + 1, dtype=np.int64)
+        self.items = np.zeros(max(n, 1), dtype=np.int64)
+        self.cell_idx = np.zeros(max(n, 1), dtype=np.int64)
+
+    @property
+    def arrays(self) -> tuple:
+        """(start, items, cell_idx) for the compiled code."""
+        return self.start, self.items, self.cell_idx
+
+
+def worthwhile(arena: float, cell: float) -> bool:
+    """More than 3 cells a side: a 3 x 3 neighbourhood is less than the whole arena."""
+    return math.ceil(arena / cell) > 3
+
+
+@njit(cache=True, inline="always")
+def cell_of(x, y, cell, nc):
+    """The (clamped) cell coordinates of a point."""
+    cx = min(max(int(math.floor(x / cell)), 0), nc - 1)
+    cy = min(max(int(math.floor(y / cell)), 0), nc - 1)
+    return cx, cy
+
+
+@njit(cache=True)
+def build(pos, state, want, cell, nc, start, items, cell_idx):
+    """Sort the objects into cells by position, each cell's in ascending index order: all
+    of them when ``want < 0``, else those ``k`` with ``state[k] == want``.  Returns how
+    many."""
+    n = pos.shape[0]
+    start[:] = 0
+    count = 0
+    for k in range(n):
+        if want >= 0 and state[k] != want:
+            cell_idx[k] = -1
+            continue
+        cx, cy = cell_of(pos[k, 0], pos[k, 1], cell, nc)
+        c = cy * nc + cx
+        cell_idx[k] = c
+        start[c + 1] += 1
+        count += 1
+    for c in range(nc * nc):
+        start[c + 1] += start[c]
+    for c in range(nc * nc - 1, -1, -1):  # start[c] becomes the fill point of cell c
+        start[c + 1] = start[c]
+    start[0] = 0
+    for k in range(n):
+        c = cell_idx[k]
+        if c >= 0:
+            items[start[c + 1]] = k
+            start[c + 1] += 1
+    return count
