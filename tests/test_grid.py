@@ -79,13 +79,15 @@ def test_the_gripper_takes_the_same_puck_through_the_grid():
         worlds = [build_trial(cfg, seed)[0] for _ in range(2)]
         worlds[1].neighbour_grid[0] = False
         jitter = np.random.default_rng(seed).normal(0, 0.03, (cfg.robots, 2))
-        for w in worlds:  # every robot asks, its gripper point on a puck or near one or two
-            w.puck_pos[: w.n] = w.robot_pose[:, :2] + w.cfg.robot_radius * np.column_stack(
-                [np.cos(w.robot_pose[:, 2]), np.sin(w.robot_pose[:, 2])]) + jitter
-            w.puck_pos[w.n: 2 * w.n] = w.puck_pos[: w.n] + jitter[::-1] / 2
+        h = cfg.robots // 2
+        for w in worlds:  # every robot asks; half have a puck or two near their gripper point
+            grip = w.robot_pose[:h, :2] + w.cfg.robot_radius * np.column_stack(
+                [np.cos(w.robot_pose[:h, 2]), np.sin(w.robot_pose[:h, 2])])
+            w.puck_pos[:h] = grip + jitter[:h]
+            w.puck_pos[h: 2 * h] = grip + jitter[h: 2 * h] / 2
         for w in worlds:
             w._grasp(np.arange(w.n))
-        assert worlds[0].neighbour_grid[0] and (worlds[0].carrying >= 0).sum() > 100
+        assert worlds[0].neighbour_grid[0] and (worlds[0].carrying >= 0).sum() > 50
         assert np.array_equal(worlds[0].carrying, worlds[1].carrying)
         assert np.array_equal(worlds[0].puck_state, worlds[1].puck_state)
 
