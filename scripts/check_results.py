@@ -49,7 +49,7 @@ def config_of_row(header: list[str], row: list[str], config_columns: list[str]):
 
 def check_dir(d: Path, sample: int | None) -> tuple[int, int, list[str], list[str]]:
     """(rows checked, rows differing, problems, notes) for one results directory."""
-    from ei_coordination.config import TrialConfig, flatten
+    from ei_coordination.config import DENSITIES, TrialConfig, flatten
     from ei_sim.experiments.spec import Trial, config_hash, load_acim_thresholds, uses_thresholds
     from ei_sim.experiments.sweep import columns, read_table, run_one
 
@@ -77,8 +77,10 @@ def check_dir(d: Path, sample: int | None) -> tuple[int, int, list[str], list[st
                 loaded[k] = load_acim_thresholds(cfg, cfg.selector)
             table_, digest = loaded[k]
         where = f"{cfg.cost.scenario}/{cfg.selector}/{cfg.robots}/seed {seed}"
-        if not missing and config_hash(cfg, digest) != chash:
-            problems.append(f"{where}: config hash {chash} recomputes as {config_hash(cfg, digest)}")
+        # a sweep at a named density hashes the density instead of the world's size
+        hashes = [config_hash(cfg, digest)] + [config_hash(cfg, digest, d) for d in DENSITIES.values()]
+        if not missing and chash not in hashes:
+            problems.append(f"{where}: config hash {chash} recomputes as {hashes[0]}")
         got = dict(zip(columns(cfg), run_one(Trial(cfg, seed, chash), table_).row))
         old = dict(zip(header, row))
         # every column the committed row has; for a row of today's schema that is all of it

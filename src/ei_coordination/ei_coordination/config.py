@@ -64,7 +64,7 @@ class WorldConfig:
     gripper_range: float = 0.35  # m from the robot centre (solver model)
     gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
     home_radius: float = 0.4  # m around the home point: delivery
-    home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (docs/calibration.md)
+    home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (docs/calibration.md); x1, y1, x2, y2, ... for several homes
     puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
     dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
     physics_substeps: int = 1
@@ -73,6 +73,28 @@ class WorldConfig:
     @property
     def teambots(self) -> bool:
         return self.model == "teambots"
+
+    def homes(self) -> list[tuple[float, float]]:
+        """The home points (m), from ``home_at``'s pairs of fractions."""
+        f = self.home_at
+        return [(self.arena_size * f[k], self.arena_size * f[k + 1]) for k in range(0, len(f) - 1, 2)]
+
+    def _farthest_from_homes(self, lo: float, hi: float) -> float:
+        """How far from its nearest home the point of [lo, hi]^2 farthest from every home
+        is: exact for one home (a corner), on a 65 x 65 lattice of the square otherwise."""
+        homes = self.homes()
+        if len(homes) == 1:
+            (hx, hy), = homes
+            return max(math.hypot(x - hx, y - hy) for x in (lo, hi) for y in (lo, hi))
+        import numpy as np
+
+        g = np.linspace(lo, hi, 65)
+        xs, ys = np.meshgrid(g, g)
+        h = np.asarray(homes)
+        best = np.full(xs.shape, np.inf)
+        for hx, hy in h:
+            best = np.minimum(best, np.hypot(xs - hx, ys - hy))
+        return float(best.max())
 
     @property
     def puck_margin(self) -> float:
@@ -100,18 +122,18 @@ class WorldConfig:
             raise ConfigError("world.physics_substeps and world.physics_iterations must be >= 1")
         if self.home_radius * 2 >= self.arena_size:
             raise ConfigError("world.home_radius must leave room in the arena")
-        if len(self.home_at) != 2 or not all(0.0 <= f <= 1.0 for f in self.home_at):
-            raise ConfigError(f"world.home_at must be two fractions of the arena side in [0, 1], got {list(self.home_at)[:4]}")
+        if not (2 <= len(self.home_at) <= 2 * MAX_HOMES and len(self.home_at) % 2 == 0) or \
+                not all(0.0 <= f <= 1.0 for f in self.home_at):
+            raise ConfigError(f"world.home_at must be pairs of fractions of the arena side in [0, 1] "
+                              f"(x, y of each home, at most {MAX_HOMES}), got {list(self.home_at)[:4]}")
         if self.arena_size <= 2 * self.puck_margin or \
                 self.arena_size <= 2 * (self.robot_radius + self.start_clearance):
             raise ConfigError(f"a {self.arena_size:g} m arena has no room for robots of radius "
                               f"{self.robot_radius:g} m and pucks of radius {self.puck_radius:g} m")
         # pucks start outside a clearance disc round home: some of the arena must be left
         lo, hi = self.puck_margin, self.arena_size - self.puck_margin
-        hx, hy = (self.arena_size * f for f in self.home_at)
-        far = max(math.hypot(x - hx, y - hy) for x in (lo, hi) for y in (lo, hi))
         clear = self.puck_clearance
-        if (self.stationary_pucks + self.moving_pucks) and far <= clear * 1.05:
+        if (self.stationary_pucks + self.moving_pucks) and self._farthest_from_homes(lo, hi) <= clear * 1.05:
             raise ConfigError(f"no room for pucks: they start more than {clear:g} m from home, "
                               f"and no point of the {self.arena_size:g} m arena is")
         if not 0 < self.vision_fov_deg <= 360:
@@ -335,6 +357,63 @@ WORLDS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
+#: named robot densities (robots per square metre): the paper's 39 robots in 5 x 5 m
+DENSITIES = {"paper": 39 / 25.0}
+PAPER_PUCKS_PER_ROBOT = 40 / 39  # the paper's 40 pucks for 39 robots
+HOME_TILE = 5.0  # m: a world at a density has one home per tile of about this side
+#: the fields a density sets (the arena, the pucks, the homes)
+DENSITY_FIELDS = ("world.arena_size", "world.stationary_pucks", "world.moving_pucks", "world.home_at")
+
+
+def parse_density(text: str) -> float:
+    """``paper`` or a number of robots per square metre; ConfigError otherwise."""
+    if text in DENSITIES:
+        return DENSITIES[text]
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"a density is 'paper' or a positive number of robots per square "
+                          f"metre, not {excerpt(text)}")
+    return value
+
+
+def at_density(cfg: TrialConfig, density: float) -> TrialConfig:
+    """``cfg`` with a world sized for its robots at ``density`` robots per m^2: the arena's
+    side ``sqrt(N / density)``, the paper's 40 pucks for 39 robots (its share of moving
+    ones kept from ``cfg``), and one home per tile of about 5 x 5 m (``HOME_TILE``), at the
+    place within its tile that ``cfg``'s first home has within the arena.  At the paper's
+    density 39 robots get exactly the paper's world (5 m, 20 + 20 pucks, one home).
+    ConfigError (one line) when the world leaves no room."""
+    w = cfg.world
+    n = cfg.robots
+    if not (math.isfinite(density) and density > 0):
+        raise ConfigError(f"the density must be a positive number of robots per square metre, not {density!r}")
+    side = math.sqrt(n / density)
+    pucks = round(PAPER_PUCKS_PER_ROBOT * n)
+    base = w.stationary_pucks + w.moving_pucks
+    moving = round(pucks * (w.moving_pucks / base if base else 0.5))
+    tiles = max(1, round(side / HOME_TILE))
+    if tiles * tiles > MAX_HOMES:
+        raise ConfigError(f"{n} robots at {density:g} per m^2 need {tiles * tiles} homes "
+                          f"(at most {MAX_HOMES})")
+    fx, fy = w.home_at[0], w.home_at[1]
+    homes = tuple(v for j in range(tiles) for i in range(tiles)
+                  for v in ((i + fx) / tiles, (j + fy) / tiles))
+    if not math.isfinite(side) or side > RANGES["world.arena_size"][1]:
+        raise ConfigError(f"{n} robots at {density:g} per m^2 need a {side:g} m arena "
+                          f"(at most {RANGES['world.arena_size'][1]:g})")
+    world = replace(w, arena_size=side, stationary_pucks=pucks - moving, moving_pucks=moving,
+                    home_at=homes)
+    out = replace(cfg, world=world)
+    fit = world.max_robots() if side > 2 * (w.robot_radius + w.start_clearance) else 0
+    if n > fit:
+        raise ConfigError(f"{n} robots at {density:g} per m^2 leave no room: a {side:.3g} m arena "
+                          f"holds at most {fit} at random start poses")
+    return out.validate()
+
+
 def world_config(name: str, base: TrialConfig | None = None) -> TrialConfig:
     """The named world's defaults (on ``base``, default ``TrialConfig()``)."""
     if name not in WORLDS:
@@ -382,6 +461,8 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 MAX_TICKS = 100_000_000  # a trial's length in control periods
 MAX_CHECKPOINTS = 100
+MAX_HOMES = 4096  # home regions of one world (world.home_at holds two numbers a home)
+MAX_TUPLE = 2 * MAX_HOMES  # numbers in any list-valued field
 MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation of the ROS graph's simulator
 MAX_CONFIG_BYTES = 1 << 20  # a config, spec or thresholds file
 
@@ -500,7 +581,7 @@ def _coerce(cls: type, name: str, value: Any, where: str) -> Any:
                 raise TypeError
             return value
         if ftype.startswith("tuple"):
-            if not isinstance(value, (list, tuple)) or len(value) > MAX_CHECKPOINTS:
+            if not isinstance(value, (list, tuple)) or len(value) > MAX_TUPLE:
                 raise TypeError
             if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
                 raise TypeError

@@ -205,15 +205,16 @@ def encode_marker_array(markers: Sequence[Marker], stamp_ns: int, frame_id: str)
 
 
 def arena_markers(arena_size: float, home: np.ndarray, home_radius: float) -> list[Marker]:
-    """The static part of the display: the walls and the home region."""
+    """The static part of the display: the walls and the home regions (``home``: one
+    point (2,) or several (H, 2); marker ids 0 .. H-1 of namespace ``home``)."""
     s = arena_size
     walls = np.array([[0, 0, 0], [s, 0, 0], [s, s, 0], [0, s, 0], [0, 0, 0]], dtype=float)
-    return [
-        Marker("arena", 0, LINE_STRIP, scale=(0.05, 0.0, 0.0), color=(0.5, 0.5, 0.5, 1.0),
-               points=walls),
-        Marker("home", 0, CYLINDER, position=(float(home[0]), float(home[1]), 0.0),
-               scale=(2 * home_radius, 2 * home_radius, 0.01), color=(0.2, 0.8, 0.3, 0.35)),
-    ]
+    homes = np.asarray(home, dtype=float).reshape(-1, 2)
+    return [Marker("arena", 0, LINE_STRIP, scale=(0.05, 0.0, 0.0), color=(0.5, 0.5, 0.5, 1.0),
+                   points=walls)] + [
+        Marker("home", k, CYLINDER, position=(float(h[0]), float(h[1]), 0.0),
+               scale=(2 * home_radius, 2 * home_radius, 0.01), color=(0.2, 0.8, 0.3, 0.35))
+        for k, h in enumerate(homes)]
 
 
 def robot_markers(pos: np.ndarray, theta: np.ndarray, method: np.ndarray, alive: np.ndarray,

@@ -216,10 +216,10 @@ class _Arena:
         self.run = run
         w = run.config.world
         s = w.arena_size
-        home = (s * w.home_at[0], s * w.home_at[1])
         ax.add_patch(Rectangle((0, 0), s, s, fill=False, lw=2, ec="0.4"))
-        ax.add_patch(Circle(home, w.home_radius, color=HOME_COLOR, alpha=0.35, lw=0))
-        ax.text(*home, "home", ha="center", va="center", fontsize=7, color="0.25")
+        for home in w.homes():
+            ax.add_patch(Circle(home, w.home_radius, color=HOME_COLOR, alpha=0.35, lw=0))
+            ax.text(*home, "home", ha="center", va="center", fontsize=7, color="0.25")
         d = 2 * w.robot_radius
         n = run.n_robots
         self.robots = EllipseCollection(np.full(n, d), np.full(n, d), np.zeros(n), units="xy",

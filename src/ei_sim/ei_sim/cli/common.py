@@ -7,11 +7,14 @@ import sys
 from dataclasses import replace
 
 from ei_coordination.config import (
+    DENSITY_FIELDS,
     WORLDS,
     ConfigError,
     TrialConfig,
+    at_density,
     from_mapping,
     load_file,
+    parse_density,
     selector_names,
     world_config,
 )
@@ -35,6 +38,10 @@ def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
                    help="TOML/YAML/JSON config file (sections world, cost, robot, learning, acim, trial)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override one config field, e.g. --set learning.rho=0.5 (repeatable)")
+    p.add_argument("--density", default=None, metavar="paper|ROBOTS_PER_M2",
+                   help="size the world for --robots at this density: the arena, the pucks "
+                        "(40 per 39 robots) and one home per 5 x 5 m tile; 'paper' is 39 robots "
+                        "in 5 x 5 m (docs/scale.md)")
     p.set_defaults(_default_robots=default_robots, _default_duration=default_duration)
 
 
@@ -66,7 +73,16 @@ def config_from_args(args: argparse.Namespace) -> TrialConfig:
     cfg = replace(cfg, **{k: v for k, v in flags.items() if v is not None})
     if args.cost is not None:
         cfg = replace(cfg, cost=replace(cfg.cost, scenario=args.cost))
+    density = getattr(args, "density", None)
+    if density is not None:
+        sized = [item.partition("=")[0] for item in args.set
+                 if item.partition("=")[0] in DENSITY_FIELDS]
+        if sized:
+            raise ConfigError(f"--density sizes the world itself; it cannot be combined with "
+                              f"--set {sized[0]}")
+        return at_density(cfg, parse_density(density))
     return cfg.validate()
+
 
 
 def seed(text: str) -> int:

@@ -37,12 +37,15 @@ from pathlib import Path
 from typing import Any
 
 from ei_coordination.config import (
+    DENSITY_FIELDS,
     ConfigError,
     TrialConfig,
+    at_density,
     excerpt,
     flatten,
     from_mapping,
     load_file,
+    parse_density,
     parse_yaml,
     read_bounded_text,
     selector_names,
@@ -58,7 +61,7 @@ COST_SCENARIOS = ("none", "known", "unknown")
 #: Keys allowed at the top level of a spec, and in a ``[[grid]]`` block.
 GRID_KEYS = ("robots", "selectors", "costs")
 TOP_KEYS = ("name", "description", *GRID_KEYS, "trials", "seed_base", "seeds", "duration_s",
-            "checkpoints_s", "world", "config_file", "config", "vary", "grid")
+            "checkpoints_s", "world", "config_file", "config", "vary", "grid", "density")
 
 #: Config fields a sweep sets itself; a ``[config]`` table may not set them.
 _RESERVED = {"robots": "list group sizes in 'robots'", "selector": "list them in 'selectors'",
@@ -137,6 +140,8 @@ class SweepSpec:
     #: the ``[vary]`` axis: every combination of the listed config values, each a base
     #: config of its own (with its own hashes); empty: ``base`` alone
     variants: tuple["Variant", ...] = ()
+    #: ``density = "paper"`` (or robots per m^2): each group size gets its own world at it
+    density: float | None = None
 
     @property
     def duration_s(self) -> float:
@@ -162,8 +167,9 @@ class SweepSpec:
 
     def config_for(self, point: Point, base: TrialConfig | None = None) -> TrialConfig:
         b = self.base if base is None else base
-        return replace(b, robots=point.robots, selector=point.selector,
-                       cost=replace(b.cost, scenario=point.cost))
+        cfg = replace(b, robots=point.robots, selector=point.selector,
+                      cost=replace(b.cost, scenario=point.cost))
+        return cfg if self.density is None else at_density(cfg, self.density)
 
     def trials(self) -> list[Trial]:
         """Every trial, in spec order: variants, then points as listed, then seeds."""
@@ -209,9 +215,10 @@ def uses_thresholds(selector: str) -> bool:
     return spec is not None and spec.load is not None
 
 
-def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
+def config_hash(cfg: TrialConfig, thresholds_digest: str = "", density: float | None = None) -> str:
     """Short sha256 of every config field except the grid axes (robots, selector,
-    cost scenario), plus the ACIM thresholds' digest for ACIM trials, plus the methods
+    cost scenario; with a ``density``, the world's size, pucks and homes, which follow the
+    group size, give way to the density), plus the ACIM thresholds' digest for ACIM trials, plus the methods
     plugins added (``EI_FORAGING_PLUGINS``), if any: they are choices of the learners.
 
     Two rows with the same key but a different hash come from different settings
@@ -222,6 +229,10 @@ def config_hash(cfg: TrialConfig, thresholds_digest: str = "") -> str:
     flat: dict[str, Any] = flatten(cfg)
     for k in ("robots", "selector", "cost.scenario"):
         flat.pop(k, None)
+    if density is not None:  # the arena, pucks and homes follow the group size
+        for k in DENSITY_FIELDS:
+            flat.pop(k, None)
+        flat["density"] = density
     if thresholds_digest:
         flat["acim.thresholds_digest"] = thresholds_digest
     method_registry.load()
@@ -336,11 +347,24 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
 
     points = _points(data, where)
     combos = _vary(data, base, where)
+    density = None
+    if "density" in data:
+        try:
+            density = parse_density(str(data["density"]))
+        except ConfigError as e:
+            raise SpecError(f"{where}: {e}") from None
+        sized = [k for k in DENSITY_FIELDS
+                 if k.split(".")[1] in (data.get("config", {}).get("world", {}) or {})
+                 or k in (data.get("vary") or {})]
+        if sized:
+            raise SpecError(f"{where}: density sizes the world itself; it cannot be combined "
+                            f"with setting {sized[0]}")
     for values, vbase in combos or [({}, base)]:  # every point's config must be valid
         for p in points:
             try:
-                replace(vbase, robots=p.robots, selector=p.selector,
-                        cost=replace(vbase.cost, scenario=p.cost)).validate()
+                cfg = replace(vbase, robots=p.robots, selector=p.selector,
+                              cost=replace(vbase.cost, scenario=p.cost))
+                (cfg if density is None else at_density(cfg, density)).validate()
             except ConfigError as e:
                 at = f" ({_values_label(values)})" if values else ""
                 raise SpecError(f"{where}: point {p.label}{at}: {e}") from None
@@ -354,12 +378,14 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
     total = len(points) * len(seeds) * max(1, len(combos))
     if total > MAX_TRIALS:
         raise SpecError(f"{where}: {total} trials; a sweep may hold at most {MAX_TRIALS}")
-    variants = tuple(Variant(values, vbase, config_hash(vbase), config_hash(vbase, digest))
-                     for values, vbase in combos)
+    variants = tuple(Variant(values, vbase, config_hash(vbase, density=density),
+                             config_hash(vbase, digest, density)) for values, vbase in combos)
     return SweepSpec(name=name, description=description, points=tuple(points), seeds=seeds,
                      base=base, source=source, text=text, fmt=fmt,
-                     config_hash=config_hash(base), acim_hash=config_hash(base, digest),
-                     thresholds=table, thresholds_digest=digest, variants=variants)
+                     config_hash=config_hash(base, density=density),
+                     acim_hash=config_hash(base, digest, density),
+                     thresholds=table, thresholds_digest=digest, variants=variants,
+                     density=density)
 
 
 #: at most this many ``[vary]`` combinations (a product grows fast)

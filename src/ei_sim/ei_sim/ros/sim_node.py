@@ -105,7 +105,7 @@ class SimNode(Node):
         self.world = make_world(n, cfg.world, cfg.cost, world_rng)
         self.sensors = Sensors(cfg.world, n, self.world.m)
         self.period_ns = codecs.dt_ns(cfg.world.dt)
-        self._static_markers = codecs.arena_markers(cfg.world.arena_size, self.world.home,
+        self._static_markers = codecs.arena_markers(cfg.world.arena_size, self.world.homes.points,
                                                     cfg.world.home_radius)
 
         # the command being applied, per robot (lockstep: this tick's; realtime: last received)

@@ -42,6 +42,7 @@ from numba import njit
 from ei_sim.world.models import make_world
 from ei_sim.world.grid import Grid, worthwhile
 from ei_sim.world.grid import build as build_grid
+from ei_sim.world.homes import nearest
 from ei_sim.world.sensing import (
     R_COS_HALF_FOV,
     R_SENSE2,
@@ -74,7 +75,7 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 
 
 @njit(cache=True)
-def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, home, ranges,
+def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, homes, ranges,
                         scratch, memory, params, out, command, grids):
     """Every robot: its contacts (``sense_one``, or ``sense_one_grid`` through the
     neighbour grids when ``grids`` says so) into the scratch row, ``perceive_one`` on
@@ -103,6 +104,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                              sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
+        home = homes[0][nearest(pose[i, 0], pose[i, 1], homes)]
         home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
         if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],
                         ones[:k], robot_offset[:n], ones[:n], robot_ids[:n], robot_signal[:n],
@@ -140,7 +142,7 @@ class HeadlessLoop:
         self._args = positional(
             _sense_and_perceive, 1, pose=world.robot_pose, signal=world.signal,
             puck_pos=world.puck_pos, puck_state=world.puck_state, fuel=world.fuel,
-            carrying=world.carrying, home=world.home, ranges=self.ranges, scratch=self.scratch,
+            carrying=world.carrying, homes=world.homes.arrays, ranges=self.ranges, scratch=self.scratch,
             memory=batch.memory, params=ctrl.params, out=batch.perception.arrays,
             command=self.command.arrays, grids=self.grids)
 

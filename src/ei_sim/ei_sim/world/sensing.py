@@ -21,6 +21,7 @@ from ei_msgs_py.records import Observation
 from numba import njit
 
 from ei_sim.world.grid import cell_of
+from ei_sim.world.homes import nearest_offsets
 from ei_sim.world.solver import PuckState, World
 
 _FREE = int(PuckState.FREE)
@@ -182,7 +183,7 @@ class Sensors:
             velocity=world.robot_vel.copy(),
             fuel=world.fuel.copy(),
             carrying=world.carrying >= 0,
-            home=world.home - world.robot_pos,
+            home=nearest_offsets(world.robot_pos, world.homes.arrays, np.empty((world.n, 2))),
             puck_offset=pd,
             puck_mask=pmask,
             robot_offset=rd,

@@ -29,6 +29,8 @@ from ei_coordination.params import positional
 from ei_msgs_py.records import NO_METHOD, Command
 from numba import njit
 
+from ei_sim.world.homes import Homes, nearest
+
 ROBOT_CAT, PUCK_CAT, WALL_CAT = 0b001, 0b010, 0b100
 _FIELDS_GET = pbatch.BodyFields.POSITION | pbatch.BodyFields.ANGLE | pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
 _FIELDS_SET = pbatch.BodyFields.VELOCITY | pbatch.BodyFields.ANGULAR_VELOCITY
@@ -86,7 +88,8 @@ class World:
         self.rng = rng
         self.n = n_robots
         self.tick = 0
-        self.home = cfg.arena_size * np.array(cfg.home_at, dtype=float)
+        self.homes = Homes(cfg.homes(), cfg.arena_size)  # one, or several (a large arena)
+        self.home = self.homes.points[0]  # the first (the only one in the paper's world)
         self._coord_rates = np.array(cost.actual_rates() + (0.0,))  # index NO_METHOD (-1) -> 0
         self._motion_rate = cost.actual_motion_rate()
 
@@ -246,10 +249,14 @@ class World:
                 raise ConfigError(f"could not place {m} pucks away from home in a "
                                   f"{c.arena_size:g} m arena (placed {k})")
             p = self.rng.uniform(lo, hi, 2)
-            if np.hypot(*(p - self.home)) > clear:
+            if np.hypot(*(p - self.home_nearest(p))) > clear:
                 out[k] = p
                 k += 1
         return out
+
+    def home_nearest(self, p: np.ndarray) -> np.ndarray:
+        """The home point nearest ``p`` (2,)."""
+        return self.homes.points[nearest(float(p[0]), float(p[1]), self.homes.arrays)]
 
     # -- state ------------------------------------------------------------------------
     def _read_state(self) -> None:
@@ -329,7 +336,7 @@ class World:
         for i in robots:
             k = int(self.carrying[i])
             self.carrying[i] = -1
-            if np.hypot(*(self.robot_pos[i] - self.home)) <= self.cfg.home_radius:
+            if np.hypot(*(self.robot_pos[i] - self.home_nearest(self.robot_pos[i]))) <= self.cfg.home_radius:
                 self.puck_state[k] = PuckState.DELIVERED
                 self.deliveries.append(Delivery(self.tick, int(i), k))
             else:

@@ -48,6 +48,7 @@ from numba import njit
 
 from ei_sim.world.grid import Grid, cell_of, worthwhile
 from ei_sim.world.grid import build as build_grid
+from ei_sim.world.homes import nearest
 from ei_sim.world.solver import _FIELDS_GET as _FIELDS_GET_ALL
 from ei_sim.world.solver import (
     _FIELDS_SET,
@@ -185,7 +186,8 @@ class TeamBotsWorld(World):
         self._release_args = positional(
             _release, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
             pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
-            home=self.home, home_radius=c.home_radius, offset=c.robot_radius, drops=self._drops)
+            homes=self.homes.arrays, home_radius=c.home_radius, offset=c.robot_radius,
+            drops=self._drops)
         # the compiled halves of a step: before pymunk (grasp, drop, move) and after it
         # (read the bodies back, touches, grasp again)
         self._pre_args = positional(_before_step, 7, capture_args=self._capture_args,
@@ -257,10 +259,11 @@ class TeamBotsWorld(World):
 
 
 @njit(cache=True)
-def _release(ask, fuel, limited, carrying, pose, puck_pos, puck_state, home, home_radius, offset,
+def _release(ask, fuel, limited, carrying, pose, puck_pos, puck_state, homes, home_radius, offset,
              drops):
     """Every robot that asks to drop, can move and carries a puck lets it go, in index
-    order: within ``home_radius`` of ``home`` it is delivered, elsewhere it is put down
+    order: within ``home_radius`` of its nearest home (``homes``: :class:`~ei_sim.world.
+    homes.Homes` arrays) it is delivered, elsewhere it is put down
     at the gripper point.  The releases go to ``drops`` rows (robot, puck, delivered);
     returns their number."""
     n = 0
@@ -269,6 +272,7 @@ def _release(ask, fuel, limited, carrying, pose, puck_pos, puck_state, home, hom
             continue
         k = carrying[i]
         carrying[i] = -1
+        home = homes[0][nearest(pose[i, 0], pose[i, 1], homes)]
         delivered = math.hypot(pose[i, 0] - home[0], pose[i, 1] - home[1]) <= home_radius
         if delivered:
             puck_state[k] = _DELIVERED
