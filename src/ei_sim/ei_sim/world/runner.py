@@ -87,7 +87,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     records, rand_buf, rand_ptr = memory
     mp = params[K_METHOD][0]
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
-    use_grid, robot_grid, puck_grid, puck_ids = grids
+    use_grid, robot_grid, puck_grid, puck_ids, candidates = grids
     if use_grid:  # this tick's positions, once for every robot's queries
         r_start, r_items, r_cidx, r_cell, r_nc, _ = robot_grid
         build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx)
@@ -100,7 +100,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         if use_grid:
             k, n = sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov,
                                   sense_range2, rg, pg, puck_offset, robot_offset, robot_signal,
-                                  robot_ids, puck_ids)
+                                  robot_ids, puck_ids, candidates)
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                              sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
@@ -136,7 +136,8 @@ class HeadlessLoop:
             grid = worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
         self.grid = bool(grid)
         self.grids = (self.grid, (*robots.arrays, robots.cell, robots.nc, 1),
-                      (*pucks.arrays, pucks.cell, pucks.nc, 1), np.zeros(max(m, 1), dtype=np.int64))
+                      (*pucks.arrays, pucks.cell, pucks.nc, 1), np.zeros(max(m, 1), dtype=np.int64),
+                      np.zeros(max(n, m, 1), dtype=np.int64))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
         self._args = positional(

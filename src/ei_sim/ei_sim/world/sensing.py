@@ -20,7 +20,7 @@ from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
 from numba import njit
 
-from ei_sim.world.grid import cell_of
+from ei_sim.world.grid import gather
 from ei_sim.world.homes import nearest_offsets
 from ei_sim.world.solver import PuckState, World
 
@@ -95,52 +95,44 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
 
 
 @njit(cache=True, inline="always")
+def _insert(ids, n, k):
+    """Insert ``k`` into the ascending ``ids[:n]``; returns n + 1."""
+    j = n
+    while j > 0 and ids[j - 1] > k:
+        ids[j] = ids[j - 1]
+        j -= 1
+    ids[j] = k
+    return n + 1
+
+
+@njit(cache=True, inline="always")
 def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense_range2,
                    robot_grid, puck_grid, puck_offset, robot_offset, robot_signal, robot_ids,
-                   puck_ids):
+                   puck_ids, candidates):
     """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
     rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
-    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` is scratch."""
+    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` and
+    ``candidates`` are scratch.  The contacts' indices are kept in ascending order as they
+    are found, then their rows written (the same subtractions as the scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
-    start, items, cell, nc, reach = puck_grid
-    cx, cy = cell_of(x, y, cell, nc)
     n_pucks = 0
-    for gy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
-        for gx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
-            c = gy * nc + gx
-            for t in range(start[c], start[c + 1]):
-                k = items[t]
-                ox, oy = puck_pos[k, 0] - x, puck_pos[k, 1] - y
-                if puck_seen(ox, oy, hx, hy, True, vision_range2, cos_half_fov):
-                    j = n_pucks  # insert in index order
-                    while j > 0 and puck_ids[j - 1] > k:
-                        puck_ids[j] = puck_ids[j - 1]
-                        puck_offset[j, 0], puck_offset[j, 1] = puck_offset[j - 1, 0], puck_offset[j - 1, 1]
-                        j -= 1
-                    puck_ids[j] = k
-                    puck_offset[j, 0], puck_offset[j, 1] = ox, oy
-                    n_pucks += 1
-    start, items, cell, nc, reach = robot_grid
-    cx, cy = cell_of(x, y, cell, nc)
+    for t in range(gather(x, y, puck_grid, candidates)):
+        k = candidates[t]
+        if puck_seen(puck_pos[k, 0] - x, puck_pos[k, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
+            n_pucks = _insert(puck_ids, n_pucks, k)
     n_robots = 0
-    for gy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
-        for gx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
-            c = gy * nc + gx
-            for t in range(start[c], start[c + 1]):
-                k = items[t]
-                ox, oy = pose[k, 0] - x, pose[k, 1] - y
-                if robot_sensed(i, k, ox, oy, sense_range2):
-                    j = n_robots
-                    while j > 0 and robot_ids[j - 1] > k:
-                        robot_ids[j] = robot_ids[j - 1]
-                        robot_offset[j, 0], robot_offset[j, 1] = robot_offset[j - 1, 0], robot_offset[j - 1, 1]
-                        robot_signal[j] = robot_signal[j - 1]
-                        j -= 1
-                    robot_ids[j] = k
-                    robot_offset[j, 0], robot_offset[j, 1] = ox, oy
-                    robot_signal[j] = signal[k]
-                    n_robots += 1
+    for t in range(gather(x, y, robot_grid, candidates)):
+        k = candidates[t]
+        if robot_sensed(i, k, pose[k, 0] - x, pose[k, 1] - y, sense_range2):
+            n_robots = _insert(robot_ids, n_robots, k)
+    for j in range(n_pucks):
+        k = puck_ids[j]
+        puck_offset[j, 0], puck_offset[j, 1] = puck_pos[k, 0] - x, puck_pos[k, 1] - y
+    for j in range(n_robots):
+        k = robot_ids[j]
+        robot_offset[j, 0], robot_offset[j, 1] = pose[k, 0] - x, pose[k, 1] - y
+        robot_signal[j] = signal[k]
     return n_pucks, n_robots
 
 

@@ -46,7 +46,7 @@ import pymunk.batch as pbatch
 from ei_coordination.params import positional
 from numba import njit
 
-from ei_sim.world.grid import Grid, cell_of, worthwhile
+from ei_sim.world.grid import Grid, window, worthwhile
 from ei_sim.world.grid import build as build_grid
 from ei_sim.world.homes import nearest
 from ei_sim.world.solver import _FIELDS_GET as _FIELDS_GET_ALL
@@ -334,10 +334,9 @@ def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, c
             if not built:
                 build_grid(puck_pos, puck_state, _FREE, cell, nc, start, items, cidx)
                 built = True
-            cx, cy = cell_of(gx, gy, cell, nc)
-            for qy in range(max(cy - reach, 0), min(cy + reach + 1, nc)):
-                for qx in range(max(cx - reach, 0), min(cx + reach + 1, nc)):
-                    c = qy * nc + qx
+            x0, x1, y0, y1 = window(gx, gy, cell, nc, reach)
+            for qy in range(y0, y1):
+                for c in range(qy * nc + x0, qy * nc + x1):
                     for t in range(start[c], start[c + 1]):
                         k = items[t]
                         if best >= 0 and k > best:
