@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Qos", "STREAM", "COMMAND", "TELEMETRY", "CLOCK", "LATCHED", "to_rclpy",
+__all__ = ["Qos", "STREAM", "COMMAND", "TELEMETRY", "CLOCK", "LATCHED", "HOSTS", "HEARTBEAT", "to_rclpy",
            "to_bag_yaml"]
 
 
@@ -48,6 +48,8 @@ COMMAND = Qos(durability="transient_local")
 TELEMETRY = Qos(durability="transient_local", depth=1000)
 CLOCK = Qos(depth=100)
 LATCHED = Qos(durability="transient_local", depth=1)  # summary, recorder ready
+HOSTS = Qos(durability="transient_local", depth=100)  # join requests of the robot hosts
+HEARTBEAT = Qos(reliability="best_effort", depth=1)
 
 
 def to_rclpy(q: Qos):

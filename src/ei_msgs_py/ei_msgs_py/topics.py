@@ -44,11 +44,16 @@ DIAGNOSTICS = "/trial/diagnostics"  # what the graph dropped, lost, declared dea
 DEAD_TELEMETRY = "/trial/dead_telemetry"
 RECORDER_READY = "/recorder/ready"  # the recorder's own handshake; not recorded
 RECORDER_PROGRESS = "/recorder/progress"  # sim time recorded so far (lockstep back-pressure)
+# robots on several hosts (docs/hosts.md; the protocol: ei_sim.hosts); not recorded
+TRIAL_CONFIG = "/trial/config"  # the simulator's host: the trial and its answers to joins
+TRIAL_JOIN = "/trial/join"  # a robot host: which robots it runs, its version
+TRIAL_HEARTBEAT = "/trial/heartbeat"  # the simulator's host, twice a second: still there
 PROGRESS_EVERY = 10  # ticks between two progress messages
 FRAME = "world"
 
 # node names
 SIM_NODE = "ei_sim"
+TRIAL_HOST_NODE = "ei_trial_host"
 RECORDER_NODE = "ei_recorder"
 
 

@@ -11,6 +11,7 @@ from ei_coordination.selectors import load_needs
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
 from ei_sim.ros.launch import (
+    JoinTimeout,
     LaunchError,
     LaunchInterrupted,
     check_record_path,
@@ -43,15 +44,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="say on stderr when the processes started, the graph is up, the trial ended")
+    # robots on several hosts (docs/hosts.md)
+    p.add_argument("--remote-robots", default=None, metavar="IDS",
+                   help="robots run by other hosts (`ei-forage robots --ids IDS`), e.g. 20-38; "
+                        "needs --domain-id; discovery then reaches the subnet (or --peers)")
+    p.add_argument("--peers", default=None, metavar="HOST,...",
+                   help="with --remote-robots: discover exactly these hosts (ROS_STATIC_PEERS) "
+                        "instead of the subnet")
+    p.add_argument("--join-timeout", type=float, default=120.0, metavar="SECONDS",
+                   help="with --remote-robots: how long to wait for the other hosts' robots "
+                        "(then exit 2; default 120)")
 
 
 def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
     """The config, P and the record path; ConfigError for any bad input."""
     cfg = config_from_args(args)
-    p = args.processes if args.processes is not None else min(2, cfg.robots)
-    if not 1 <= p <= cfg.robots:
+    remote, peers = _hosts(args, cfg)
+    local = cfg.robots - len(remote)
+    p = args.processes if args.processes is not None else min(2, local)
+    if not (1 if local else 0) <= p <= local:
         raise ConfigError(f"--processes must be between 1 and the number of robots "
-                          f"({cfg.robots}), got {p}")
+                          f"({local}{' on this host' if remote else ''}), got {p}")
+    args._remote, args._peers = remote, peers
     if not 0 < args.dead_timeout <= 3600:
         raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
     if not 0 < args.graph_timeout <= 3600:
@@ -66,6 +80,28 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
     if args.record is not None:
         record = str(check_record_path(args.record))
     return cfg, p, record
+
+
+def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[str] | None]:
+    """--remote-robots, --peers, --join-timeout checked (ConfigError)."""
+    from ei_sim.hosts import check_peers_reachable, parse_ids, parse_peers
+
+    if args.remote_robots is None:
+        if args.peers is not None:
+            raise ConfigError("--peers needs --remote-robots (a single-host run discovers "
+                              "only this host)")
+        return [], None
+    if args.domain_id is None:
+        raise ConfigError("--remote-robots needs --domain-id (the robot hosts are given the same one)")
+    if not 0 < args.join_timeout <= 3600:
+        raise ConfigError(f"--join-timeout must be in (0, 3600] seconds, got {args.join_timeout}")
+    remote = parse_ids(args.remote_robots, "--remote-robots", robots=cfg.robots)
+    peers = None
+    if args.peers is not None:
+        peers = parse_peers(args.peers)
+        if 0 <= args.domain_id <= 232:
+            check_peers_reachable(peers, args.domain_id)
+    return remote, peers
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,11 +125,16 @@ def run(args: argparse.Namespace) -> int:
                                   executor=args.executor, domain_id=args.domain_id,
                                   dead_timeout_s=args.dead_timeout,
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
-                                  on_progress=progress, verbose=args.verbose)
+                                  on_progress=progress, verbose=args.verbose,
+                                  **({"remote_robots": args._remote, "peers": args._peers,
+                                      "join_timeout_s": args.join_timeout} if args._remote else {}))
     except LaunchInterrupted:
         print("ei-forage: interrupted; the run was stopped" +
               (f" and {record} closed" if record else ""), file=sys.stderr)
         return 130
+    except JoinTimeout as e:
+        print(f"ei-forage: error: {e}", file=sys.stderr)
+        return 2
     except LaunchError as e:
         print(f"ei-forage: error: {e}", file=sys.stderr)
         return 1

@@ -16,6 +16,7 @@ import sys
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("ei_sim.cli.sim", "run one headless trial in one process"),
     "launch": ("ei_sim.cli.launch", "run one trial as a ROS 2 node graph (simulator, recorder, N robot nodes)"),
+    "robots": ("ei_sim.cli.robots", "run some of a trial's robots on this host, for a simulator on another"),
     "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
     "replay": ("ei_sim.cli.replay", "republish a recorded bag on its topics, with /clock"),
     "report": ("ei_sim.cli.report", "summary, plots and animation of a recorded bag"),

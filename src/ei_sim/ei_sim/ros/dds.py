@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "pick_domain_id",
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
            "remove_segments", "remove_stale_segments", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
@@ -66,6 +66,21 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
+    return env
+
+
+def network_env(domain_id: int, peers: list[str] | None = None,
+                base: dict[str, str] | None = None) -> dict[str, str]:
+    """An environment for the processes of a run spread over several hosts
+    (docs/hosts.md): discovery over the subnet (multicast), or, with ``peers``, exactly
+    these hosts (``ROS_STATIC_PEERS``, unicast, besides this host's own processes;
+    rmw_fastrtps contacts static peers whatever the range, and ``LOCALHOST`` keeps the
+    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through."""
+    env = isolated_env(domain_id, base)
+    if peers:
+        env["ROS_STATIC_PEERS"] = ";".join(peers)
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     return env
 
 

@@ -43,7 +43,7 @@ from ei_sim.world.summary import TrialSummary
 from ei_msgs_py.codecs import MAX_RUN_TOKEN
 from ei_coordination.config import ConfigError, TrialConfig
 
-__all__ = ["LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
+__all__ = ["JoinTimeout", "LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
 
 GRACE_S = 5.0  # how long a child gets to exit after being told to
 RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
@@ -51,6 +51,10 @@ RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the r
 
 class LaunchError(RuntimeError):
     """The run could not be carried out (one line for the user); exit status 1."""
+
+
+class JoinTimeout(LaunchError):
+    """Robots expected from other hosts did not join in time (exit status 2)."""
 
 
 class LaunchInterrupted(Exception):
@@ -143,11 +147,14 @@ class _Children:
         self.recorder = self._popen(cmd)
 
     def start_robots(self, cfg: TrialConfig, seed: int, processes: int, executor: str,
-                     sim_time: bool, run_token: int) -> None:
+                     sim_time: bool, run_token: int, local: list[int] | None = None) -> None:
+        """``local``: the ids this host runs (None: all), split over ``processes``."""
         from ei_coordination.ros.parameters import config_json
 
         text = config_json(cfg)
-        for ids in _split(cfg.robots, processes):
+        local = list(range(cfg.robots)) if local is None else local
+        groups = [[local[j] for j in g] for g in _split(len(local), processes)] if local else []
+        for ids in groups:
             cmd = [sys.executable, "-m", "ei_sim.ros.container", "--ids", ",".join(map(str, ids)),
                    "--config", text, "--seed", str(seed), "--run-token", str(run_token),
                    "--executor", executor,
@@ -243,19 +250,25 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  domain_id: int | None = None, dead_timeout_s: float = 10.0,
                  graph_timeout_s: float = 60.0, sim_time: bool = True,
                  on_progress: Callable[[int], None] | None = None,
-                 verbose: bool = False) -> LaunchResult:
+                 verbose: bool = False, remote_robots: list[int] | None = None,
+                 peers: list[str] | None = None, join_timeout_s: float = 120.0) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
-    started, graph up, trial done) on stderr."""
+    started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
+    (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
+    discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md)."""
     from ei_coordination.ros.process import RosProcess, spin_until
 
-    from ei_sim.ros.dds import DISCOVERY_VARIABLES, isolated_env, pick_domain_id, shm_cleanup
+    from ei_sim.ros.dds import (DISCOVERY_VARIABLES, isolated_env, network_env, pick_domain_id,
+                                shm_cleanup)
     from ei_sim.ros.graph import sim_parameters
     from ei_sim.ros.sim_node import DONE, SimNode
 
-    processes = processes or min(2, cfg.robots)
+    remote = sorted(remote_robots or [])
+    local = [i for i in range(cfg.robots) if i not in set(remote)]
+    processes = processes or min(2, len(local))
     t_start = time.monotonic()
     domain = pick_domain_id() if domain_id is None else domain_id
-    env = isolated_env(domain)
+    env = network_env(domain, peers) if remote else isolated_env(domain)
     env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
     run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
     children = _Children(env)
@@ -270,7 +283,9 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
         try:
             if record is not None:
                 children.start_recorder(cfg, seed, record)
-            children.start_robots(cfg, seed, processes, executor, sim_time, run_token)
+            children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
+            host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose)
+                    if remote else None)
             sim = proc.add(SimNode(parameter_overrides=sim_parameters(
                 cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
                 graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
@@ -324,6 +339,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 raise LaunchError(sim.error or "the simulator stopped before the trial ended")
             say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
                 + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))
+            if host is not None:
+                from ei_sim.ros.hosts import linger_for_hosts
+
+                linger_for_hosts(proc, host, "over")  # the robot hosts see the end, then exit
             if recording_lost[0] is None and not children.wait_recorder(RECORDER_FINISH_S,
                                                                          lambda: bool(stop)):
                 if stop:
@@ -345,6 +364,30 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                           f"the bag {record} may be incomplete")
     result.total_wall_s = time.monotonic() - t_start
     return result
+
+
+def _join(proc, domain: int, cfg: TrialConfig, seed: int, run_token: int, remote: list[int],
+          timeout_s: float, verbose: bool):
+    """The join phase of a run with robots on other hosts: announce the trial, wait for
+    every remote robot's host; JoinTimeout (one line) when some did not come."""
+    from ei_sim.hosts import format_ids
+    from ei_sim.ros.hosts import TrialHostNode, linger_for_hosts, wait_for_hosts
+
+    host = proc.add(TrialHostNode(cfg, seed, run_token, remote, context=proc.context,
+                                  verbose=verbose))
+    if verbose:
+        print(f"ei-forage: waiting up to {timeout_s:g} s for robots {format_ids(remote)} "
+              "to join from other hosts", file=sys.stderr, flush=True)
+    missing = wait_for_hosts(proc, host, timeout_s)
+    if proc.stop:
+        raise LaunchInterrupted()
+    if missing:
+        linger_for_hosts(proc, host, "aborted", timeout_s=1.0)
+        raise JoinTimeout(f"robots {format_ids(missing)} did not join within {timeout_s:g} s "
+                          f"(run `ei-forage robots --ids ... --domain-id {domain}` on "
+                          "their hosts)" + (f"; {len(host.refused)} robot host(s) refused"
+                                            if host.refused else ""))
+    return host
 
 
 # ------------------------------------------------------------------ the CLI
