@@ -1,0 +1,199 @@
+"""Robots on several hosts, each host a network namespace (``tests/netns.py``): the
+simulator's host and two robot hosts on one bridge, Fast DDS over UDP only (the
+namespaces share /dev/shm).  A lockstep run gives exactly ``ei-forage sim --json``; so
+does one with 5% packet loss on every host and one whose robot host loses its link for
+less than ``--dead-timeout``; a longer cut or a killed robot host gets its robots
+declared dead and the run finishes; a robot host that cannot hear the simulator gives
+up, bounded, with one line.  Every namespace, link and rule is removed at the end of
+each test, also when it fails.  Skipped, with the reason, where namespaces cannot be
+made (not root, no ``ip netns`` or ``nft``)."""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+import netns  # noqa: E402
+from netns import Net, finish, wait_line  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "ei_sim.cli.main"]
+PROBE = [sys.executable, str(ROOT / "tests" / "netns_probe.py")]
+TRIAL = ["--robots", "4", "--selector", "ei", "--seed", "5"]
+HOSTS = ["sim", "r1", "r2"]
+SPLIT = {"r1": "2", "r2": "3"}  # robots 0-1 stay on the simulator's host
+
+_why = netns.unavailable()
+pytestmark = pytest.mark.skipif(bool(_why), reason=_why or "")
+
+
+@pytest.fixture
+def net():
+    netns.remove_stale()
+    n = Net(HOSTS)
+    try:
+        yield n
+    finally:
+        n.close()
+        assert n.left() == [], f"namespaces left behind: {n.left()}"
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS="UDPv4", PYTHONUNBUFFERED="1")
+    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS"):
+        env.pop(k, None)
+    return env
+
+
+def _headless(duration: str) -> str:
+    r = subprocess.run(CLI + ["sim"] + TRIAL + ["--duration", duration, "--json"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+def _start(net: Net, duration: str, *, peers: bool = True, launch: list[str] = (),
+           robots: list[str] = ()) -> tuple[subprocess.Popen, dict[str, subprocess.Popen], int]:
+    """The simulator's host and the two robot hosts, started; (launcher, robot hosts, domain)."""
+    domain = secrets.randbelow(233)
+    env = _env()
+    a = net.addr
+    sim_peers = ["--peers", f"{a['r1']},{a['r2']}"] if peers else []
+    sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
+        "--duration", duration, "--remote-robots", "2-3", "--domain-id", str(domain),
+        "--join-timeout", "60", "--json", "-v", *sim_peers, *launch], env)
+    hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "-v",
+                                    *(["--peers", a["sim"]] if peers else []), *robots], env)
+             for h, ids in SPLIT.items()}
+    return sim, hosts, domain
+
+
+def _wall(err: str) -> float:
+    m = re.search(r"trial done: \d+ ticks in ([\d.]+) s", err)
+    assert m, err
+    return float(m.group(1))
+
+
+def test_robots_on_two_other_hosts_give_exactly_the_headless_result(net):
+    """Subnet discovery (multicast on the bridge): exactly ``sim --json``; the robot hosts
+    exit 0 and their robots' traffic crossed their links."""
+    before = net.link_bytes("r1")
+    sim, hosts, _ = _start(net, "20", peers=False)
+    code, out, err = finish(sim, 90)
+    assert code == 0, err
+    assert out == _headless("20")
+    for h, p in hosts.items():
+        rc, _, herr = finish(p, 20)
+        assert rc == 0, herr
+        assert f"running robots {SPLIT[h]}" in herr and "the trial is over" in herr
+    assert net.link_bytes("r1") - before > 100_000  # 200 ticks of observations and commands
+
+
+def test_five_percent_loss_on_every_host_is_still_exact(net):
+    for h in HOSTS:
+        net.loss(h, 5)
+    sim, hosts, _ = _start(net, "20")
+    code, out, err = finish(sim, 120)
+    assert code == 0, err
+    assert out == _headless("20")
+    assert all(finish(p, 20)[0] == 0 for p in hosts.values())
+    assert all(net.dropped(h) > 0 for h in HOSTS)  # the rule dropped packets everywhere
+
+
+def test_nothing_arrives_while_a_link_is_down(net):
+    """UDP only: with the link cut, not one message gets through (none through /dev/shm)."""
+    env = dict(_env(), ROS_DOMAIN_ID=str(secrets.randbelow(233)))
+    pub = net.popen("sim", PROBE + ["pub", "9"], dict(env, ROS_STATIC_PEERS=net.addr["r1"]))
+    sub = net.popen("r1", PROBE + ["sub", "9"], dict(env, ROS_STATIC_PEERS=net.addr["sim"]))
+    time.sleep(4.0)  # start-up and discovery (the probes run 9 s)
+    down = time.monotonic()
+    net.link("r1", up=False)
+    time.sleep(2.0)
+    up = time.monotonic()
+    net.link("r1", up=True)
+    code, out, _ = finish(sub, 30)
+    finish(pub, 30)
+    times = [float(line.split()[0]) for line in out.splitlines()]
+    assert any(t < down for t in times), "nothing arrived before the cut"
+    assert any(t > up for t in times), "nothing arrived after the link came back"
+    during = [t for t in times if down + 0.2 < t < up]
+    assert during == [], f"{len(during)} messages arrived while the link was down"
+
+
+def test_a_link_down_shorter_than_the_dead_timeout_waits_and_stays_exact(net):
+    sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "10"])
+    wait_line(sim, "graph up", 60)
+    net.link("r1", up=False)
+    time.sleep(3.0)
+    net.link("r1", up=True)
+    code, out, err = finish(sim, 90)
+    assert code == 0, err
+    assert out == _headless("40")  # lockstep waited: nothing lost, nothing declared dead
+    assert "declared dead" not in err
+    assert _wall(err) > 2.5  # the run stood still while the link was down
+    assert all(finish(p, 20)[0] == 0 for p in hosts.values())
+
+
+def test_a_link_down_longer_than_the_dead_timeout_declares_its_robots_dead(net):
+    sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "2"])
+    wait_line(sim, "graph up", 60)
+    net.link("r1", up=False)
+    time.sleep(5.0)
+    net.link("r1", up=True)
+    code, out, err = finish(sim, 90)
+    assert code == 0, err  # the run finished without robot 2
+    assert "robots declared dead (unresponsive): [2]" in err
+    assert out.startswith("{") and out != _headless("40")
+    rc, _, herr = finish(hosts["r1"], 30)  # it hears the end once the link is back
+    assert rc == 0 and "declared them dead" in herr, herr
+    assert finish(hosts["r2"], 20)[0] == 0
+
+
+def test_a_killed_robot_host_is_declared_dead_and_the_run_finishes(net):
+    sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "2"])
+    wait_line(sim, "graph up", 60)
+    os.killpg(hosts["r2"].pid, signal.SIGKILL)
+    code, out, err = finish(sim, 90)
+    assert code == 0, err
+    assert "robots declared dead (unresponsive): [3]" in err
+    assert finish(hosts["r1"], 20)[0] == 0
+
+
+def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
+    """The simulator's host unreachable mid-run: each robot host exits 1 after about
+    ``--sim-timeout`` with one line and leaves no process; the launcher, which sees its
+    remote robots go silent, declares them dead and finishes."""
+    sim, hosts, _ = _start(net, "60", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
+    wait_line(sim, "graph up", 60)
+    net.link("sim", up=False)
+    cut = time.monotonic()
+    for h, p in hosts.items():
+        rc, _, herr = finish(p, 30)
+        assert rc == 1, herr
+        assert time.monotonic() - cut < 15
+        errors = [line for line in herr.splitlines() if "error" in line]
+        assert len(errors) == 1 and "lost the simulator" in errors[0], herr
+        left = subprocess.run(["ip", "netns", "pids", net.ns[h]], capture_output=True, text=True)
+        assert left.stdout.split() == [], f"processes left on {h}: {left.stdout}"
+    code, _, err = finish(sim, 60)
+    assert code == 0, err
+    assert "robots declared dead (unresponsive): [2, 3]" in err
+
+
+def test_an_unreachable_peer_is_refused_before_anything_starts(net):
+    subprocess.run(net.command("r1", ["ip", "route", "del", "default"]), check=True)
+    r = subprocess.run(net.command("r1", CLI + ["robots", "--ids", "2", "--domain-id", "3",
+                                                "--peers", "10.254.254.1"]),
+                       env=_env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "unreachable" in r.stderr, r.stderr
