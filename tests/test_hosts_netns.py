@@ -113,12 +113,12 @@ def test_five_percent_loss_on_every_host_is_still_exact(net):
 def test_nothing_arrives_while_a_link_is_down(net):
     """UDP only: with the link cut, not one message gets through (none through /dev/shm)."""
     env = dict(_env(), ROS_DOMAIN_ID=str(secrets.randbelow(233)))
-    pub = net.popen("sim", PROBE + ["pub", "9"], dict(env, ROS_STATIC_PEERS=net.addr["r1"]))
-    sub = net.popen("r1", PROBE + ["sub", "9"], dict(env, ROS_STATIC_PEERS=net.addr["sim"]))
-    time.sleep(4.0)  # start-up and discovery (the probes run 9 s)
+    pub = net.popen("sim", PROBE + ["pub", "7"], dict(env, ROS_STATIC_PEERS=net.addr["r1"]))
+    sub = net.popen("r1", PROBE + ["sub", "7"], dict(env, ROS_STATIC_PEERS=net.addr["sim"]))
+    time.sleep(3.5)  # start-up and discovery (the probes run 7 s)
     down = time.monotonic()
     net.link("r1", up=False)
-    time.sleep(2.0)
+    time.sleep(1.5)
     up = time.monotonic()
     net.link("r1", up=True)
     code, out, _ = finish(sub, 30)
@@ -131,16 +131,16 @@ def test_nothing_arrives_while_a_link_is_down(net):
 
 
 def test_a_link_down_shorter_than_the_dead_timeout_waits_and_stays_exact(net):
-    sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "10"])
+    sim, hosts, _ = _start(net, "30", launch=["--dead-timeout", "10"])
     wait_line(sim, "graph up", 60)
     net.link("r1", up=False)
-    time.sleep(3.0)
+    time.sleep(2.0)
     net.link("r1", up=True)
     code, out, err = finish(sim, 90)
     assert code == 0, err
-    assert out == _headless("40")  # lockstep waited: nothing lost, nothing declared dead
+    assert out == _headless("30")  # lockstep waited: nothing lost, nothing declared dead
     assert "declared dead" not in err
-    assert _wall(err) > 2.5  # the run stood still while the link was down
+    assert _wall(err) > 1.8  # the run stood still while the link was down
     assert all(finish(p, 20)[0] == 0 for p in hosts.values())
 
 
@@ -148,7 +148,7 @@ def test_a_link_down_longer_than_the_dead_timeout_declares_its_robots_dead(net):
     sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "2"])
     wait_line(sim, "graph up", 60)
     net.link("r1", up=False)
-    time.sleep(5.0)
+    time.sleep(3.5)  # declared dead after 2 s; back while the others still run
     net.link("r1", up=True)
     code, out, err = finish(sim, 90)
     assert code == 0, err  # the run finished without robot 2
@@ -160,7 +160,7 @@ def test_a_link_down_longer_than_the_dead_timeout_declares_its_robots_dead(net):
 
 
 def test_a_killed_robot_host_is_declared_dead_and_the_run_finishes(net):
-    sim, hosts, _ = _start(net, "40", launch=["--dead-timeout", "2"])
+    sim, hosts, _ = _start(net, "20", launch=["--dead-timeout", "2"])
     wait_line(sim, "graph up", 60)
     os.killpg(hosts["r2"].pid, signal.SIGKILL)
     code, out, err = finish(sim, 90)
@@ -173,7 +173,7 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     """The simulator's host unreachable mid-run: each robot host exits 1 after about
     ``--sim-timeout`` with one line and leaves no process; the launcher, which sees its
     remote robots go silent, declares them dead and finishes."""
-    sim, hosts, _ = _start(net, "60", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
+    sim, hosts, _ = _start(net, "20", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
     wait_line(sim, "graph up", 60)
     net.link("sim", up=False)
     cut = time.monotonic()

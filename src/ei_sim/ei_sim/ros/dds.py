@@ -15,11 +15,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "HOSTS_PROFILE", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
            "remove_segments", "remove_stale_segments", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
 DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
+#: the Fast DDS profile of runs over several hosts: a lost packet is asked for again
+#: within 50 ms instead of up to 3 s (Fast DDS's default heartbeat period), which at 5%
+#: loss makes a lockstep run some 50 times faster (docs/hosts.md)
+HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
 
 
@@ -75,8 +79,14 @@ def network_env(domain_id: int, peers: list[str] | None = None,
     (docs/hosts.md): discovery over the subnet (multicast), or, with ``peers``, exactly
     these hosts (``ROS_STATIC_PEERS``, unicast, besides this host's own processes;
     rmw_fastrtps contacts static peers whatever the range, and ``LOCALHOST`` keeps the
-    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through."""
+    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through; the
+    writers' heartbeat comes from :data:`HOSTS_PROFILE` unless
+    ``FASTDDS_DEFAULT_PROFILES_FILE`` names a profile already."""
     env = isolated_env(domain_id, base)
+    env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(HOSTS_PROFILE))
+    # Fast DDS reads it when the process's first participant is made (its first node,
+    # after rclpy.init), so this process keeps it for good, not only during init
+    os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
     if peers:
         env["ROS_STATIC_PEERS"] = ";".join(peers)
     else:

@@ -35,7 +35,7 @@ __all__ = ["RobotHostNode", "TrialHostNode", "linger_for_hosts", "run_robot_host
            "wait_for_hosts"]
 
 HEARTBEAT_S = 0.5
-LINGER_S = 5.0  # the launcher, after the trial: time the robot hosts get to see its end
+LINGER_S = 3.0  # the launcher, after the trial: time the robot hosts get to see its end
 
 
 def _host_label() -> str:
