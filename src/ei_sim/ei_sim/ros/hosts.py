@@ -250,7 +250,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
         if proc.stop:
             return 130
         if me.state == "aborted":
-            _say("error: the simulator aborted the run")
+            _say("error: the simulator gave up before every robot host joined")
             return 1
         if me.summary_seen or me.state == "over" or ended():
             if not ended():

@@ -1,0 +1,215 @@
+"""Robots on several hosts without namespaces: the pure part (id ranges, peer lists, the
+join book, the messages), bad input of ``ei-forage robots`` and ``launch --remote-robots``
+(one line, exit 2), and the refusals of the join protocol on one machine (a robot host of
+another version, ids the simulator runs itself, does not have, or already gave to another
+host: one line on both sides), the join timeout (exit 2) and a robot host with no
+simulator (exit 1, bounded).  The runs across namespaces: test_hosts_netns.py."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ei_coordination.config import ConfigError
+from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, format_ids, parse_ids,
+                          parse_peers)
+
+CLI = [sys.executable, "-m", "ei_sim.cli.main"]
+
+
+# ------------------------------------------------------------------ pure
+
+
+def test_parse_ids_ranges_and_lists():
+    assert parse_ids("20-23") == [20, 21, 22, 23]
+    assert parse_ids("5, 0-2 ,9") == [0, 1, 2, 5, 9]
+    assert parse_ids("3", robots=4) == [3]
+
+
+@pytest.mark.parametrize("text, robots, words", [
+    ("", None, "expected robot ids"), ("a-b", None, "not an id"), ("3-1", None, "backwards"),
+    ("0-3,2", None, "overlapping ids 2"), ("1,1", None, "overlapping ids 1"),
+    ("2-5", 4, "ids 4-5 are outside"), ("-1", None, "not an id"), ("1,,2", None, "not an id")])
+def test_parse_ids_refuses(text, robots, words):
+    with pytest.raises(ConfigError, match=words):
+        parse_ids(text, robots=robots)
+
+
+def test_format_ids_is_compact():
+    assert format_ids([5, 0, 1, 2, 9, 10]) == "0-2,5,9-10"
+    assert parse_ids(format_ids([0, 1, 2, 5, 9, 10])) == [0, 1, 2, 5, 9, 10]
+
+
+def test_parse_peers():
+    assert parse_peers("10.0.0.2, robot-a.lab,fe80::1") == ["10.0.0.2", "robot-a.lab", "fe80::1"]
+    for bad, words in (("", "empty list"), ("a,,b", "empty entry"), ("a b", "neither"),
+                       ("1.2.3.999", "neither"), ("-x", "neither"), ("a,a", "twice"),
+                       (",".join(f"h{i}" for i in range(65)), "at most 64")):
+        with pytest.raises(ConfigError, match=words):
+            parse_peers(bad)
+
+
+def _req(nonce, ids, version=None, host="h"):
+    from ei_sim.hosts import PROJECT_VERSION
+
+    return JoinRequest(nonce=nonce, version=version or PROJECT_VERSION, ids=ids, host=host)
+
+
+def test_join_book_accepts_each_remote_robot_once():
+    book = JoinBook(robots=6, remote=[3, 4, 5])
+    assert book.request(_req("a", [3, 4], host="alpha")) == (True, "")
+    assert book.missing == [5] and not book.complete
+    ok, why = book.request(_req("b", [4, 5]))
+    assert not ok and "robots 4, which alpha already runs" in why
+    ok, why = book.request(_req("c", [1]))
+    assert not ok and "which the simulator's host runs" in why
+    ok, why = book.request(_req("d", [6]))
+    assert not ok and "outside the trial's robots 0-5" in why
+    ok, why = book.request(_req("e", [5], version="9.9/hosts-1"))
+    assert not ok and "version '9.9/hosts-1' differs" in why
+    assert book.request(_req("a", [3, 4])) == (True, "")  # the same request again
+    assert book.request(_req("f", [5])) == (True, "")
+    assert book.complete and book.owner == {3: "a", 4: "a", 5: "f"}
+    assert set(book.accepted_hosts()) == {"a", "f"}
+
+
+def test_messages_round_trip_and_refuse_garbage():
+    a = TrialAnnouncement(version="v", config="{}", seed=7, run_token=3, remote=[2],
+                          replies={"n1": {"ids": [2]}, "n2": {"refused": "no"}})
+    b = TrialAnnouncement.from_json(a.to_json())
+    assert b == a and b.reply_to("n1") == ([2], None) and b.reply_to("n2") == (None, "no")
+    assert b.reply_to("n3") == (None, None)
+    r = _req("n", [1, 2])
+    assert JoinRequest.from_json(r.to_json()) == r
+    bad = ["", "[]", "{", json.dumps({"nonce": 1, "version": "v", "ids": [1]}),
+           json.dumps({"nonce": "n", "version": "v", "ids": [-1]}),
+           json.dumps({"nonce": "n", "version": "v", "ids": [True]})]
+    for text in bad:
+        with pytest.raises(ValueError):
+            JoinRequest.from_json(text)
+    d = json.loads(a.to_json())
+    for key, value in (("seed", -1), ("run_token", 2**60), ("state", "x"), ("replies", [])):
+        with pytest.raises(ValueError):
+            TrialAnnouncement.from_json(json.dumps(dict(d, **{key: value})))
+
+
+def test_network_env():
+    from ei_sim.ros.dds import HOSTS_PROFILE, network_env
+
+    base = {"PATH": "/bin", "ROS_LOCALHOST_ONLY": "1"}
+    e = network_env(9, None, base)
+    assert e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and "ROS_STATIC_PEERS" not in e
+    assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == str(HOSTS_PROFILE) and HOSTS_PROFILE.exists()
+    e = network_env(9, ["10.0.0.2", "b"], dict(base, FASTDDS_DEFAULT_PROFILES_FILE="/mine.xml"))
+    assert e["ROS_STATIC_PEERS"] == "10.0.0.2;b" and e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == "/mine.xml" and "ROS_LOCALHOST_ONLY" not in e
+
+
+# ------------------------------------------------------------------ bad input
+
+
+@pytest.mark.parametrize("args, words", [
+    (["robots", "--ids", "0-3,3", "--domain-id", "5"], "overlapping ids 3"),
+    (["robots", "--ids", "x", "--domain-id", "5"], "not an id"),
+    (["robots", "--ids", "1", "--domain-id", "300"], "--domain-id must be in 0-232"),
+    (["robots", "--ids", "1", "--domain-id", "5", "--peers", "a,,b"], "empty entry"),
+    (["robots", "--ids", "1", "--domain-id", "5", "--peers", "no-such-host.invalid"], "cannot resolve"),
+    (["robots", "--ids", "1", "--domain-id", "5", "--sim-timeout", "0"], "seconds"),
+    (["robots", "--domain-id", "5"], "--ids"),
+    (["launch", "--robots", "4", "--remote-robots", "2-4", "--domain-id", "5"], "ids 4 are outside"),
+    (["launch", "--robots", "4", "--remote-robots", "1-2,2", "--domain-id", "5"], "overlapping ids 2"),
+    (["launch", "--robots", "4", "--remote-robots", "2-3"], "needs --domain-id"),
+    (["launch", "--robots", "4", "--peers", "10.0.0.1"], "--peers needs --remote-robots"),
+    (["launch", "--robots", "4", "--remote-robots", "2", "--domain-id", "5", "--peers", "1..2"], "neither"),
+    (["launch", "--robots", "4", "--remote-robots", "2", "--domain-id", "5", "--join-timeout", "0"], "join-timeout"),
+    (["launch", "--robots", "2", "--remote-robots", "0-1", "--domain-id", "5", "-P", "1"], "0 on this host"),
+])
+def test_bad_input_one_line_exit_2(args, words):
+    r = subprocess.run(CLI + args, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and words in r.stderr, r.stderr
+    assert r.stdout == ""
+
+
+def test_robots_help_names_the_flags():
+    r = subprocess.run(CLI + ["robots", "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0
+    for flag in ("--ids", "--domain-id", "--peers", "--sim-timeout"):
+        assert flag in r.stdout
+
+
+# ------------------------------------------------------------------ on one machine
+
+OTHER_VERSION = ("import sys, ei_sim.hosts as h; h.PROJECT_VERSION = '0.0.0/hosts-0'; "
+                 "from ei_sim.cli.main import main; sys.exit(main(sys.argv[1:]))")
+
+
+def _robots(domain: int, ids: str, *extra: str, version: bool = True) -> subprocess.Popen:
+    pre = CLI if version else [sys.executable, "-c", OTHER_VERSION]
+    return subprocess.Popen(pre + ["robots", "--ids", ids, "--domain-id", str(domain),
+                                   "--peers", "127.0.0.1", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+
+
+def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
+    try:
+        _, err = p.communicate(timeout=timeout)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+    return p.returncode, err
+
+
+def test_refusals_on_both_sides_and_the_join_timeout(ros_domain):
+    """Robots 1-2 are expected from other hosts.  A host of another version, one asking
+    for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one
+    asking for robot 1 after another host got it are each refused: one line on the robot
+    host (exit 2) and one on the simulator's host.  Robot 2 never comes: the launcher
+    gives up after --join-timeout with one line, exit 2, and the waiting host hears it."""
+    pytest.importorskip("rclpy")
+    domain = ros_domain
+    sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10", "--remote-robots",
+                                  "1-2", "--domain-id", str(domain), "--peers", "127.0.0.1",
+                                  "--join-timeout", "14"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = _robots(domain, "1")
+        refused = {"version": _robots(domain, "2", version=False), "ours": _robots(domain, "0"),
+                   "absent": _robots(domain, "5")}
+        results = {k: _done(p) for k, p in refused.items()}
+        time.sleep(1.0)
+        results["taken"] = _done(_robots(domain, "1"))
+        for what, words in (("version", "version '0.0.0/hosts-0' differs"),
+                            ("ours", "which the simulator's host runs"),
+                            ("absent", "outside the trial's robots 0-2"),
+                            ("taken", "already runs")):
+            code, err = results[what]
+            assert code == 2, (what, err)
+            assert err.count("\n") == 1 and "refused" in err and words in err, (what, err)
+        code, err = _done(first)
+        assert code == 1 and "gave up before every robot host joined" in err, err
+        code, err = _done(sim)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.communicate()
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert sum("warning: refused robot host" in line for line in lines) == 4, err
+    assert lines[-1].startswith("ei-forage: error: robots 2 did not join within 14 s"), err
+    assert "4 robot host(s) refused" in lines[-1]
+
+
+def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain):
+    pytest.importorskip("rclpy")
+    t0 = time.monotonic()
+    code, err = _done(_robots(ros_domain, "1", "--sim-timeout", "2"))
+    assert code == 1 and err.count("\n") == 1 and "no simulator heard within 2 s" in err, err
+    assert time.monotonic() - t0 < 20
