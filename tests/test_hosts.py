@@ -108,6 +108,7 @@ def test_network_env():
     e = network_env(9, ["10.0.0.2", "b"], dict(base, FASTDDS_DEFAULT_PROFILES_FILE="/mine.xml"))
     assert e["ROS_STATIC_PEERS"] == "10.0.0.2;b" and e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == "/mine.xml" and "ROS_LOCALHOST_ONLY" not in e
+    assert os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") != str(HOSTS_PROFILE)  # no side effect
 
 
 # ------------------------------------------------------------------ bad input

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "HOSTS_PROFILE", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
            "remove_segments", "remove_stale_segments", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
@@ -84,14 +84,19 @@ def network_env(domain_id: int, peers: list[str] | None = None,
     ``FASTDDS_DEFAULT_PROFILES_FILE`` names a profile already."""
     env = isolated_env(domain_id, base)
     env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(HOSTS_PROFILE))
-    # Fast DDS reads it when the process's first participant is made (its first node,
-    # after rclpy.init), so this process keeps it for good, not only during init
-    os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
     if peers:
         env["ROS_STATIC_PEERS"] = ";".join(peers)
     else:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     return env
+
+
+def adopt_profile(env: dict[str, str]) -> None:
+    """Give this process the Fast DDS profile of ``env`` (a :func:`network_env`) for good:
+    Fast DDS reads it when the process's first participant is made (at its first node,
+    after rclpy.init), so it cannot be set only around init like the discovery variables."""
+    if "FASTDDS_DEFAULT_PROFILES_FILE" in env:
+        os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
 
 
 # ------------------------------------------------- Fast DDS shared memory files

@@ -201,9 +201,10 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
     from ei_coordination.ros.process import RosProcess
     from ei_coordination.ros.robot_node import RobotNode
 
-    from ei_sim.ros.dds import DISCOVERY_VARIABLES, network_env, shm_cleanup
+    from ei_sim.ros.dds import DISCOVERY_VARIABLES, adopt_profile, network_env, shm_cleanup
 
     env = network_env(domain_id, peers)
+    adopt_profile(env)
     say = _say if verbose else (lambda text: None)
     where = f"domain {domain_id}" + (f", peers {','.join(peers)}" if peers else ", subnet")
     with shm_cleanup(), RosProcess("ei-forage robots", domain_id=domain_id, executor=executor,

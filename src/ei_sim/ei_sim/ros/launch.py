@@ -258,8 +258,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md)."""
     from ei_coordination.ros.process import RosProcess, spin_until
 
-    from ei_sim.ros.dds import (DISCOVERY_VARIABLES, isolated_env, network_env, pick_domain_id,
-                                shm_cleanup)
+    from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
+                                pick_domain_id, shm_cleanup)
     from ei_sim.ros.graph import sim_parameters
     from ei_sim.ros.sim_node import DONE, SimNode
 
@@ -269,6 +269,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     t_start = time.monotonic()
     domain = pick_domain_id() if domain_id is None else domain_id
     env = network_env(domain, peers) if remote else isolated_env(domain)
+    if remote:
+        adopt_profile(env)
     env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
     run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
     children = _Children(env)
