@@ -15,11 +15,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "domain_in_use", "fastdds_segments", "isolated_env", "pick_domain_id",
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
            "remove_segments", "remove_stale_segments", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
 DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
+#: the Fast DDS profile of runs over several hosts: a lost packet is asked for again
+#: within 50 ms instead of up to 3 s (Fast DDS's default heartbeat period), which at 5%
+#: loss makes a lockstep run some 50 times faster (docs/hosts.md)
+HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
 
 
@@ -67,6 +71,32 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
     return env
+
+
+def network_env(domain_id: int, peers: list[str] | None = None,
+                base: dict[str, str] | None = None) -> dict[str, str]:
+    """An environment for the processes of a run spread over several hosts
+    (docs/hosts.md): discovery over the subnet (multicast), or, with ``peers``, exactly
+    these hosts (``ROS_STATIC_PEERS``, unicast, besides this host's own processes;
+    rmw_fastrtps contacts static peers whatever the range, and ``LOCALHOST`` keeps the
+    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through; the
+    writers' heartbeat comes from :data:`HOSTS_PROFILE` unless
+    ``FASTDDS_DEFAULT_PROFILES_FILE`` names a profile already."""
+    env = isolated_env(domain_id, base)
+    env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(HOSTS_PROFILE))
+    if peers:
+        env["ROS_STATIC_PEERS"] = ";".join(peers)
+    else:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    return env
+
+
+def adopt_profile(env: dict[str, str]) -> None:
+    """Give this process the Fast DDS profile of ``env`` (a :func:`network_env`) for good:
+    Fast DDS reads it when the process's first participant is made (at its first node,
+    after rclpy.init), so it cannot be set only around init like the discovery variables."""
+    if "FASTDDS_DEFAULT_PROFILES_FILE" in env:
+        os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
 
 
 # ------------------------------------------------- Fast DDS shared memory files
