@@ -19,7 +19,6 @@ inflates the times.
 from __future__ import annotations
 
 import argparse
-import math
 import resource
 import sys
 import time

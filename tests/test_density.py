@@ -3,7 +3,6 @@ the pucks and the homes; several homes, each robot's nearest one; bad input refu
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -12,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ei_coordination.config import DENSITIES, ConfigError, TrialConfig, at_density
+from ei_coordination.config import DENSITIES, TrialConfig, at_density
 from ei_sim.world.homes import Homes, nearest
 
 PAPER = DENSITIES["paper"]

@@ -5,7 +5,6 @@ prints exactly what the headless ``ei-forage sim`` prints, and leaves nothing be
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
@@ -14,7 +13,7 @@ pytest.importorskip("rclpy")
 from test_launch import CLI, _env, _wait_gone, token  # noqa: E402,F401  (the fixture)
 
 
-def test_two_hundred_robots_in_lockstep_equal_the_headless_run(token):
+def test_two_hundred_robots_in_lockstep_equal_the_headless_run(token):  # noqa: F811
     trial = ["--robots", "200", "--density", "paper", "--selector", "ei", "--duration", "8",
              "--seed", "9", "--json"]
     out = subprocess.run(CLI + ["launch"] + trial, env=_env(token), capture_output=True,

@@ -56,6 +56,15 @@ def declare_trial_parameters(node: Node) -> None:
             node.declare_parameter(name, default)
 
 
+def trial_node_parameters(node: Node, extra=()) -> tuple[TrialConfig, int]:
+    """Declare the trial's parameters and the node's own (``extra``: (name, default)
+    pairs); the trial's (config, seed).  ConfigError when unusable."""
+    declare_trial_parameters(node)
+    for name, default in extra:
+        node.declare_parameter(name, default)
+    return trial_config_from_parameters(node)
+
+
 def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
     """(config, seed) from the node's parameters; raises ConfigError when unusable.
 

@@ -40,8 +40,7 @@ from functools import partial
 from rclpy.node import Node
 
 from ei_coordination.config import ConfigError
-from ei_coordination.ros.parameters import (NODE_OPTIONS, config_json, declare_trial_parameters,
-                                            trial_config_from_parameters)
+from ei_coordination.ros.parameters import NODE_OPTIONS, config_json, trial_node_parameters
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import BagWriter
 from ei_msgs_py.qos import LATCHED, to_bag_yaml, to_rclpy
@@ -58,10 +57,7 @@ class RecorderNode(Node):
     def __init__(self, *, parameter_overrides=None, context=None):
         super().__init__(topics.RECORDER_NODE, context=context,
                          parameter_overrides=list(parameter_overrides or []), **NODE_OPTIONS)
-        declare_trial_parameters(self)
-        for name, default in _REC_PARAMETERS:
-            self.declare_parameter(name, default)
-        self.cfg, self.seed = trial_config_from_parameters(self)
+        self.cfg, self.seed = trial_node_parameters(self, _REC_PARAMETERS)
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         path = str(get("path"))
         if not path:

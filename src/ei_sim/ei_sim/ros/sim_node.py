@@ -51,8 +51,7 @@ from rclpy.node import Node
 
 from ei_coordination.config import ConfigError
 from ei_coordination.rng import robot_generators
-from ei_coordination.ros.parameters import (NODE_OPTIONS, declare_trial_parameters, run_token_of,
-                                            trial_config_from_parameters)
+from ei_coordination.ros.parameters import NODE_OPTIONS, run_token_of, trial_node_parameters
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import CLOCK, COMMAND, LATCHED, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
@@ -80,10 +79,7 @@ class SimNode(Node):
                  on_progress: Callable[[int], None] | None = None):
         super().__init__(topics.SIM_NODE, context=context,
                          parameter_overrides=list(parameter_overrides or []), **NODE_OPTIONS)
-        declare_trial_parameters(self)
-        for name, default in _SIM_PARAMETERS:
-            self.declare_parameter(name, default)
-        self.cfg, self.seed = trial_config_from_parameters(self)
+        self.cfg, self.seed = trial_node_parameters(self, _SIM_PARAMETERS)
         self.run_token = run_token_of(self)
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         self.mode = str(get("mode"))
@@ -283,10 +279,8 @@ class SimNode(Node):
     def _on_command(self, i: int, data: bytes) -> None:
         if not self.schedule.accepts_command(i):
             return
-        try:
-            c = codecs.decode_command(data)
-        except codecs.CodecError as e:
-            self._drop(topics.command(i), e)
+        c = self._decode(codecs.decode_command, topics.command(i), data)
+        if c is None:
             return
         if c.token != self.run_token:
             self._drop(topics.command(i), "not this run's robot (its run token differs)")
@@ -301,6 +295,14 @@ class SimNode(Node):
         self.signal[i] = c.signal
         self.method[i] = c.method
         self.schedule.answered(i, time.monotonic())
+
+    def _decode(self, decode, topic: str, data: bytes):
+        """``decode(data)``, or None when it is malformed (dropped and counted)."""
+        try:
+            return decode(data)
+        except codecs.CodecError as e:
+            self._drop(topic, e)
+            return None
 
     def _drop(self, topic: str, why: Exception) -> None:
         """A malformed or foreign message: dropped and counted (``dropped``), logged once a topic."""
@@ -324,10 +326,8 @@ class SimNode(Node):
     def _on_telemetry(self, i: int, data: bytes) -> None:
         if self.schedule.finished:  # the trial is over (its diagnostics are published)
             return
-        try:
-            t = codecs.decode_telemetry(data)
-        except codecs.CodecError as e:
-            self._drop(topics.telemetry(i), e)
+        t = self._decode(codecs.decode_telemetry, topics.telemetry(i), data)
+        if t is None:
             return
         if t.token != self.run_token or t.robot != i or any(e.robot != i for e in t.events):
             self._drop(topics.telemetry(i), "not this run's robot %d (run token or robot id differs)" % i)
