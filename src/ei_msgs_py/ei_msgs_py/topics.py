@@ -21,7 +21,7 @@ from ei_msgs_py.qos import LATCHED, STREAM, TELEMETRY as TELEMETRY_QOS, Qos
 __all__ = ["CLOCK", "ROBOT_POSES", "PUCK_POSES", "MARKERS", "SUMMARY", "DIAGNOSTICS", "DEAD_TELEMETRY", "RECORDER_READY",
            "RECORDER_PROGRESS",
            "FRAME", "TopicSpec", "observation", "command", "telemetry", "robot_frame",
-           "run_topics", "message_class", "table_markdown"]
+           "run_topics", "log_time_function", "message_class", "table_markdown"]
 
 # types
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
@@ -111,6 +111,27 @@ def run_topics(n_robots: int, marker_every: int = 5) -> list[TopicSpec]:
                       "ei_sim, recorder", "when conflict events close, and once at the end"),
         ]
     return out
+
+
+def log_time_function(spec: TopicSpec, period_ns: int):
+    """How a message of ``spec`` gives its log time (sim time, ns): a function of its CDR
+    bytes, or None (then the latest sim time seen): header stamps; the tick of an
+    observation or telemetry message; None for the summary and the other strings.  The
+    recorder logs the bag with it and the live server (``--foxglove``) the WebSocket, so
+    both carry the same times."""
+    from ei_msgs_py import codecs
+
+    if spec.name == SUMMARY:
+        return None
+    if spec.type_name == MARKERS_TYPE:
+        return codecs.marker_array_stamp_ns
+    if spec.type_name in (CLOCK_TYPE, TWIST_TYPE, POSES_TYPE):
+        return codecs.header_stamp_ns
+    if spec.name.endswith("/observation"):
+        return lambda data: codecs.observation_tick(data) * period_ns
+    if spec.name.endswith("/telemetry"):
+        return lambda data: codecs.telemetry_tick(data) * period_ns
+    return None
 
 
 def message_class(type_name: str):

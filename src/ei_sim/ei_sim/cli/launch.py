@@ -10,6 +10,7 @@ from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.selectors import load_needs
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+from ei_sim.live import options as live_options
 from ei_sim.ros.launch import (
     LaunchError,
     LaunchInterrupted,
@@ -43,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="say on stderr when the processes started, the graph is up, the trial ended")
+    live_options.add_arguments(p)
 
 
 def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
@@ -62,6 +64,7 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
         load_needs(cfg)  # what the selector reads before its trial (ACIM's thresholds)
     except OSError as e:
         raise ConfigError(f"cannot read what selector {cfg.selector} needs: {e.strerror or e}") from None
+    live_options.check(args)  # a malformed --foxglove / --view address
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))
@@ -77,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as e:
         return fail(str(e))
     mode = "realtime" if args.realtime else "lockstep"
+    try:  # bound before any process starts: a port in use is bad input (exit 2)
+        live = live_options.open_for_trial(args, cfg)
+    except ConfigError as e:
+        return fail(str(e))
     try:
         with progress_bar(cfg.ticks, f"launch {cfg.robots} robots", args.progress) as bar:
             last = [0]
@@ -89,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
                                   executor=args.executor, domain_id=args.domain_id,
                                   dead_timeout_s=args.dead_timeout,
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
-                                  on_progress=progress, verbose=args.verbose)
+                                  on_progress=progress, verbose=args.verbose,
+                                  live=live.server if live else None)
     except LaunchInterrupted:
         print("ei-forage: interrupted; the run was stopped" +
               (f" and {record} closed" if record else ""), file=sys.stderr)
@@ -97,6 +105,10 @@ def run(args: argparse.Namespace) -> int:
     except LaunchError as e:
         print(f"ei-forage: error: {e}", file=sys.stderr)
         return 1
+    finally:
+        if live is not None:
+            live.close()
+            print(live.report(), file=sys.stderr)
     if result.dead:
         print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
               file=sys.stderr)

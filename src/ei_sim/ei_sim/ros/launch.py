@@ -243,9 +243,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  domain_id: int | None = None, dead_timeout_s: float = 10.0,
                  graph_timeout_s: float = 60.0, sim_time: bool = True,
                  on_progress: Callable[[int], None] | None = None,
-                 verbose: bool = False) -> LaunchResult:
+                 verbose: bool = False, live=None) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
-    started, graph up, trial done) on stderr."""
+    started, graph up, trial done) on stderr; ``live`` (a
+    :class:`ei_sim.live.server.LiveServer`) gets every message of the run."""
     from ei_coordination.ros.process import RosProcess, spin_until
 
     from ei_sim.ros.dds import DISCOVERY_VARIABLES, isolated_env, pick_domain_id, shm_cleanup
@@ -271,10 +272,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             if record is not None:
                 children.start_recorder(cfg, seed, record)
             children.start_robots(cfg, seed, processes, executor, sim_time, run_token)
-            sim = proc.add(SimNode(parameter_overrides=sim_parameters(
+            sim = SimNode(parameter_overrides=sim_parameters(
                 cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
                 graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
-                on_progress=on_progress))
+                on_progress=on_progress)
+            sim = proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
             ex = proc.executor
             reported: set[str] = set()
             last_poll = [0.0]

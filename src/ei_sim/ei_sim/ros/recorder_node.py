@@ -101,18 +101,7 @@ class RecorderNode(Node):
         self._timer = self.create_timer(0.1, self._on_timer, clock=steady_clock())
 
     def _stamp_function(self, spec: topics.TopicSpec):
-        period = self.period_ns
-        if spec.name == topics.SUMMARY:
-            return None
-        if spec.type_name == topics.MARKERS_TYPE:
-            return codecs.marker_array_stamp_ns
-        if spec.type_name in (topics.CLOCK_TYPE, topics.TWIST_TYPE, topics.POSES_TYPE):
-            return codecs.header_stamp_ns
-        if spec.name.endswith("/observation"):
-            return lambda data: codecs.observation_tick(data) * period
-        if spec.name.endswith("/telemetry"):
-            return lambda data: codecs.telemetry_tick(data) * period
-        return None
+        return topics.log_time_function(spec, self.period_ns)
 
     def _on_message(self, topic: str, stamp, data: bytes) -> None:
         if self.bag.closed:

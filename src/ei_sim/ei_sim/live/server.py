@@ -1,0 +1,290 @@
+"""The run over the Foxglove WebSocket protocol (``--foxglove [HOST:]PORT``), with the
+official ``foxglove-sdk`` server.
+
+Every topic of the run is a channel with the bag's name, the bag's ``ros2msg`` schema
+(:func:`ei_msgs_py.codecs.msgdefs.message_definition`, the text :class:`BagWriter` writes)
+and ``cdr`` encoding, and carries the very bytes the bag gets, logged at the bag's log
+time (sim time, :func:`ei_msgs_py.topics.log_time_function`).  Foxglove decodes them as it
+decodes the bag.  One more channel, ``/ei/progress`` (JSON), carries the trial's progress
+for the shipped layout (``docs/foxglove/layout.json``): tick, sim time, pucks delivered,
+how many robots are using each method.
+
+Where the bytes come from: :meth:`LiveServer.tap_node` wraps the publishers and the raw
+subscriptions of the simulator node (nothing in the node changes): what it publishes
+(observations, ``/clock``, poses, markers, the end-of-trial topics) and what it receives
+(every robot's commands and telemetry) is logged before it goes on.  The simulator's
+process already holds every byte of the run, so a viewer costs no extra DDS delivery.
+
+A slow or vanished client never stalls the run: :meth:`foxglove.Channel.log` never
+blocks; the SDK keeps a bounded outbox per client (``message_backlog_size``, 1024
+messages) and drops the oldest message for that client when it is full (a client whose
+control queue fills too is disconnected).  The SDK does not count the dropped messages;
+it logs once when a client's outbox first overflows, and that is what is counted here
+(:attr:`LiveServer.overflowed`, per client).  The built-in view counts the ticks it
+missed on its side.  Nothing of this touches the trial: the tap only reads the bytes.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Callable, Iterable
+
+from ei_coordination.config import ConfigError
+from ei_msgs_py import codecs, topics
+from ei_msgs_py.records import Method
+
+from ei_sim.live.address import url_host
+
+__all__ = ["PROGRESS_TOPIC", "LiveServer", "METHOD_NAMES"]
+
+PROGRESS_TOPIC = "/ei/progress"
+METHOD_NAMES = {-1: "foraging", int(Method.NOISE): "noise", int(Method.AGGRESSION): "aggression",
+                int(Method.REPEL): "repel"}
+_PROGRESS_SCHEMA = {
+    "type": "object",
+    "title": "ei/Progress",
+    "properties": {
+        "tick": {"type": "integer"}, "ticks": {"type": "integer"},
+        "sim_time_s": {"type": "number"}, "delivered": {"type": "integer"},
+        "pucks": {"type": "integer"}, "robots": {"type": "integer"},
+        "done": {"type": "boolean"},
+        "methods": {"type": "object", "properties": {
+            name: {"type": "integer"} for name in METHOD_NAMES.values()}},
+        "shares": {"type": "array", "items": {"type": "object", "properties": {
+            "method": {"type": "string"}, "robots": {"type": "integer"},
+            "share": {"type": "number"}}}},
+    },
+}
+_SDK_LOGGER = "foxglove.websocket"
+LINGER_S = 0.5  # at the end, how long clients get to take what is queued for them
+
+
+class _Listener:
+    """The SDK's ServerListener: which clients subscribe to something."""
+
+    def __init__(self, owner: "LiveServer"):
+        self.owner = owner
+
+    def on_subscribe(self, client, channel) -> None:
+        with self.owner._lock:
+            self.owner.clients.add(client.id)
+            self.owner.subscriptions += 1
+
+    def on_unsubscribe(self, client, channel) -> None:
+        with self.owner._lock:
+            self.owner.subscriptions = max(0, self.owner.subscriptions - 1)
+
+
+class _OverflowCounter(logging.Handler):
+    """Counts the SDK's "outbox for client X full" records, per client."""
+
+    def __init__(self, owner: "LiveServer"):
+        super().__init__(logging.INFO)
+        self.owner = owner
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+        except Exception:  # noqa: BLE001 - a log record must never break the run
+            return
+        if "full" in text and "client" in text:
+            who = text.split("client", 1)[1].split()[0] if "client " in text else "?"
+            with self.owner._lock:
+                self.owner.overflowed[who] = self.owner.overflowed.get(who, 0) + 1
+
+
+class LiveServer:
+    """A Foxglove WebSocket server for one run's topics (``specs``: :class:`TopicSpec`).
+
+    ``period_ns`` is the trial's dt (log times of tick-stamped messages); ``ticks`` the
+    trial length (for the progress channel).  Raises ConfigError when it cannot listen
+    (a port in use, an address not of this machine).  Use as a context manager or call
+    :meth:`close`.
+    """
+
+    def __init__(self, host: str, port: int, specs: Iterable[topics.TopicSpec], period_ns: int, *,
+                 ticks: int = 0, marker_every: int = 5, backlog: int | None = None,
+                 flag: str = "--foxglove", name: str = "ei-forage"):
+        import foxglove
+        from foxglove import Channel, Schema
+
+        from ei_msgs_py.codecs.msgdefs import message_definition
+
+        self._lock = threading.Lock()
+        self.clients: set[int] = set()  # ids of the clients that subscribed to something
+        self.subscriptions = 0
+        self.overflowed: dict[str, int] = {}  # client address -> outbox overflows logged
+        self.logged = 0  # messages handed to the SDK (some client was subscribed)
+        self.period_ns = max(1, int(period_ns))
+        self.ticks = int(ticks)
+        self.marker_every = max(1, int(marker_every))
+        self.last_ns = 0
+        self._closed = False
+        self._counter = _OverflowCounter(self)
+        sdk_log = logging.getLogger(_SDK_LOGGER)
+        sdk_log.addHandler(self._counter)
+        if sdk_log.level == logging.NOTSET or sdk_log.level > logging.INFO:
+            sdk_log.setLevel(logging.INFO)
+        sdk_log.propagate = False  # counted here, not printed in the middle of the run
+        self.context = foxglove.Context()
+        try:
+            self.server = foxglove.start_server(
+                name=name, host=host, port=port, context=self.context,
+                server_listener=_Listener(self), message_backlog_size=backlog)
+        except Exception as e:  # noqa: BLE001 - the SDK raises its own error types
+            sdk_log.removeHandler(self._counter)
+            why = (str(e).splitlines() or [type(e).__name__])[0].removeprefix("FoxgloveError: ")
+            raise ConfigError(f"{flag}: cannot listen on {url_host(host)}:{port}: {why}") from None
+        self.host = host
+        self.port = int(self.server.port)
+        self.channels: dict[str, tuple[object, Callable[[bytes], int | None] | None]] = {}
+        schemas: dict[str, object] = {}
+        for spec in specs:
+            type_name = spec.type_name
+            if type_name not in schemas:
+                schemas[type_name] = Schema(name=type_name, encoding="ros2msg",
+                                            data=message_definition(type_name).encode("utf-8"))
+            channel = Channel(spec.name, schema=schemas[type_name], message_encoding="cdr",
+                              context=self.context)
+            self.channels[spec.name] = (channel, topics.log_time_function(spec, self.period_ns))
+        self.progress = Channel(PROGRESS_TOPIC, schema=_PROGRESS_SCHEMA, context=self.context)
+        self._command_robot = {}
+        for spec in specs:
+            if spec.type_name == topics.TWIST_TYPE and spec.name.startswith("/robot_"):
+                self._command_robot[spec.name] = int(spec.name.split("/")[1].split("_")[1])
+        self.robots = len(self._command_robot)
+        self._commands: list[bytes | None] = [None] * self.robots
+        self._last_pucks: bytes | None = None
+
+    # ------------------------------------------------------------------ address
+
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        return f"ws://{url_host(host)}:{self.port}"
+
+    # ------------------------------------------------------------------ logging
+
+    def log(self, topic: str, data: bytes, log_ns: int | None = None) -> None:
+        """One message of ``topic`` (its CDR bytes), at ``log_ns`` (default: the bag's log
+        time of it).  Never raises for the message's sake: a stranger's bytes the stamp
+        cannot be read from get the latest sim time."""
+        entry = self.channels.get(topic)
+        if entry is None:
+            return
+        channel, stamp = entry
+        robot = self._command_robot.get(topic)
+        if robot is not None:
+            self._commands[robot] = data
+        if log_ns is None:
+            t = None
+            if stamp is not None:
+                try:
+                    t = stamp(data)
+                except (codecs.CodecError, ValueError, IndexError):
+                    t = None
+            log_ns = self.last_ns if t is None else t
+        if log_ns > self.last_ns:
+            self.last_ns = log_ns
+        if channel.has_sinks():
+            channel.log(data, log_time=log_ns)
+            self.logged += 1
+        if topic == topics.PUCK_POSES:
+            self._last_pucks = data
+            if (log_ns // self.period_ns) % self.marker_every == 0:
+                self._log_progress(log_ns, done=False)
+        elif topic == topics.SUMMARY:
+            self._log_progress(self.last_ns, done=True)
+
+    def progress_message(self, log_ns: int, done: bool) -> dict:
+        """The ``/ei/progress`` message now: from the last ``/world/pucks`` (delivered =
+        pucks in state 2) and each robot's last command (its method)."""
+        delivered = pucks = 0
+        if self._last_pucks is not None:
+            try:
+                _, _, poses = codecs.decode_pose_array(self._last_pucks)
+                pucks = len(poses)
+                delivered = int((poses[:, 2] == 2).sum())
+            except (codecs.CodecError, ValueError):
+                pass
+        counts = dict.fromkeys(METHOD_NAMES.values(), 0)
+        for data in self._commands:
+            if data is None:
+                continue
+            try:
+                counts[METHOD_NAMES[codecs.decode_command(data).method]] += 1
+            except (codecs.CodecError, KeyError):
+                pass
+        n = max(1, sum(counts.values()))
+        return {"tick": int(log_ns // self.period_ns), "ticks": self.ticks,
+                "sim_time_s": log_ns / 1e9, "delivered": delivered, "pucks": pucks,
+                "robots": self.robots, "done": done, "methods": counts,
+                "shares": [{"method": k, "robots": v, "share": round(v / n, 4)}
+                           for k, v in counts.items()]}
+
+    def _log_progress(self, log_ns: int, done: bool) -> None:
+        if self.progress.has_sinks():
+            self.progress.log(self.progress_message(log_ns, done), log_time=log_ns)
+
+    # ------------------------------------------------------------------ the tap
+
+    def tap_node(self, node):
+        """Log what ``node`` publishes and receives on the run's topics, before it goes
+        on (publishers: ``publish(bytes)``; subscriptions: raw callbacks).  Call it
+        before the node is added to an executor.  Returns the node."""
+        for pub in list(node.publishers):
+            if pub.topic_name in self.channels:
+                pub.publish = self._tee(pub.publish, pub.topic_name)
+        for sub in list(node.subscriptions):
+            if sub.topic_name in self.channels:
+                sub.callback = self._tee(sub.callback, sub.topic_name)
+        return node
+
+    def _tee(self, then: Callable[[bytes], object], topic: str) -> Callable[[bytes], object]:
+        log = self.log
+
+        def tee(data):
+            if isinstance(data, (bytes, bytearray, memoryview)):
+                log(topic, bytes(data) if not isinstance(data, bytes) else data)
+            return then(data)
+
+        return tee
+
+    # ------------------------------------------------------------------ the end
+
+    def stats(self) -> dict:
+        with self._lock:
+            return {"clients": len(self.clients), "logged": self.logged,
+                    "overflowed": dict(self.overflowed)}
+
+    def describe(self) -> str:
+        """One line for the end of the run."""
+        s = self.stats()
+        text = f"{s['clients']} client(s), {s['logged']} messages sent"
+        if s["overflowed"]:
+            text += ("; outbox overflowed (oldest messages dropped for that client) for "
+                     + ", ".join(f"{k} ({v}x)" for k, v in sorted(s["overflowed"].items())))
+        else:
+            text += ", no client fell behind"
+        return text
+
+    def close(self, linger_s: float = LINGER_S) -> None:
+        """Stop the server; connected clients get ``linger_s`` to take what is queued."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.subscriptions and linger_s > 0:
+            time.sleep(linger_s)
+        try:
+            self.server.stop()
+        finally:
+            logging.getLogger(_SDK_LOGGER).removeHandler(self._counter)
+
+    def __enter__(self) -> "LiveServer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
