@@ -18,6 +18,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "launch": ("ei_sim.cli.launch", "run one trial as a ROS 2 node graph (simulator, recorder, N robot nodes)"),
     "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
     "replay": ("ei_sim.cli.replay", "republish a recorded bag on its topics, with /clock"),
+    "view": ("ei_sim.cli.view", "serve the built-in live view of a run's Foxglove WebSocket"),
     "report": ("ei_sim.cli.report", "summary, plots and animation of a recorded bag"),
     "sweep": ("ei_sim.cli.sweep", "run a declarative batch of trials in parallel"),
     "analyze": ("ei_sim.cli.analyze", "statistics, Figure-2 plots and report of a sweep"),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 from ei_sim.cli.common import number
+from ei_sim.live import options as live_options
 from ei_sim.ros.replay import run
 
 __all__ = ["add_arguments", "run"]
@@ -29,3 +30,4 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "has a subscriber")
     p.add_argument("--strict", action="store_true", help="refuse a truncated bag (exit 2)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    live_options.add_arguments(p)

@@ -8,6 +8,8 @@ import argparse
 import sys
 from dataclasses import dataclass
 
+from ei_coordination.config import ConfigError
+
 from ei_sim.live.address import (DEFAULT_HOST, FOXGLOVE_PORT, VIEW_PORT, parse_address)
 
 __all__ = ["Live", "add_arguments", "check", "open_live", "open_for_trial", "LAYOUT"]
@@ -21,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser, *, view: bool = True) -> None:
                    help=f"serve the run live over the Foxglove WebSocket protocol (default "
                         f"{DEFAULT_HOST}:{FOXGLOVE_PORT}; port 0: a free one); open "
                         f"{LAYOUT} in Foxglove and connect to ws://localhost:PORT")
+    p.add_argument("--foxglove-backlog", type=int, default=1024, metavar="N",
+                   help="messages queued per Foxglove client before the oldest are dropped "
+                        "for it (default 1024, the SDK's)")
     if view:
         p.add_argument("--view", nargs="?", const=f"{DEFAULT_HOST}:{VIEW_PORT}", default=None,
                        metavar="[HOST:]PORT",
@@ -55,6 +60,9 @@ def check(args: argparse.Namespace) -> tuple[tuple[str, int] | None, tuple[str, 
     if fox is None and view is not None:
         fox = f"{DEFAULT_HOST}:{FOXGLOVE_PORT}"
     fox_addr = None if fox is None else parse_address(fox, "--foxglove", FOXGLOVE_PORT)
+    backlog = getattr(args, "foxglove_backlog", 1024)
+    if not 1 <= backlog <= 1_000_000:
+        raise ConfigError(f"--foxglove-backlog must be in 1-1000000, got {backlog}")
     view_addr = None if view is None else parse_address(view, "--view", VIEW_PORT)
     return fox_addr, view_addr
 
@@ -68,7 +76,8 @@ def open_live(args: argparse.Namespace, specs, period_ns: int, *, ticks: int = 0
         return None
     from ei_sim.live.server import LiveServer
 
-    server = LiveServer(*fox_addr, specs, period_ns, ticks=ticks)
+    server = LiveServer(*fox_addr, specs, period_ns, ticks=ticks,
+                        backlog=getattr(args, "foxglove_backlog", 1024))
     view = None
     if view_addr is not None:
         from ei_sim.live.view import ViewServer

@@ -59,6 +59,7 @@ _PROGRESS_SCHEMA = {
 }
 _SDK_LOGGER = "foxglove.websocket"
 LINGER_S = 0.5  # at the end, how long clients get to take what is queued for them
+STOP_WAIT_S = 1.0  # then how long the server's stop may wait for them
 
 
 class _Listener:
@@ -121,6 +122,7 @@ class LiveServer:
         self.ticks = int(ticks)
         self.marker_every = max(1, int(marker_every))
         self.last_ns = 0
+        self.cut = 0  # connections cut at the end (their client never took its queue)
         self._closed = False
         self._counter = _OverflowCounter(self)
         sdk_log = logging.getLogger(_SDK_LOGGER)
@@ -236,18 +238,24 @@ class LiveServer:
         before the node is added to an executor.  Returns the node."""
         for pub in list(node.publishers):
             if pub.topic_name in self.channels:
-                pub.publish = self._tee(pub.publish, pub.topic_name)
+                pub.publish = self._tee(pub.publish, pub.topic_name, pad=True)
         for sub in list(node.subscriptions):
             if sub.topic_name in self.channels:
-                sub.callback = self._tee(sub.callback, sub.topic_name)
+                sub.callback = self._tee(sub.callback, sub.topic_name, pad=False)
         return node
 
-    def _tee(self, then: Callable[[bytes], object], topic: str) -> Callable[[bytes], object]:
+    def _tee(self, then: Callable[[bytes], object], topic: str, *,
+             pad: bool) -> Callable[[bytes], object]:
+        """``pad``: what is published goes out as the subscribers (and the bag) receive
+        it: rmw_fastrtps pads a serialized payload with zeros to a multiple of 4 bytes."""
         log = self.log
 
         def tee(data):
             if isinstance(data, (bytes, bytearray, memoryview)):
-                log(topic, bytes(data) if not isinstance(data, bytes) else data)
+                data_ = bytes(data)
+                if pad and len(data_) % 4:
+                    data_ += b"\0" * (-len(data_) % 4)
+                log(topic, data_)
             return then(data)
 
         return tee
@@ -257,7 +265,7 @@ class LiveServer:
     def stats(self) -> dict:
         with self._lock:
             return {"clients": len(self.clients), "logged": self.logged,
-                    "overflowed": dict(self.overflowed)}
+                    "overflowed": dict(self.overflowed), "cut": self.cut}
 
     def describe(self) -> str:
         """One line for the end of the run."""
@@ -268,6 +276,8 @@ class LiveServer:
                      + ", ".join(f"{k} ({v}x)" for k, v in sorted(s["overflowed"].items())))
         else:
             text += ", no client fell behind"
+        if s["cut"]:
+            text += f"; {s['cut']} connection(s) of clients that stopped reading cut at the end"
         return text
 
     def close(self, linger_s: float = LINGER_S) -> None:
@@ -278,7 +288,15 @@ class LiveServer:
         if self.subscriptions and linger_s > 0:
             time.sleep(linger_s)
         try:
-            self.server.stop()
+            # foxglove-sdk's stop() waits until every client took what is queued for it:
+            # a client that never reads would hold the end of the run forever.  So stop
+            # in a thread, and cut the connections still open after STOP_WAIT_S.
+            stopper = threading.Thread(target=self.server.stop, name="foxglove-stop", daemon=True)
+            stopper.start()
+            stopper.join(STOP_WAIT_S)
+            if stopper.is_alive():
+                self.cut = _cut_connections(self.port)
+                stopper.join(STOP_WAIT_S)
         finally:
             logging.getLogger(_SDK_LOGGER).removeHandler(self._counter)
 
@@ -288,3 +306,38 @@ class LiveServer:
     def __exit__(self, *exc) -> None:
         self.close()
 
+
+
+def _cut_connections(port: int) -> int:
+    """Shut down this process's accepted TCP connections on ``port`` (the server's
+    clients): /proc/net/tcp* gives their socket inodes, /proc/self/fd the descriptors."""
+    import os
+    import socket
+
+    inodes = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            if len(f) > 9 and int(f[1].rsplit(":", 1)[1], 16) == port and f[3] != "0A":  # not LISTEN
+                inodes.add(f[9])
+    cut = 0
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:[") and target[8:-1] in inodes:
+            try:
+                s = socket.socket(fileno=os.dup(int(fd)))
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                    cut += 1
+                finally:
+                    s.close()
+            except OSError:
+                pass
+    return cut

@@ -86,7 +86,7 @@ def _sleep_until(deadline: float) -> None:
 
 
 def _play(messages: Iterator, pubs: dict, clock_pub, rate: float,
-          synth_clock: bool, stats: ReplayStats) -> None:
+          synth_clock: bool, stats: ReplayStats, live=None) -> None:
     """Publish one pass of the bag, on time."""
     from ei_msgs_py import codecs
 
@@ -104,6 +104,8 @@ def _play(messages: Iterator, pubs: dict, clock_pub, rate: float,
             last_clock = log_ns
         pub = pubs.get(topic)
         if pub is not None:
+            if live is not None:  # --foxglove: the bag's bytes at the bag's log time
+                live.log(topic, bytes(data), log_ns)
             pub.publish(data)
             stats.published += 1
 
@@ -116,6 +118,13 @@ def run(args: argparse.Namespace) -> int:
     from ei_sim.bags.summary import quiet_bag_log
     from ei_sim.cli.main import fail
 
+    from ei_coordination.config import ConfigError
+    from ei_sim.live import options as live_options
+
+    try:
+        live_options.check(args)  # a malformed --foxglove / --view address, before the bag
+    except ConfigError as e:
+        return fail(str(e))
     quiet_bag_log()  # the truncation gets our one warning line, not the reader's too
     try:
         reader = open_bag(args.bag, strict=args.strict)
@@ -159,6 +168,42 @@ def run(args: argparse.Namespace) -> int:
     span = reader.time_range_ns
     span_s = 0.0 if span is None else (span[1] - span[0]) / 1e9
 
+    try:  # the live servers (--foxglove, --view): bound before anything plays
+        live = live_options.open_live(args, _live_specs(info, wanted), _bag_period_ns(reader),
+                                      quiet=args.quiet)
+    except ConfigError as e:
+        return fail(str(e))
+    try:
+        return _replay(args, reader, wanted, types, synth_clock, total, span_s,
+                       live.server if live else None)
+    finally:
+        if live is not None:
+            live.close()
+            if not args.quiet:
+                print(live.report(), file=sys.stderr)
+
+
+def _live_specs(info: dict, wanted: list[str]) -> list:
+    from ei_msgs_py import topics as topic_names
+
+    return [topic_names.TopicSpec(t, info[t].type_name, _DEFAULT_OFFER, "", "", "") for t in wanted]
+
+
+def _bag_period_ns(reader) -> int:
+    """The recorded trial's dt (its config in the bag), 0.1 s when the bag does not say."""
+    import json
+
+    from ei_msgs_py import codecs
+
+    try:
+        cfg = json.loads(reader.metadata().get("custom_data", {}).get("ei.config", "{}"))
+        return codecs.dt_ns(float(cfg.get("world", {}).get("dt", 0.1)))
+    except (ValueError, TypeError, AttributeError, OSError):
+        return codecs.dt_ns(0.1)
+
+
+def _replay(args, reader, wanted, types, synth_clock, total, span_s, live) -> int:
+    from ei_msgs_py import topics as topic_names
     from ei_coordination.ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
     from rclpy.node import Node
@@ -186,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
             try:
                 while True:
                     _play(reader.iter_messages(wanted), pubs, clock_pub, args.rate, synth_clock,
-                          stats)
+                          stats, live)
                     stats.loops += 1
                     if not args.loop:
                         break
