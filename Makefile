@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# e.g. make demo DEMO_ARGS=--realtime: the run is served live and the view's URL printed
+DEMO_ARGS ?=
 
 .PHONY: demo test bench clean colcon
 
@@ -13,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/ei-forage demo
+	$(VENV)/bin/ei-forage demo $(DEMO_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -13,6 +13,13 @@ time is reported beside the median.
 
     python scripts/bench_ros.py                       # 39 robots, 120 s, P = 1 2 3
     python scripts/bench_ros.py --robots 39 --duration 120 --processes 2 --record /tmp/b.mcap
+    python scripts/bench_ros.py --processes 2 --foxglove   # with and without a live viewer
+
+``--foxglove``: each repeat runs the trial twice, without and then with the Foxglove
+WebSocket server (``launch --foxglove``) and a viewer connected before tick 0 (the
+client of ``tests/foxglove_client.py`` in its own process, subscribed to what the
+shipped layout and the built-in view draw, or with ``--viewer-topics all`` to every
+topic), and reports the slowdown.
 """
 
 from __future__ import annotations
@@ -92,6 +99,45 @@ class CpuMeter:
         return {self.names[p]: self.end.get(p, float("nan")) - self.start[p] for p in self.start}
 
 
+VIEW_TOPICS = "/world/markers,/ei/progress,/world/robots,/world/pucks,/trial/summary"
+
+
+def _start_viewer(cfg, which: str):
+    """The live server of ``launch --foxglove`` and a viewer process subscribed to it
+    (waited for: connected before tick 0)."""
+    import subprocess
+
+    from ei_msgs_py import codecs, topics
+    from ei_sim.live.server import LiveServer
+
+    server = LiveServer("127.0.0.1", 0, topics.run_topics(cfg.robots), codecs.dt_ns(cfg.world.dt),
+                        ticks=cfg.ticks)
+    client = Path(__file__).resolve().parents[1] / "tests" / "foxglove_client.py"
+    cmd = [sys.executable, str(client), server.url, "--until-closed"]
+    if which == "layout":
+        cmd += ["--topics", VIEW_TOPICS]
+    viewer = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    end = time.monotonic() + 30
+    while server.stats()["clients"] < 1 and time.monotonic() < end:
+        time.sleep(0.05)
+    return server, viewer
+
+
+def _stop_viewer(server, viewer) -> str:
+    import json
+
+    server.close()
+    try:
+        out, _ = viewer.communicate(timeout=30)
+        got = json.loads(out)["messages"]
+    except Exception:  # noqa: BLE001 - the benchmark reports it
+        viewer.kill()
+        got = "?"
+    s = server.stats()
+    return (f", viewer took {got} of {s['logged']} messages sent"
+            + (f", overflowed {s['overflowed']}" if s["overflowed"] else ""))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", type=int, default=39)
@@ -103,6 +149,10 @@ def main() -> int:
     ap.add_argument("--executor", default="events", choices=("events", "single"))
     ap.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--record", action="store_true", help="also record a bag (to a temp dir)")
+    ap.add_argument("--foxglove", action="store_true",
+                    help="each run also with the live server and a viewer connected")
+    ap.add_argument("--viewer-topics", default="layout", choices=("layout", "all"),
+                    help="what the viewer subscribes to (default: the layout's and view's topics)")
     args = ap.parse_args()
 
     cfg = TrialConfig(robots=args.robots, selector=args.selector,
@@ -119,22 +169,30 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for p in args.processes:
             walls, totals, cpus = [], [], []
+            viewed: list[float] = []
             for r in range(args.repeat):
-                meter = CpuMeter(1, cfg.ticks)
-                bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
-                res = launch_trial(cfg, args.seed, processes=p, record=bag,
-                                   executor=args.executor, sim_time=args.robot_clock,
-                                   on_progress=meter)
-                same = res.summary == ref
-                ok &= same
-                walls.append(res.wall_s)
-                totals.append(res.total_wall_s)
-                cpus.append(meter.report())
-                size = f", bag {Path(bag).stat().st_size / 1e6:.1f} MB" if bag else ""
-                print(f"  P={p} run {r + 1}: {res.wall_s:.2f} s trial wall "
-                      f"({res.total_wall_s:.2f} s with start-up and shutdown), "
-                      f"{res.ticks_per_s:.0f} ticks/s, real-time factor "
-                      f"{res.real_time_factor:.1f}, same summary as headless: {same}{size}")
+                for live in ([False, True] if args.foxglove else [False]):
+                    meter = CpuMeter(1, cfg.ticks)
+                    bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
+                    server, viewer = _start_viewer(cfg, args.viewer_topics) if live else (None, None)
+                    try:
+                        res = launch_trial(cfg, args.seed, processes=p, record=bag,
+                                           executor=args.executor, sim_time=args.robot_clock,
+                                           on_progress=meter, live=server)
+                    finally:
+                        got = _stop_viewer(server, viewer) if live else ""
+                    same = res.summary == ref
+                    ok &= same
+                    (viewed if live else walls).append(res.wall_s)
+                    if not live:
+                        totals.append(res.total_wall_s)
+                        cpus.append(meter.report())
+                    size = f", bag {Path(bag).stat().st_size / 1e6:.1f} MB" if bag else ""
+                    print(f"  P={p} run {r + 1}{' with a viewer' if live else ''}: "
+                          f"{res.wall_s:.2f} s trial wall "
+                          f"({res.total_wall_s:.2f} s with start-up and shutdown), "
+                          f"{res.ticks_per_s:.0f} ticks/s, real-time factor "
+                          f"{res.real_time_factor:.1f}, same summary as headless: {same}{size}{got}")
             best = min(walls)
             cpu = cpus[walls.index(best)]
             cpu_text = ", ".join(f"{k} {v:.2f}" for k, v in cpu.items())
@@ -143,6 +201,12 @@ def main() -> int:
                   f"{cfg.duration_s / statistics.median(walls):.1f}), "
                   f"{best / head_s:.1f}x the headless wall; CPU s during the trial: {cpu_text} "
                   f"(sum {sum(cpu.values()):.2f})")
+            if viewed:
+                print(f"P={p} with a viewer ({args.viewer_topics} topics): best {min(viewed):.2f} s "
+                      f"(median {statistics.median(viewed):.2f}) against {best:.2f} s "
+                      f"(median {statistics.median(walls):.2f}) without: "
+                      f"{100 * (min(viewed) / best - 1):+.1f}% best, "
+                      f"{100 * (statistics.median(viewed) / statistics.median(walls) - 1):+.1f}% median")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     if not ok:
         print("MISMATCH: a ROS run's summary differs from the headless one", file=sys.stderr)

@@ -130,10 +130,12 @@ class FoxgloveClient:
 def main() -> int:
     ap = argparse.ArgumentParser(description="a Foxglove viewer that takes every message")
     ap.add_argument("url")
+    ap.add_argument("--topics", default=None,
+                    help="comma-separated topics to subscribe to (default: every channel)")
     ap.add_argument("--until-closed", action="store_true",
                     help="stay connected until the server closes (default: 5 s)")
     args = ap.parse_args()
-    c = FoxgloveClient(args.url, keep=False)
+    c = FoxgloveClient(args.url, args.topics.split(",") if args.topics else None, keep=False)
     c.wait_closed(None if args.until_closed else 5.0)
     c.close()
     print(json.dumps({"messages": sum(c.counts.values()), "topics": len(c.counts)}))

@@ -22,6 +22,7 @@ MODULE_KEYS = {
     "tqdm": "python3-tqdm", "pymunk": "python3-pymunk-pip", "mcap": "python3-mcap-pip",
     "mcap_ros2": "mcap-ros2-support", "nashpy": "python3-nashpy-pip",
     "distributed": "python3-dask-distributed-pip", "dask": "python3-dask-distributed-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
     "rclpy": "rclpy", "ament_index_python": "rclpy",  # rclpy depends on ament_index_python
     "std_msgs": "std_msgs", "geometry_msgs": "geometry_msgs", "rosgraph_msgs": "rosgraph_msgs",
     "visualization_msgs": "visualization_msgs", "builtin_interfaces": "builtin_interfaces",

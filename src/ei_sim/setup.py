@@ -11,7 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
-    package_data={'ei_sim': ['presets/*.toml', 'data/*']},
+    package_data={'ei_sim': ['presets/*.toml', 'data/*', 'live/web/*']},
     include_package_data=True,
     zip_safe=False,
     maintainer='EI foraging developers',

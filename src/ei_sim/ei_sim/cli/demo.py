@@ -5,6 +5,10 @@ seconds, lockstep, recorded to ``out/demo.mcap`` (open it in Foxglove: the
 ``/world/markers`` MarkerArray shows the arena, the pucks and the robots coloured by
 the coordination method they are using).  Takes well under a minute.  Every
 ``launch`` flag works here too and overrides these defaults.
+
+With ``--realtime`` (``make demo DEMO_ARGS=--realtime``) the run is also served live:
+the Foxglove WebSocket on ws://127.0.0.1:8765 and the built-in view, whose URL is
+printed (http://127.0.0.1:8080/), unless ``--foxglove`` / ``--view`` say otherwise.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import argparse
 from pathlib import Path
 
 from ei_sim.cli import launch
+from ei_sim.live.address import DEFAULT_HOST, VIEW_PORT
 
 DEFAULT_BAG = "out/demo.mcap"
 
@@ -25,6 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.realtime and args.foxglove is None and args.view is None:
+        args.view = f"{DEFAULT_HOST}:{VIEW_PORT}"  # watch it live: the URL is printed
     if args.record == DEFAULT_BAG:
         Path(DEFAULT_BAG).parent.mkdir(parents=True, exist_ok=True)
     return launch.run(args)

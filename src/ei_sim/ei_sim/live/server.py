@@ -229,6 +229,7 @@ class LiveServer:
     def _log_progress(self, log_ns: int, done: bool) -> None:
         if self.progress.has_sinks():
             self.progress.log(self.progress_message(log_ns, done), log_time=log_ns)
+            self.logged += 1
 
     # ------------------------------------------------------------------ the tap
 
