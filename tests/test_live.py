@@ -251,3 +251,51 @@ def test_slow_and_vanished_clients_neither_stall_nor_change_the_run(token):
     stamps = [codecs.header_stamp_ns(d) for _, d in good.topic(topics.ROBOT_POSES)]
     assert stamps and stamps[-1] == 600 * codecs.dt_ns(0.1)
     assert good.topic(topics.SUMMARY)
+
+
+def test_replay_serves_the_bags_messages(token, tmp_path):
+    """``ei-forage replay --foxglove``: a viewer gets the bag's messages, bytes and log
+    times as recorded."""
+    from bagmaker import make_bag, small_config
+
+    bag_path = tmp_path / "made.mcap"
+    make_bag(bag_path, small_config(robots=2, duration_s=3.0))
+    run = LiveRun(["replay", str(bag_path), "--rate", "4", "--delay", "1", "--foxglove", "0"], token)
+    client = None
+    try:
+        client = FoxgloveClient(run.url())
+        _, err = run.finish()
+        assert run.p.returncode == 0, err
+        assert client.wait_closed(10)
+    finally:
+        run.kill()
+        if client is not None:
+            client.close()
+    bag: dict[str, list] = defaultdict(list)
+    for topic, _type, log_ns, data in open_bag(bag_path).iter_messages():
+        bag[topic].append((log_ns, bytes(data)))
+    assert set(bag) <= {ch["topic"] for ch in client.channels.values()}
+    for topic, messages in bag.items():
+        assert sorted(client.topic(topic)) == sorted(messages), topic
+    assert "1 client(s)" in err
+
+
+def test_demo_realtime_prints_the_view_url(token):
+    """``make demo DEMO_ARGS=--realtime``: the run is served live and the view's URL
+    printed; the page and its script are served from the package."""
+    import urllib.request
+
+    run = LiveRun(["demo", "--realtime", "--duration", "2", "--record", "/dev/null",
+                   "--view", "0", "--foxglove", "0"], token)
+    try:
+        page = run.url(VIEW_LINE)
+        html = urllib.request.urlopen(page, timeout=10).read().decode()
+        script = urllib.request.urlopen(page + "view.js", timeout=10).read().decode()
+        config = json.loads(urllib.request.urlopen(page + "config.json", timeout=10).read())
+        _, err = run.finish()
+    finally:
+        run.kill()
+    assert run.p.returncode == 0, err
+    assert '<script src="view.js">' in html and "decodePoseArray" in script
+    assert "http" not in script.replace("https://", "").split("fetch(")[0]  # no CDN
+    assert config["ws"] == run.url()

@@ -180,6 +180,9 @@ class LiveServer:
         robot = self._command_robot.get(topic)
         if robot is not None:
             self._commands[robot] = data
+        sinks = channel.has_sinks()
+        if not sinks and topic != topics.PUCK_POSES and topic != topics.SUMMARY:
+            return
         if log_ns is None:
             t = None
             if stamp is not None:
@@ -190,7 +193,7 @@ class LiveServer:
             log_ns = self.last_ns if t is None else t
         if log_ns > self.last_ns:
             self.last_ns = log_ns
-        if channel.has_sinks():
+        if sinks:
             channel.log(data, log_time=log_ns)
             self.logged += 1
         if topic == topics.PUCK_POSES:
@@ -247,18 +250,42 @@ class LiveServer:
 
     def _tee(self, then: Callable[[bytes], object], topic: str, *,
              pad: bool) -> Callable[[bytes], object]:
-        """``pad``: what is published goes out as the subscribers (and the bag) receive
-        it: rmw_fastrtps pads a serialized payload with zeros to a multiple of 4 bytes."""
+        """A publish or callback that logs ``topic``'s message first.  ``pad``: what is
+        published goes out as the subscribers (and the bag) receive it: rmw_fastrtps
+        pads a serialized payload with zeros to a multiple of 4 bytes.
+
+        The hot path (every message of the run goes through it, about 80 a tick at 39
+        robots) does the least it can: topics nobody subscribed to cost one
+        ``has_sinks`` call; only ``/clock`` (the latest sim time), the commands (each
+        robot's method) and ``/world/pucks`` (deliveries) are looked at always."""
+        channel, _ = self.channels[topic]
+        has_sinks = channel.has_sinks
         log = self.log
 
-        def tee(data):
-            if isinstance(data, (bytes, bytearray, memoryview)):
-                data_ = bytes(data)
-                if pad and len(data_) % 4:
-                    data_ += b"\0" * (-len(data_) % 4)
-                log(topic, data_)
-            return then(data)
+        def padded(data) -> bytes:
+            data = bytes(data)
+            return data + b"\0" * (-len(data) % 4) if pad and len(data) % 4 else data
 
+        robot = self._command_robot.get(topic)
+        if topic == topics.CLOCK:
+            def tee(data):
+                try:
+                    self.last_ns = max(self.last_ns, codecs.header_stamp_ns(data))
+                except (codecs.CodecError, TypeError):
+                    pass
+                if has_sinks():
+                    log(topic, padded(data))
+                return then(data)
+        elif robot is not None or topic in (topics.PUCK_POSES, topics.SUMMARY):
+            def tee(data):
+                if isinstance(data, (bytes, bytearray, memoryview)):
+                    log(topic, padded(data))  # remembered for /ei/progress
+                return then(data)
+        else:
+            def tee(data):
+                if has_sinks() and isinstance(data, (bytes, bytearray, memoryview)):
+                    log(topic, padded(data))
+                return then(data)
         return tee
 
     # ------------------------------------------------------------------ the end
