@@ -18,8 +18,8 @@ time is reported beside the median.
 ``--foxglove``: each repeat runs the trial twice, without and then with the Foxglove
 WebSocket server (``launch --foxglove``) and a viewer connected before tick 0 (the
 client of ``tests/foxglove_client.py`` in its own process, subscribed to what the
-shipped layout and the built-in view draw, or with ``--viewer-topics all`` to every
-topic), and reports the slowdown.
+shipped layout draws, ``--viewer-topics view`` what the built-in view draws, ``all``
+every topic), and reports the slowdown.
 """
 
 from __future__ import annotations
@@ -99,7 +99,9 @@ class CpuMeter:
         return {self.names[p]: self.end.get(p, float("nan")) - self.start[p] for p in self.start}
 
 
-VIEW_TOPICS = "/world/markers,/ei/progress,/world/robots,/world/pucks,/trial/summary"
+# what a viewer subscribes to: Foxglove with the shipped layout, the built-in view, all
+VIEWERS = {"layout": "/world/markers,/ei/progress",
+           "view": "/world/robots,/world/pucks,/world/markers,/trial/summary", "all": None}
 
 
 def _start_viewer(cfg, which: str):
@@ -114,8 +116,8 @@ def _start_viewer(cfg, which: str):
                         ticks=cfg.ticks)
     client = Path(__file__).resolve().parents[1] / "tests" / "foxglove_client.py"
     cmd = [sys.executable, str(client), server.url, "--until-closed"]
-    if which == "layout":
-        cmd += ["--topics", VIEW_TOPICS]
+    if VIEWERS[which]:
+        cmd += ["--topics", VIEWERS[which]]
     viewer = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     end = time.monotonic() + 30
     while server.stats()["clients"] < 1 and time.monotonic() < end:
@@ -151,8 +153,10 @@ def main() -> int:
     ap.add_argument("--record", action="store_true", help="also record a bag (to a temp dir)")
     ap.add_argument("--foxglove", action="store_true",
                     help="each run also with the live server and a viewer connected")
-    ap.add_argument("--viewer-topics", default="layout", choices=("layout", "all"),
-                    help="what the viewer subscribes to (default: the layout's and view's topics)")
+    ap.add_argument("--viewer-topics", default="layout", choices=sorted(VIEWERS),
+                    help="what the viewer subscribes to: layout (what Foxglove subscribes to "
+                         "with docs/foxglove/layout.json; default), view (what the built-in "
+                         "view subscribes to), all (every topic)")
     args = ap.parse_args()
 
     cfg = TrialConfig(robots=args.robots, selector=args.selector,
@@ -170,8 +174,12 @@ def main() -> int:
         for p in args.processes:
             walls, totals, cpus = [], [], []
             viewed: list[float] = []
+            viewed_cpu: list[dict[str, float]] = []
             for r in range(args.repeat):
-                for live in ([False, True] if args.foxglove else [False]):
+                # with and without a viewer in turn, in alternating order (the host's
+                # load drifts: neither gets all the quiet moments)
+                order = [False, True] if r % 2 == 0 else [True, False]
+                for live in (order if args.foxglove else [False]):
                     meter = CpuMeter(1, cfg.ticks)
                     bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
                     server, viewer = _start_viewer(cfg, args.viewer_topics) if live else (None, None)
@@ -184,7 +192,9 @@ def main() -> int:
                     same = res.summary == ref
                     ok &= same
                     (viewed if live else walls).append(res.wall_s)
-                    if not live:
+                    if live:
+                        viewed_cpu.append(meter.report())
+                    else:
                         totals.append(res.total_wall_s)
                         cpus.append(meter.report())
                     size = f", bag {Path(bag).stat().st_size / 1e6:.1f} MB" if bag else ""
@@ -207,6 +217,12 @@ def main() -> int:
                       f"(median {statistics.median(walls):.2f}) without: "
                       f"{100 * (min(viewed) / best - 1):+.1f}% best, "
                       f"{100 * (statistics.median(viewed) / statistics.median(walls) - 1):+.1f}% median")
+                sim_cpu = [c.get("launcher+sim", float("nan")) for c in cpus]
+                sim_cpu_v = [c.get("launcher+sim", float("nan")) for c in viewed_cpu]
+                print(f"P={p} CPU s of the launcher+sim process during the trial, median: "
+                      f"{statistics.median(sim_cpu_v):.2f} with a viewer, "
+                      f"{statistics.median(sim_cpu):.2f} without "
+                      f"({100 * (statistics.median(sim_cpu_v) / statistics.median(sim_cpu) - 1):+.1f}%)")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     if not ok:
         print("MISMATCH: a ROS run's summary differs from the headless one", file=sys.stderr)

@@ -299,3 +299,32 @@ def test_demo_realtime_prints_the_view_url(token):
     assert '<script src="view.js">' in html and "decodePoseArray" in script
     assert "http" not in script.replace("https://", "").split("fetch(")[0]  # no CDN
     assert config["ws"] == run.url()
+
+
+def test_the_shipped_layout_names_what_the_server_serves():
+    """docs/foxglove/layout.json: a 3D panel on /world/markers, a plot of the deliveries,
+    a table of the method shares, every path one the live server really carries."""
+    from ei_sim.live.server import PROGRESS_TOPIC, LiveServer
+
+    layout = json.loads((Path(__file__).resolve().parents[1] / "docs" / "foxglove"
+                         / "layout.json").read_text())
+    panels = layout["configById"]
+    kinds = {key.split("!")[0]: cfg for key, cfg in panels.items()}
+    assert set(kinds) == {"3D", "Plot", "Table"}
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    served = {s.name for s in topics.run_topics(3)} | {PROGRESS_TOPIC}
+    assert [t for t, c in kinds["3D"]["topics"].items() if c["visible"]] == [topics.MARKERS]
+    srv = LiveServer("127.0.0.1", 0, topics.run_topics(3), codecs.dt_ns(0.1), ticks=10)
+    try:
+        message = srv.progress_message(0, done=False)
+    finally:
+        srv.close()
+    for path in [p["value"] for p in kinds["Plot"]["paths"]] + [kinds["Table"]["topicPath"]]:
+        topic, _, field = path.partition(".")
+        assert topic in served and field in message, path
+    assert kinds["Plot"]["paths"][0]["value"] == "/ei/progress.delivered"
+    assert {row["method"] for row in message["shares"]} == {"foraging", "noise", "aggression", "repel"}
