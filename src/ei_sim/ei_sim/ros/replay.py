@@ -174,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as e:
         return fail(str(e))
     try:
-        return _replay(args, reader, wanted, types, synth_clock, total, span_s,
+        return _replay(args, reader, info, wanted, types, synth_clock, total, span_s,
                        live.server if live else None)
     finally:
         if live is not None:
@@ -202,7 +202,8 @@ def _bag_period_ns(reader) -> int:
         return codecs.dt_ns(0.1)
 
 
-def _replay(args, reader, wanted, types, synth_clock, total, span_s, live) -> int:
+def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live) -> int:
+    """Play the bag (after :func:`run` checked everything); ``live``: --foxglove's server."""
     from ei_msgs_py import topics as topic_names
     from ei_coordination.ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
