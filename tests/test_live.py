@@ -328,3 +328,24 @@ def test_the_shipped_layout_names_what_the_server_serves():
         assert topic in served and field in message, path
     assert kinds["Plot"]["paths"][0]["value"] == "/ei/progress.delivered"
     assert {row["method"] for row in message["shares"]} == {"foraging", "noise", "aggression", "repel"}
+
+
+def test_view_command_serves_the_page_for_a_given_server():
+    """``ei-forage view --connect ws://...``: the page, its script and a config naming
+    that server; Ctrl-C ends it with status 0."""
+    import urllib.request
+
+    p = subprocess.Popen(CLI + ["view", "--connect", "ws://127.0.0.1:9", "--listen", "0"],
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stderr.readline()
+        page = re.search(r"open (http://\S+)", line).group(1)
+        assert "view.js" in urllib.request.urlopen(page, timeout=10).read().decode()
+        config = json.loads(urllib.request.urlopen(page + "config.json", timeout=10).read())
+        assert config == {"ws": "ws://127.0.0.1:9"}
+        p.send_signal(signal.SIGINT)
+        assert p.wait(10) == 0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(5)

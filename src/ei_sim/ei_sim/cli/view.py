@@ -23,7 +23,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"{FOXGLOVE_PORT})")
     p.add_argument("--listen", default=f"{DEFAULT_HOST}:{VIEW_PORT}", metavar="[HOST:]PORT",
                    help=f"where to serve the page (default {DEFAULT_HOST}:{VIEW_PORT}; 0: a free port)")
-    p.add_argument("--seconds", type=float, default=None, help=argparse.SUPPRESS)  # tests
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,8 +38,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"ei-forage: view: open {server.url} (drawing {url}); Ctrl-C to stop",
           file=sys.stderr, flush=True)
     try:
-        end = None if args.seconds is None else time.monotonic() + args.seconds
-        while end is None or time.monotonic() < end:
+        while True:
             time.sleep(0.2)
     except KeyboardInterrupt:
         pass
