@@ -11,6 +11,7 @@ from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.selectors import load_needs
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+from ei_sim.live import options as live_options
 from ei_sim.ros.launch import (
     JoinTimeout,
     LaunchError,
@@ -55,6 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--join-timeout", type=float, default=120.0, metavar="SECONDS",
                    help="with --remote-robots: how long to wait for the other hosts' robots "
                         "(then exit 2; default 120)")
+    live_options.add_arguments(p)
 
 
 def default_processes(robots: int) -> int:
@@ -87,6 +89,7 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
         load_needs(cfg)  # what the selector reads before its trial (ACIM's thresholds)
     except OSError as e:
         raise ConfigError(f"cannot read what selector {cfg.selector} needs: {e.strerror or e}") from None
+    live_options.check(args)  # a malformed --foxglove / --view address
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))
@@ -124,6 +127,10 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as e:
         return fail(str(e))
     mode = "realtime" if args.realtime else "lockstep"
+    try:  # bound before any process starts: a port in use is bad input (exit 2)
+        live = live_options.open_for_trial(args, cfg)
+    except ConfigError as e:
+        return fail(str(e))
     try:
         with progress_bar(cfg.ticks, f"launch {cfg.robots} robots", args.progress) as bar:
             last = [0]
@@ -137,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
                                   dead_timeout_s=args.dead_timeout,
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
                                   on_progress=progress, verbose=args.verbose,
+                                  live=live.server if live else None,
                                   **({"remote_robots": args._remote, "peers": args._peers,
                                       "join_timeout_s": args.join_timeout} if args._remote else {}))
     except LaunchInterrupted:
@@ -149,6 +157,10 @@ def run(args: argparse.Namespace) -> int:
     except LaunchError as e:
         print(f"ei-forage: error: {e}", file=sys.stderr)
         return 1
+    finally:
+        if live is not None:
+            live.close()
+            print(live.report(), file=sys.stderr)
     if result.dead:
         print(f"ei-forage: warning: robots declared dead (unresponsive): {result.dead}",
               file=sys.stderr)

@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "robots": ("ei_sim.cli.robots", "run some of a trial's robots on this host, for a simulator on another"),
     "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
     "replay": ("ei_sim.cli.replay", "republish a recorded bag on its topics, with /clock"),
+    "view": ("ei_sim.cli.view", "serve the built-in live view of a run's Foxglove WebSocket"),
     "report": ("ei_sim.cli.report", "summary, plots and animation of a recorded bag"),
     "sweep": ("ei_sim.cli.sweep", "run a declarative batch of trials in parallel"),
     "analyze": ("ei_sim.cli.analyze", "statistics, Figure-2 plots and report of a sweep"),

@@ -251,11 +251,13 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  graph_timeout_s: float = 60.0, sim_time: bool = True,
                  on_progress: Callable[[int], None] | None = None,
                  verbose: bool = False, remote_robots: list[int] | None = None,
-                 peers: list[str] | None = None, join_timeout_s: float = 120.0) -> LaunchResult:
+                 peers: list[str] | None = None, join_timeout_s: float = 120.0,
+                 live=None) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
     (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
-    discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md)."""
+    discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md).  ``live`` (a
+    :class:`ei_sim.live.server.LiveServer`) gets every message of the run."""
     from ei_coordination.ros.process import RosProcess, spin_until
 
     from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
@@ -288,10 +290,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
             host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose)
                     if remote else None)
-            sim = proc.add(SimNode(parameter_overrides=sim_parameters(
+            sim = SimNode(parameter_overrides=sim_parameters(
                 cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
                 graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
-                on_progress=on_progress))
+                on_progress=on_progress)
+            sim = proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
             ex = proc.executor
             reported: set[str] = set()
             last_poll = [0.0]
