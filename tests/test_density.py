@@ -65,7 +65,7 @@ def test_a_thousand_robots_deliver_at_several_homes():
                   duration_s=120.0, checkpoints_s=(120.0,)).validate()
     world, sensors, ctrl, batch = build(cfg, 2)
     loop = HeadlessLoop(world, sensors, ctrl, batch)
-    assert loop.grid and world.neighbour_grid[0]
+    assert loop.grid and world.neighbour_grid
     where = set()
     for _ in range(cfg.ticks):
         before = len(world.deliveries)

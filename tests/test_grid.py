@@ -66,7 +66,7 @@ def test_a_grid_cell_must_have_a_size():
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="positive size"):
             Grid(5.0, bad, 10)
-    assert not worthwhile(4.0, 1.4) and worthwhile(5.0, 1.4)  # 3 cells a side, then 4
+    assert not worthwhile(16.7, 1.4) and worthwhile(17.0, 1.4)  # 12 cells a side, then 13
 
 
 def test_the_gripper_takes_the_same_puck_through_the_grid():
@@ -77,7 +77,7 @@ def test_the_gripper_takes_the_same_puck_through_the_grid():
 
     for seed in range(3):
         worlds = [build_trial(cfg, seed)[0] for _ in range(2)]
-        worlds[1].neighbour_grid[0] = False
+        worlds[1].set_neighbour_grid(False)
         jitter = np.random.default_rng(seed).normal(0, 0.03, (cfg.robots, 2))
         h = cfg.robots // 2
         for w in worlds:  # every robot asks; half have a puck or two near their gripper point
@@ -87,7 +87,7 @@ def test_the_gripper_takes_the_same_puck_through_the_grid():
             w.puck_pos[h: 2 * h] = grip + jitter[h: 2 * h] / 2
         for w in worlds:
             w._grasp(np.arange(w.n))
-        assert worlds[0].neighbour_grid[0] and (worlds[0].carrying >= 0).sum() > 50
+        assert worlds[0].neighbour_grid and (worlds[0].carrying >= 0).sum() > 50
         assert np.array_equal(worlds[0].carrying, worlds[1].carrying)
         assert np.array_equal(worlds[0].puck_state, worlds[1].puck_state)
 
@@ -103,7 +103,7 @@ def test_a_thousand_robot_trial_has_the_same_events_with_the_grid_as_with_all_pa
     out = []
     for grid in (True, False):
         world, sensors, ctrl, batch = build_trial(cfg, 11)
-        world.neighbour_grid[0] = grid
+        world.set_neighbour_grid(grid)
         loop = HeadlessLoop(world, sensors, ctrl, batch, grid=grid)
         assert loop.grid is grid
         events = []

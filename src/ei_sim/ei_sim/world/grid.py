@@ -15,8 +15,8 @@ puck) are clamped into the edge cells; clamping never separates two points by mo
 cells than their distance does, so no neighbour is missed.
 
 Cost per tick: O(N) to build, O(N x objects per neighbourhood) to query, against the
-O(N^2) of all pairs; in a small arena (at most 3 cells a side, the paper's 5 m world)
-the neighbourhood is the whole arena and :func:`worthwhile` says to scan all pairs.
+O(N^2) of all pairs; in a small arena (at most ``GRID_MIN_CELLS`` cells a side, the
+paper's 5 m world among them) the scan is faster and :func:`worthwhile` says to scan.
 """
 
 from __future__ import annotations
@@ -26,30 +26,58 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["Grid", "build", "cell_of", "gather", "window", "worthwhile"]
+__all__ = ["Grid", "build", "cell_of", "gather", "unpack", "window", "worthwhile"]
 
 
 class Grid:
-    """A grid's arrays for ``n`` objects, allocated once and rebuilt in place."""
+    """A grid's arrays for ``n`` objects, allocated once and rebuilt in place.
+
+    ``start``, ``items`` and ``cell_idx`` are views of one buffer, and the kernels called
+    every tick take the grid :attr:`packed` as that one buffer and its sizes (``unpack``
+    slices it inside the compiled code): numba pays about half a microsecond for every
+    array it receives from Python, which for a 39-robot tick of 55 us was measurable."""
 
     def __init__(self, arena: float, cell: float, n: int):
         if not (cell > 0.0 and math.isfinite(cell)):
             raise ValueError(f"a grid cell must be a positive size, not {cell!r}")
         self.cell = float(cell)
         self.nc = max(1, int(math.ceil(arena / cell)))
-        self.start = np.zeros(self.nc * self.nc + 1, dtype=np.int64)
-        self.items = np.zeros(max(n, 1), dtype=np.int64)
-        self.cell_idx = np.zeros(max(n, 1), dtype=np.int64)
+        self.size = self.nc * self.nc + 1  # of start
+        self.n = max(n, 1)
+        self.buf = np.zeros(self.size + 2 * self.n, dtype=np.int64)
+        self.start = self.buf[:self.size]
+        self.items = self.buf[self.size:self.size + self.n]
+        self.cell_idx = self.buf[self.size + self.n:]
 
     @property
     def arrays(self) -> tuple:
         """(start, items, cell_idx) for the compiled code."""
         return self.start, self.items, self.cell_idx
 
+    def packed(self, reach: int = 1) -> tuple:
+        """(buffer, start's size, objects, cell, nc, reach): :func:`unpack` undoes it."""
+        return self.buf, self.size, self.n, self.cell, self.nc, int(reach)
+
+
+@njit(cache=True, inline="always")
+def unpack(packed):
+    """``Grid.packed`` -> (start, items, cell_idx, cell, nc, reach)."""
+    buf, size, n, cell, nc, reach = packed
+    return buf[:size], buf[size:size + n], buf[size + n:size + 2 * n], cell, nc, reach
+
+
+#: cells a side above which a grid beats scanning every object (measured with
+#: ``scripts/bench_scale.py``-sized worlds: at 300 robots, 10 cells of the camera's range
+#: a side, the scan still took 0.31 ms of sensing a tick against the grid's 0.38; at
+#: 1,000, 18 cells, the grid took half the scan's time; docs/scale.md)
+GRID_MIN_CELLS = 12
+
 
 def worthwhile(arena: float, cell: float) -> bool:
-    """More than 3 cells a side: a 3 x 3 neighbourhood is less than the whole arena."""
-    return math.ceil(arena / cell) > 3
+    """More than ``GRID_MIN_CELLS`` cells a side: a 3 x 3 neighbourhood holds so small a
+    share of the arena's objects that finding them through the grid costs less than
+    scanning them all."""
+    return math.ceil(arena / cell) > GRID_MIN_CELLS
 
 
 @njit(cache=True, inline="always")

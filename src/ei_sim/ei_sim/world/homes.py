@@ -17,20 +17,20 @@ import math
 import numpy as np
 from numba import njit
 
-from ei_sim.world.grid import Grid, build, cell_of
+from ei_sim.world.grid import Grid, build, cell_of, unpack
 
 __all__ = ["Homes", "nearest", "nearest_offsets"]
 
 
 class Homes:
-    """Home points (H, 2) in metres and their grid, as one compiled-code argument."""
+    """Home points (H, 2) in metres and their grid (packed), as one compiled-code argument."""
 
     def __init__(self, points: list[tuple[float, float]], arena: float):
         self.points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         h = self.points.shape[0]
         grid = Grid(arena, arena / max(1, round(math.sqrt(h))), h)
         build(self.points, np.zeros(h, dtype=np.int64), -1, grid.cell, grid.nc, *grid.arrays)
-        self.arrays = (self.points, grid.start, grid.items, grid.cell, grid.nc)
+        self.arrays = (self.points, grid.packed())
 
     def __len__(self) -> int:
         return self.points.shape[0]
@@ -39,9 +39,10 @@ class Homes:
 @njit(cache=True, inline="always")
 def nearest(x, y, homes):
     """The index of the home nearest (x, y) (the lowest index among equally near ones)."""
-    points, start, items, cell, nc = homes
+    points, packed = homes
     if points.shape[0] == 1:
         return 0
+    start, items, _, cell, nc, _ = unpack(packed)
     cx, cy = cell_of(x, y, cell, nc)
     best, best_d2 = -1, math.inf
     for r in range(nc):

@@ -40,7 +40,7 @@ from ei_msgs_py.records import Command, ConflictEvent
 from numba import njit
 
 from ei_sim.world.models import make_world
-from ei_sim.world.grid import Grid, worthwhile
+from ei_sim.world.grid import Grid, unpack, worthwhile
 from ei_sim.world.grid import build as build_grid
 from ei_sim.world.homes import nearest
 from ei_sim.world.sensing import (
@@ -78,7 +78,7 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, homes, ranges,
                         scratch, memory, params, out, command, grids):
     """Every robot: its contacts (``sense_one``, or ``sense_one_grid`` through the
-    neighbour grids when ``grids`` says so) into the scratch row, ``perceive_one`` on
+    neighbour grids when ``grids`` is not None) into the scratch row, ``perceive_one`` on
     that row, and, unless it begins a conflict (Python chooses its method first), its
     command (``methods.write_command``).  Returns the number of robots beginning a
     conflict (their indices are in ``out``'s ``starts``)."""
@@ -87,25 +87,27 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     records, rand_buf, rand_ptr = memory
     mp = params[K_METHOD][0]
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
-    use_grid, robot_grid, puck_grid, puck_ids, candidates = grids
-    if use_grid:  # this tick's positions, once for every robot's queries
-        r_start, r_items, r_cidx, r_cell, r_nc, _ = robot_grid
+    home_pts = homes[0]
+    if grids is not None:  # this tick's positions, once for every robot's queries
+        robot_grid, puck_grid, ids = grids
+        r_start, r_items, r_cidx, r_cell, r_nc, r_reach = unpack(robot_grid)
+        p_start, p_items, p_cidx, p_cell, p_nc, p_reach = unpack(puck_grid)
+        puck_ids, candidates = ids[:puck_pos.shape[0]], ids[puck_pos.shape[0]:]
         build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx)
-        p_start, p_items, p_cidx, p_cell, p_nc, _ = puck_grid
         build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items, p_cidx)
-    rg = (robot_grid[0], robot_grid[1], robot_grid[3], robot_grid[4], robot_grid[5])
-    pg = (puck_grid[0], puck_grid[1], puck_grid[3], puck_grid[4], puck_grid[5])
+        rg = (r_start, r_items, r_cell, r_nc, r_reach)
+        pg = (p_start, p_items, p_cell, p_nc, p_reach)
     n_starts = 0
     for i in range(pose.shape[0]):
-        if use_grid:
+        if grids is not None:
             k, n = sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov,
                                   sense_range2, rg, pg, puck_offset, robot_offset, robot_signal,
                                   robot_ids, puck_ids, candidates)
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                              sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
-        home = homes[0][nearest(pose[i, 0], pose[i, 1], homes)]
-        home_i[0], home_i[1] = home[0] - pose[i, 0], home[1] - pose[i, 1]
+        h = nearest(pose[i, 0], pose[i, 1], homes)
+        home_i[0], home_i[1] = home_pts[h, 0] - pose[i, 0], home_pts[h, 1] - pose[i, 1]
         if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],
                         ones[:k], robot_offset[:n], ones[:n], robot_ids[:n], robot_signal[:n],
                         memory, params, out):
@@ -123,7 +125,7 @@ class HeadlessLoop:
     def __init__(self, world: World, sensors: Sensors, ctrl: Controller, batch: RobotBatch,
                  grid: bool | None = None):
         """``grid``: sense through neighbour grids (True), or scan all pairs (False);
-        by default the grid wherever the arena is more than 3 cells a side
+        by default the grid wherever the arena is more than ``GRID_MIN_CELLS`` cells a side
         (:func:`ei_sim.world.grid.worthwhile`).  Both give the same rows in the same order."""
         self.world, self.ctrl, self.batch = world, ctrl, batch
         self.ranges = sensors.ranges
@@ -135,9 +137,10 @@ class HeadlessLoop:
         if grid is None:
             grid = worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
         self.grid = bool(grid)
-        self.grids = (self.grid, (*robots.arrays, robots.cell, robots.nc, 1),
-                      (*pucks.arrays, pucks.cell, pucks.nc, 1), np.zeros(max(m, 1), dtype=np.int64),
-                      np.zeros(max(n, m, 1), dtype=np.int64))
+        # the grids packed (one array each), and scratch: pucks' ids, then candidates; None
+        # for the all-pairs scans (numba compiles that case apart, with no grid at all)
+        self.grids = (robots.packed(1), pucks.packed(1), np.zeros(m + max(n, m, 1), dtype=np.int64)) \
+            if self.grid else None
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
         self._args = positional(

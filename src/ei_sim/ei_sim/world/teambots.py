@@ -46,7 +46,7 @@ import pymunk.batch as pbatch
 from ei_coordination.params import positional
 from numba import njit
 
-from ei_sim.world.grid import Grid, window, worthwhile
+from ei_sim.world.grid import Grid, unpack, window, worthwhile
 from ei_sim.world.grid import build as build_grid
 from ei_sim.world.homes import nearest
 from ei_sim.world.solver import _FIELDS_GET as _FIELDS_GET_ALL
@@ -149,11 +149,8 @@ class TeamBotsWorld(World):
         self._cell = 2.0 * c.robot_radius + 2.0 * max_step + 2.0 * _TOUCH
         nc = max(1, int(math.ceil(c.arena_size / self._cell)))
         pucks = Grid(c.arena_size, self._cell, self.m)  # the gripper's: free pucks
-        # whether the gripper looks pucks up in the grid (an array: switchable, e.g. to
-        # the index-order scan the tests hold it against)
-        self.neighbour_grid = np.array([worthwhile(c.arena_size, self._cell)])
-        self._puck_grid = (self.neighbour_grid, *pucks.arrays, pucks.cell, pucks.nc,
-                           max(1, int(math.ceil(c.gripper_capture_radius / pucks.cell))))
+        self._gripper_grid = pucks.packed(max(1, int(math.ceil(c.gripper_capture_radius / pucks.cell))))
+        self.neighbour_grid = worthwhile(c.arena_size, self._cell)
         self._grid_head = np.full(nc * nc, -1, dtype=np.int64)
         self._grid_next = np.full(self.n, -1, dtype=np.int64)
         self._consts = np.array(TeamBotsConsts(
@@ -177,12 +174,22 @@ class TeamBotsWorld(World):
                                     puck_vel=self.puck_vel, width=_N_GET, at_vel=_VEL)
         self._captured = np.zeros(self.n, dtype=np.int64)  # pucks taken by one _capture call
         self._captured_n = np.zeros(1, dtype=np.int64)
+        self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
+        self._bind_kernel_args()
+
+    def set_neighbour_grid(self, on: bool) -> None:
+        """Whether the gripper looks pucks up in its grid (by default where the grid is
+        worthwhile) or scans them in index order (the oracle the tests hold it to)."""
+        self.neighbour_grid = bool(on)
+        self._bind_kernel_args()
+
+    def _bind_kernel_args(self) -> None:
+        c, cost = self.cfg, self.cost
         self._capture_args = positional(
             _capture, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
             pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
             offset=c.robot_radius, capture2=c.gripper_capture_radius ** 2, taken=self._captured,
-            n_taken=self._captured_n, grid=self._puck_grid)
-        self._drops = np.zeros((self.n, 3), dtype=np.int64)  # (robot, puck, delivered) per release
+            n_taken=self._captured_n, grid=self._gripper_grid if self.neighbour_grid else None)
         self._release_args = positional(
             _release, 1, fuel=self.fuel, limited=cost.limited, carrying=self.carrying,
             pose=self.robot_pose, puck_pos=self.puck_pos, puck_state=self.puck_state,
@@ -316,12 +323,12 @@ def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, c
     """Every robot that asks to grasp, can move and carries nothing takes the first free
     puck (index order) whose centre is within the capture radius of its gripper point,
     ``offset`` ahead along its turret; robots in index order.  The pucks taken go to
-    ``taken[:n_taken[0]]``; returns their number.  ``grid`` (on, start, items, cell
-    index, cell, nc, reach): with ``on[0]``, the free pucks are looked up in a neighbour
+    ``taken[:n_taken[0]]``; returns their number.  ``grid`` (``Grid.packed``, or None:
+    numba compiles the scan apart): given, the free pucks are looked up in a neighbour
     grid (:mod:`ei_sim.world.grid`, built at the first robot that asks) and the lowest
     index within the radius is the one taken, as the scan in index order takes it."""
-    on, start, items, cidx, cell, nc, reach = grid
-    use = on[0]
+    if grid is not None:
+        start, items, cidx, cell, nc, reach = unpack(grid)
     built = False
     n = 0
     for i in range(ask.shape[0]):
@@ -330,7 +337,7 @@ def _capture(ask, fuel, limited, carrying, pose, puck_pos, puck_state, offset, c
         gx = pose[i, 0] + offset * math.cos(pose[i, 2])
         gy = pose[i, 1] + offset * math.sin(pose[i, 2])
         best = -1
-        if use:
+        if grid is not None:
             if not built:
                 build_grid(puck_pos, puck_state, _FREE, cell, nc, start, items, cidx)
                 built = True
