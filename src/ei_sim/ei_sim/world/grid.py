@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["Grid", "build", "cell_of", "gather", "unpack", "window", "worthwhile"]
+__all__ = ["Grid", "build", "cell_of", "unpack", "window", "worthwhile"]
 
 
 class Grid:
@@ -93,22 +93,6 @@ def window(x, y, cell, nc, reach):
     """The cells within ``reach`` of the point's cell: x0, x1, y0, y1 (half-open ranges)."""
     cx, cy = cell_of(x, y, cell, nc)
     return max(cx - reach, 0), min(cx + reach + 1, nc), max(cy - reach, 0), min(cy + reach + 1, nc)
-
-
-@njit(cache=True, inline="always")
-def gather(x, y, grid, out):
-    """The objects in the cells within ``reach`` of the point's cell, into ``out``; returns
-    how many.  ``grid``: (start, items, cell, nc, reach).  In cell order (row by row), each
-    cell's in index order: not one ascending list."""
-    start, items, cell, nc, reach = grid
-    x0, x1, y0, y1 = window(x, y, cell, nc, reach)
-    n = 0
-    for gy in range(y0, y1):
-        for c in range(gy * nc + x0, gy * nc + x1):
-            for t in range(start[c], start[c + 1]):
-                out[n] = items[t]
-                n += 1
-    return n
 
 
 @njit(cache=True)

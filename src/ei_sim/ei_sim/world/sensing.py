@@ -20,7 +20,7 @@ from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
 from numba import njit
 
-from ei_sim.world.grid import gather
+from ei_sim.world.grid import window
 from ei_sim.world.homes import nearest_offsets
 from ei_sim.world.solver import PuckState, World
 
@@ -116,16 +116,22 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     are found, then their rows written (the same subtractions as the scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+    start, items, cell, nc, reach = puck_grid
+    x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_pucks = 0
-    for t in range(gather(x, y, puck_grid, candidates)):
-        k = candidates[t]
-        if puck_seen(puck_pos[k, 0] - x, puck_pos[k, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
-            n_pucks = _insert(puck_ids, n_pucks, k)
+    for row in range(y0 * nc, y1 * nc, nc):  # a row's cells x0..x1 are one run of items
+        for t in range(start[row + x0], start[row + x1]):
+            k = items[t]
+            if puck_seen(puck_pos[k, 0] - x, puck_pos[k, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
+                n_pucks = _insert(puck_ids, n_pucks, k)
+    start, items, cell, nc, reach = robot_grid
+    x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_robots = 0
-    for t in range(gather(x, y, robot_grid, candidates)):
-        k = candidates[t]
-        if robot_sensed(i, k, pose[k, 0] - x, pose[k, 1] - y, sense_range2):
-            n_robots = _insert(robot_ids, n_robots, k)
+    for row in range(y0 * nc, y1 * nc, nc):
+        for t in range(start[row + x0], start[row + x1]):
+            k = items[t]
+            if robot_sensed(i, k, pose[k, 0] - x, pose[k, 1] - y, sense_range2):
+                n_robots = _insert(robot_ids, n_robots, k)
     for j in range(n_pucks):
         k = puck_ids[j]
         puck_offset[j, 0], puck_offset[j, 1] = puck_pos[k, 0] - x, puck_pos[k, 1] - y
