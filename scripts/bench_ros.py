@@ -33,7 +33,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from ei_coordination.config import TrialConfig
+from ei_coordination.config import TrialConfig, at_density, parse_density
 from ei_sim.ros.launch import launch_trial
 from ei_sim.world.runner import run_trial
 
@@ -157,10 +157,13 @@ def main() -> int:
                     help="what the viewer subscribes to: layout (what Foxglove subscribes to "
                          "with docs/foxglove/layout.json; default), view (what the built-in "
                          "view subscribes to), all (every topic)")
+    ap.add_argument("--density", default=None, metavar="paper|ROBOTS_PER_M2",
+                    help="size the world for --robots at this density (as launch --density)")
     args = ap.parse_args()
 
     cfg = TrialConfig(robots=args.robots, selector=args.selector,
-                      duration_s=args.duration).validate()
+                      duration_s=args.duration, checkpoints_s=(args.duration,))
+    cfg = at_density(cfg, parse_density(args.density)) if args.density else cfg.validate()
     print(f"trial: {cfg.robots} robots, selector {cfg.selector}, {cfg.duration_s:g} s "
           f"({cfg.ticks} ticks), seed {args.seed}; machine: {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.2f} at start")
@@ -206,6 +209,14 @@ def main() -> int:
             best = min(walls)
             cpu = cpus[walls.index(best)]
             cpu_text = ", ".join(f"{k} {v:.2f}" for k, v in cpu.items())
+            # per tick: N observations out, N commands back (each taken by the simulator
+            # and published by a robot), /clock and two pose arrays; telemetry and
+            # markers are rarer and left out of the count
+            per_tick = 2 * cfg.robots + 3
+            msgs = per_tick * (cfg.ticks - 1)
+            print(f"P={p}: {per_tick} messages a tick; CPU per message, every process's "
+                  f"share summed: {1e6 * sum(cpu.values()) / msgs:.0f} us "
+                  f"(the simulator's process alone: {1e6 * cpu.get('launcher+sim', 0.0) / msgs:.0f} us)")
             print(f"P={p}: best {best:.2f} s (median {statistics.median(walls):.2f}), "
                   f"real-time factor {cfg.duration_s / best:.1f} (median "
                   f"{cfg.duration_s / statistics.median(walls):.1f}), "
