@@ -115,3 +115,14 @@ class UnknownTopicError(BagError, KeyError):
 
     def __str__(self) -> str:  # KeyError would repr() the message
         return str(self.args[0])
+
+
+class Closes:
+    """A ``with`` block over the object ends with its ``close()`` (the reader and the
+    writer: a writer always finishes its file, even when the body raised)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()

@@ -22,6 +22,7 @@ from mcap.well_known import Profile
 from ei_msgs_py.bag.errors import (
     BagError,
     BagNotFoundError,
+    Closes,
     DamagedBagError,
     EmptyBagError,
     MissingTopicsError,
@@ -125,7 +126,7 @@ def _not_mcap_hint(head: bytes) -> str:
     return ""
 
 
-class BagReader:
+class BagReader(Closes):
     """Reads a rosbag2 MCAP bag, intact or cut short; prefer :func:`open_bag`.
 
     ``strict=False`` (default): a truncated bag yields every message of its complete
@@ -197,12 +198,6 @@ class BagReader:
     def close(self) -> None:
         """Drop cached scan results; no file stays open between queries."""
         self._scan_result = None
-
-    def __enter__(self) -> BagReader:
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
     # -- what the file says about itself
 

@@ -16,6 +16,7 @@ from mcap.writer import Writer as _McapWriter
 
 from ei_msgs_py.bag.errors import (
     BagError,
+    Closes,
     UnknownTopicError,
 )
 from ei_msgs_py.bag.metadata import (
@@ -100,7 +101,7 @@ def _normalize_type_name(type_name: str) -> str:
 CUSTOM_DATA_RECORD = "custom_data"
 
 
-class BagWriter:
+class BagWriter(Closes):  # a with block always finishes the file, a complete, indexed bag
     """Writes a rosbag2-compatible MCAP file; use as a context manager.
 
     >>> with BagWriter(path) as bag:                      # doctest: +SKIP
@@ -152,14 +153,6 @@ class BagWriter:
         self._mcap.start(profile=Profile.ROS2, library=_library_string())
         if self._custom_data:
             self._mcap.add_metadata(CUSTOM_DATA_RECORD, dict(self._custom_data))
-
-    # -- context manager: always finish the file, even when the body raised, so that
-    #    whatever was recorded stays a complete, indexed bag.
-    def __enter__(self) -> BagWriter:
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
     @property
     def closed(self) -> bool:

@@ -341,16 +341,10 @@ def _cut_connections(port: int) -> int:
     import os
     import socket
 
-    inodes = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            lines = open(table).read().splitlines()[1:]
-        except OSError:
-            continue
-        for line in lines:
-            f = line.split()
-            if len(f) > 9 and int(f[1].rsplit(":", 1)[1], 16) == port and f[3] != "0A":  # not LISTEN
-                inodes.add(f[9])
+    from ei_sim.ros.dds import local_port, socket_rows
+
+    inodes = {f[9] for f in socket_rows("tcp")
+              if len(f) > 9 and local_port(f) == port and f[3] != "0A"}  # not LISTEN
     cut = 0
     for fd in os.listdir("/proc/self/fd"):
         try:

@@ -30,18 +30,25 @@ DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept f
 # ------------------------------------------------------------------ isolation
 
 
-def _bound_udp_ports() -> set[int]:
-    ports = set()
-    for name in ("/proc/net/udp", "/proc/net/udp6"):
+def socket_rows(protocol: str) -> list[list[str]]:
+    """The rows of ``/proc/net/<protocol>`` and ``<protocol>6`` (``udp``, ``tcp``), split
+    into fields, each with its local port (field 1's hexadecimal tail) checked present."""
+    rows = []
+    for name in (f"/proc/net/{protocol}", f"/proc/net/{protocol}6"):
         try:
             lines = Path(name).read_text().splitlines()[1:]
         except OSError:
             continue
-        for line in lines:
-            parts = line.split()
-            if len(parts) > 1:
-                ports.add(int(parts[1].rsplit(":", 1)[1], 16))
-    return ports
+        rows.extend(f for f in (line.split() for line in lines) if len(f) > 1 and ":" in f[1])
+    return rows
+
+
+def local_port(row: list[str]) -> int:
+    return int(row[1].rsplit(":", 1)[1], 16)
+
+
+def _bound_udp_ports() -> set[int]:
+    return {local_port(r) for r in socket_rows("udp")}
 
 
 def domain_in_use(domain_id: int, bound: set[int] | None = None) -> bool:
