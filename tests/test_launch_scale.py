@@ -29,7 +29,7 @@ def test_two_hundred_robots_in_lockstep_equal_the_headless_run(token):  # noqa: 
 def test_the_default_processes_follow_the_cores():
     import os
 
-    from ei_sim.cli.launch import default_processes
+    from ei_sim.ros.launch import default_processes
 
     cores = len(os.sched_getaffinity(0))
     assert default_processes(200) == cores and default_processes(1) == 1

@@ -4,7 +4,6 @@ input is checked before any process starts."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from ei_coordination.config import ConfigError, TrialConfig
@@ -17,6 +16,7 @@ from ei_sim.ros.launch import (
     LaunchError,
     LaunchInterrupted,
     check_record_path,
+    default_processes,
     launch_trial,
 )
 
@@ -57,16 +57,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --remote-robots: how long to wait for the other hosts' robots "
                         "(then exit 2; default 120)")
     live_options.add_arguments(p)
-
-
-def default_processes(robots: int) -> int:
-    """Robot containers by default: one per core this process may run on (the simulator
-    shares them), never more than the robots."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, robots))
 
 
 def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:

@@ -49,6 +49,16 @@ GRACE_S = 5.0  # how long a child gets to exit after being told to
 RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
 
 
+def default_processes(robots: int) -> int:
+    """Robot containers by default: one per core this process may run on (the simulator
+    shares them), never more than the robots."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, robots))
+
+
 class LaunchError(RuntimeError):
     """The run could not be carried out (one line for the user); exit status 1."""
 
@@ -267,7 +277,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
 
     remote = sorted(remote_robots or [])
     local = [i for i in range(cfg.robots) if i not in set(remote)]
-    processes = processes or min(2, len(local))
+    if not processes:  # one per core by default
+        processes = default_processes(len(local)) if local else 0
     t_start = time.monotonic()
     domain = pick_domain_id() if domain_id is None else domain_id
     env = network_env(domain, peers) if remote else isolated_env(domain)
