@@ -151,6 +151,8 @@ def main() -> int:
     ap.add_argument("--executor", default="events", choices=("events", "single"))
     ap.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--record", action="store_true", help="also record a bag (to a temp dir)")
+    ap.add_argument("--recorder", choices=("process", "composed"), default="process",
+                    help="with --record: which recorder (as launch --recorder)")
     ap.add_argument("--foxglove", action="store_true",
                     help="each run also with the live server and a viewer connected")
     ap.add_argument("--viewer-topics", default="layout", choices=sorted(VIEWERS),
@@ -187,7 +189,7 @@ def main() -> int:
                     bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
                     server, viewer = _start_viewer(cfg, args.viewer_topics) if live else (None, None)
                     try:
-                        res = launch_trial(cfg, args.seed, processes=p, record=bag,
+                        res = launch_trial(cfg, args.seed, processes=p, record=bag, recorder=args.recorder,
                                            executor=args.executor, sim_time=args.robot_clock,
                                            on_progress=meter, live=server)
                     finally:

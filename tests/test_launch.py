@@ -384,3 +384,42 @@ def test_remove_stale_segments_keeps_files_in_use():
     finally:
         held.unlink(missing_ok=True)
         stale.unlink(missing_ok=True)
+
+
+def test_the_composed_recorder_writes_the_recorder_process_bag(token, tmp_path):
+    """``--recorder composed`` (the bag written in the simulator's process from what its
+    node sends and gets): the same topics, counts, log times and messages as the bag of
+    the recorder process for the same lockstep trial.  Two runs differ only in their run
+    token (robots' messages carry it) and the bag's own file name."""
+    from ei_msgs_py import codecs
+
+    bags = {}
+    for rec in ("process", "composed"):
+        bags[rec] = tmp_path / f"{rec}.mcap"
+        out = _launch(TRIAL + ["--json", "--record", str(bags[rec]), "--recorder", rec], token)
+        assert out.returncode == 0, out.stderr
+        bags[rec + "_json"] = out.stdout
+    assert bags["process_json"] == bags["composed_json"]
+
+    def content(path):
+        out = {}
+        for m in open_bag(path).iter_messages():
+            if m.topic.endswith("/command"):
+                c = codecs.decode_command(m.data)
+                v = (c.stamp_ns, c.v, c.w, c.grasp, c.drop, c.signal, c.method)
+            elif m.topic.endswith("/observation"):
+                o, final = codecs.decode_observation(m.data)
+                v = (o.tick, final, o.pose.tobytes(), o.puck_offset.tobytes(), o.robot_offset.tobytes())
+            elif m.topic.endswith("/telemetry"):
+                t = codecs.decode_telemetry(m.data)
+                v = (t.tick, t.total, [(e.index, e.start_tick, int(e.method)) for e in t.events])
+            else:
+                v = bytes(m.data)
+            out.setdefault(m.topic, []).append((m.log_time_ns, v))
+        return out
+
+    a, b = content(bags["process"]), content(bags["composed"])
+    assert sorted(a) == sorted(b) and len(a[topics.CLOCK]) == 301
+    for topic in a:
+        assert a[topic] == b[topic], topic
+    assert _wait_gone(token) == []

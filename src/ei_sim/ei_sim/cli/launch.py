@@ -31,6 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(default: lockstep, reproducible, as fast as possible)")
     p.add_argument("--record", metavar="FILE.mcap", default=None,
                    help="record every topic to a rosbag2-compatible MCAP file")
+    p.add_argument("--recorder", choices=("process", "composed"), default="process",
+                   help="with --record: the recorder node in a process of its own (default), or "
+                        "composed: the bag written in the simulator's process from the messages "
+                        "it sends and gets, with no DDS reader of its own (docs/ros.md)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="lockstep: a robot silent this long (wall) is declared dead (default 10)")
@@ -134,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
                                   dead_timeout_s=args.dead_timeout,
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
                                   on_progress=progress, verbose=args.verbose,
-                                  live=live.server if live else None,
+                                  live=live.server if live else None, recorder=args.recorder,
                                   **({"remote_robots": args._remote, "peers": args._peers,
                                       "join_timeout_s": args.join_timeout} if args._remote else {}))
     except LaunchInterrupted:

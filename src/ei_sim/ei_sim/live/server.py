@@ -239,13 +239,9 @@ class LiveServer:
         """Log what ``node`` publishes and receives on the run's topics, before it goes
         on (publishers: ``publish(bytes)``; subscriptions: raw callbacks).  Call it
         before the node is added to an executor.  Returns the node."""
-        for pub in list(node.publishers):
-            if pub.topic_name in self.channels:
-                pub.publish = self._tee(pub.publish, pub.topic_name, pad=True)
-        for sub in list(node.subscriptions):
-            if sub.topic_name in self.channels:
-                sub.callback = self._tee(sub.callback, sub.topic_name, pad=False)
-        return node
+        from ei_sim.ros.tap import tap_node
+
+        return tap_node(node, self.channels, lambda then, topic, pad: self._tee(then, topic, pad=pad))
 
     def _tee(self, then: Callable[[bytes], object], topic: str, *,
              pad: bool) -> Callable[[bytes], object]:
@@ -261,9 +257,10 @@ class LiveServer:
         has_sinks = channel.has_sinks
         log = self.log
 
+        from ei_sim.ros.tap import pad4
+
         def padded(data) -> bytes:
-            data = bytes(data)
-            return data + b"\0" * (-len(data) % 4) if pad and len(data) % 4 else data
+            return pad4(data) if pad else bytes(data)
 
         robot = self._command_robot.get(topic)
         if topic == topics.CLOCK:

@@ -46,6 +46,7 @@ from ei_coordination.config import ConfigError, TrialConfig
 __all__ = ["JoinTimeout", "LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
 
 GRACE_S = 5.0  # how long a child gets to exit after being told to
+MARKER_EVERY = 5  # the simulator node's default: the arena markers every 5 ticks
 RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
 
 
@@ -262,12 +263,15 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  on_progress: Callable[[int], None] | None = None,
                  verbose: bool = False, remote_robots: list[int] | None = None,
                  peers: list[str] | None = None, join_timeout_s: float = 120.0,
-                 live=None) -> LaunchResult:
+                 live=None, recorder: str = "process") -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
     (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
     discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md).  ``live`` (a
-    :class:`ei_sim.live.server.LiveServer`) gets every message of the run."""
+    :class:`ei_sim.live.server.LiveServer`) gets every message of the run.  ``recorder``:
+    with ``record``, the recorder node in a process of its own (``process``) or the bag
+    written in this process from the simulator node's messages (``composed``,
+    :mod:`ei_sim.ros.composed_recorder`)."""
     from ei_coordination.ros.process import RosProcess, spin_until
 
     from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
@@ -296,15 +300,23 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     with shm_cleanup(), proc:
         stop = proc.stop
         try:
-            if record is not None:
+            composed = None
+            if record is not None and recorder == "composed":
+                from ei_sim.ros.composed_recorder import ComposedRecorder
+
+                composed = ComposedRecorder(cfg, seed, record, MARKER_EVERY)
+            elif record is not None:
                 children.start_recorder(cfg, seed, record)
             children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
             host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose)
                     if remote else None)
             sim = SimNode(parameter_overrides=sim_parameters(
-                cfg, seed, mode=mode, record=record is not None, dead_timeout_s=dead_timeout_s,
+                cfg, seed, mode=mode, record=record is not None and composed is None,
+                dead_timeout_s=dead_timeout_s,
                 graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
                 on_progress=on_progress)
+            if composed is not None:
+                sim = composed.tap_node(sim)  # the bag, from what the simulator sends and gets
             sim = proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
             ex = proc.executor
             reported: set[str] = set()
@@ -374,6 +386,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 recording_incomplete=recording_lost[0] is not None)
         finally:
             children.stop()
+            if composed is not None:
+                composed.close()
     if (record is not None and not result.recording_incomplete and children.recorder is not None
             and children.recorder.returncode not in (0, None)):
         raise LaunchError(f"the recorder failed (status {children.recorder.returncode}); "

@@ -53,6 +53,40 @@ _REC_PARAMETERS = (("path", ""), ("marker_every", 5), ("exit_when_done", True),
                    ("quiet_s", 0.3), ("flush_s", 0.5), ("linger_s", 3.0))
 
 
+class LogClock:
+    """A message's log time (sim time, ns): its own (``stamp(data)``, see
+    :func:`ei_msgs_py.topics.log_time_function`), else the latest sim time seen."""
+
+    def __init__(self):
+        self.last_ns = 0
+
+    def time_of(self, stamp, data: bytes) -> int:
+        t = None
+        if stamp is not None:
+            try:
+                t = stamp(data)
+            except (codecs.CodecError, ValueError):
+                t = None
+        if t is None:
+            return self.last_ns
+        self.last_ns = max(self.last_ns, t)
+        return t
+
+
+def open_run_bag(path: str, cfg, seed: int, marker_every: int, period_ns: int):
+    """The run's bag, with every topic of the run added; (writer, topic -> log-time
+    function).  ConfigError (one line) when it cannot be written."""
+    try:
+        bag = BagWriter(path, custom_data={"ei.config": config_json(cfg), "ei.seed": str(seed)})
+    except OSError as e:
+        raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
+    stamps = {}
+    for spec in topics.run_topics(cfg.robots, marker_every):
+        bag.add_topic(spec.name, spec.type_name, to_bag_yaml(spec.qos))
+        stamps[spec.name] = topics.log_time_function(spec, period_ns)
+    return bag, stamps
+
+
 class RecorderNode(Node):
     def __init__(self, *, parameter_overrides=None, context=None):
         super().__init__(topics.RECORDER_NODE, context=context,
@@ -68,14 +102,11 @@ class RecorderNode(Node):
         self._summary_wall: float | None = None  # when the summary arrived
         self.flush_s = float(get("flush_s"))
         self.period_ns = codecs.dt_ns(self.cfg.world.dt)
-        try:
-            self.bag = BagWriter(path, custom_data={"ei.config": config_json(self.cfg),
-                                                    "ei.seed": str(self.seed)})
-        except OSError as e:
-            raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
+        self.bag, stamps = open_run_bag(path, self.cfg, self.seed, int(get("marker_every")),
+                                        self.period_ns)
         self.path = self.bag.path
         self.counts: dict[str, int] = {}
-        self.last_ns = 0
+        self.log_clock = LogClock()
         self.summary_seen = False
         self.done = False
         self.ready = False
@@ -83,11 +114,10 @@ class RecorderNode(Node):
         self._last_wall = time.monotonic()
         self.subs = []
         for spec in topics.run_topics(self.cfg.robots, int(get("marker_every"))):
-            self.bag.add_topic(spec.name, spec.type_name, to_bag_yaml(spec.qos))
             self.counts[spec.name] = 0
             self.subs.append(self.create_subscription(
                 topics.message_class(spec.type_name), spec.name,
-                partial(self._on_message, spec.name, self._stamp_function(spec)),
+                partial(self._on_message, spec.name, stamps[spec.name]),
                 to_rclpy(spec.qos), raw=True))
         self.ready_pub = self.create_publisher(topics.message_class(topics.STRING_TYPE),
                                                topics.RECORDER_READY, to_rclpy(LATCHED))
@@ -96,22 +126,10 @@ class RecorderNode(Node):
         self._progress_tick = -topics.PROGRESS_EVERY
         self._timer = self.create_timer(0.1, self._on_timer, clock=steady_clock())
 
-    def _stamp_function(self, spec: topics.TopicSpec):
-        return topics.log_time_function(spec, self.period_ns)
-
     def _on_message(self, topic: str, stamp, data: bytes) -> None:
         if self.bag.closed:
             return
-        t = None
-        if stamp is not None:
-            try:
-                t = stamp(data)
-            except (codecs.CodecError, ValueError):
-                t = None
-        if t is None:
-            t = self.last_ns
-        elif t > self.last_ns:
-            self.last_ns = t
+        t = self.log_clock.time_of(stamp, data)
         self.bag.write(topic, data, t)
         self.counts[topic] += 1
         self._unflushed += 1
