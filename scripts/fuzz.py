@@ -158,21 +158,26 @@ def fuzz_configs(rng: random.Random, cases: int, tally: Tally) -> None:
 # --------------------------------------------------------------------------- bags
 
 
+def damage(rng: random.Random, data: bytes, cut: float) -> tuple[bytes, str]:
+    """A damaged copy of a bag and what was done to it: cut short (with probability
+    ``cut``), else 1-8 bytes flipped."""
+    damaged = bytearray(data)
+    if rng.random() < cut:
+        damaged = damaged[:rng.randrange(0, len(data))]
+        return bytes(damaged), f"cut at {len(damaged)}"
+    spots = [rng.randrange(len(data)) for _ in range(rng.randint(1, 8))]
+    for at in spots:
+        damaged[at] ^= rng.randrange(1, 256)
+    return bytes(damaged), f"flipped {spots}"
+
+
 def fuzz_bags(rng: random.Random, cases: int, tally: Tally, bag: Path, delivered: int,
               workdir: Path) -> None:
     data = bag.read_bytes()
     for k in range(cases):
-        damaged = bytearray(data)
-        if rng.random() < 0.3:
-            damaged = damaged[:rng.randrange(0, len(data))]
-            what = f"cut at {len(damaged)}"
-        else:
-            spots = [rng.randrange(len(data)) for _ in range(rng.randint(1, 8))]
-            for at in spots:
-                damaged[at] ^= rng.randrange(1, 256)
-            what = f"flipped {spots}"
+        damaged, what = damage(rng, data, cut=0.3)
         path = workdir / f"fuzz{k}.mcap"
-        path.write_bytes(bytes(damaged))
+        path.write_bytes(damaged)
 
         def ok(out: str, delivered=delivered):
             try:
@@ -228,17 +233,10 @@ def fuzz_replays(rng: random.Random, cases: int, tally: Tally, bag: Path, workdi
     the environment: the caller isolates it)."""
     data = bag.read_bytes()
     for k in range(cases):
-        damaged = bytearray(data)
-        if rng.random() < 0.4:
-            damaged = damaged[:rng.randrange(0, len(data))]
-            what = f"replay, cut at {len(damaged)}"
-        else:
-            spots = [rng.randrange(len(data)) for _ in range(rng.randint(1, 8))]
-            for at in spots:
-                damaged[at] ^= rng.randrange(1, 256)
-            what = f"replay, flipped {spots}"
+        damaged, what = damage(rng, data, cut=0.4)
+        what = f"replay, {what}"
         path = workdir / f"replay{k}.mcap"
-        path.write_bytes(bytes(damaged))
+        path.write_bytes(damaged)
         argv = ["replay", str(path), "--quiet", "--rate", "1000", "--delay", "0"]
         status, out, err, secs = run_cli(argv)
         judge(tally, what, status, out, err, secs, lambda out: None)

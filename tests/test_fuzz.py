@@ -24,13 +24,18 @@ def fuzz():
     return module
 
 
-@pytest.mark.parametrize("category, cases", [("config", 40), ("bag", 30), ("game", 20)])
-def test_fuzz_cases_end_in_a_result_or_one_line(fuzz, category, cases):
+def _quietly(fuzz, cases: int, seed: int, category: str):
+    """One category's tally, with the logging its hostile cases provoke silenced."""
     logging.disable(logging.WARNING)
     try:
-        tally = fuzz.run(cases, seed=11, only={category})[category]
+        return fuzz.run(cases, seed=seed, only={category})[category]
     finally:
         logging.disable(logging.NOTSET)
+
+
+@pytest.mark.parametrize("category, cases", [("config", 40), ("bag", 30), ("game", 20)])
+def test_fuzz_cases_end_in_a_result_or_one_line(fuzz, category, cases):
+    tally = _quietly(fuzz, cases, 11, category)
     assert tally.tried == cases and not tally.failures, tally.failures
     assert tally.ok > 0 and tally.refused > 0  # both outcomes are exercised
 
@@ -40,10 +45,6 @@ def test_fuzz_replay_and_a_stranger_on_the_bus(fuzz, ros_domain, category, cases
     """Damaged bags played by replay end in a result or one line; a stranger publishing
     random and mutated messages on a live run's topics leaves its result the headless one
     (``graph`` runs ``cases // 10`` trials)."""
-    logging.disable(logging.WARNING)
-    try:
-        tally = fuzz.run(cases, seed=5, only={category})[category]
-    finally:
-        logging.disable(logging.NOTSET)
+    tally = _quietly(fuzz, cases, 5, category)
     assert tally.tried == ran and not tally.failures, tally.failures
     assert tally.ok > 0

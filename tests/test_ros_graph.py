@@ -271,16 +271,21 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
                 struct.pack_into("<3d", data, len(data) - 8 * n_values, *head)
                 obs_pub.publish(bytes(data))
 
-        stranger.create_timer(0.02, attack)
-        run.executor.add_node(stranger)
-        try:
-            assert run.run(timeout=90), run.sim.error
-        finally:
-            run.executor.remove_node(stranger)
-            stranger.destroy_node()
+        _run_beside(run, stranger, attack)
         assert run.sim.summary == run_trial(cfg, 4).summary
         assert run.sim.dropped.get(topics.command(1), 0) >= 8
         assert run.robots[2].dropped >= 4 and run.sim.dead == set()
+
+
+def _run_beside(run, stranger, attack) -> None:
+    """The run to its end with ``stranger`` calling ``attack`` every 20 ms on its executor."""
+    stranger.create_timer(0.02, attack)
+    run.executor.add_node(stranger)
+    try:
+        assert run.run(timeout=90), run.sim.error
+    finally:
+        run.executor.remove_node(stranger)
+        stranger.destroy_node()
 
 
 def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain, tmp_path, capfd):
@@ -323,13 +328,7 @@ def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain, tmp_pa
                 obs.tick = tick
                 obs_pub.publish(codecs.encode_observations(obs, rows=[2], token=token)[0])
 
-        stranger.create_timer(0.02, attack)
-        run.executor.add_node(stranger)
-        try:
-            assert run.run(timeout=90), run.sim.error
-        finally:
-            run.executor.remove_node(stranger)
-            stranger.destroy_node()
+        _run_beside(run, stranger, attack)
         assert not run.sim.collision
         assert run.sim.summary == run_trial(cfg, 4).summary
         assert run.sim.dropped.get(topics.command(0), 0) >= 4

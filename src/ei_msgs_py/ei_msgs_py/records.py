@@ -88,10 +88,6 @@ class Method(int, metaclass=_MethodTable):
             raise ValueError(f"unknown coordination method {name!r}; expected one of "
                              f"{', '.join(m.label for m in cls)}") from None
 
-    @classmethod
-    def codes(cls) -> range:
-        return range(len(cls._by_code))
-
     def __repr__(self) -> str:
         return f"<Method.{self.name}: {int(self)}>"
 

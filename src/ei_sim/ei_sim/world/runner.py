@@ -92,7 +92,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         robot_grid, puck_grid, ids = grids
         r_start, r_items, r_cidx, r_cell, r_nc, r_reach = unpack(robot_grid)
         p_start, p_items, p_cidx, p_cell, p_nc, p_reach = unpack(puck_grid)
-        puck_ids, candidates = ids[:puck_pos.shape[0]], ids[puck_pos.shape[0]:]
+        puck_ids = ids
         build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx)
         build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items, p_cidx)
         rg = (r_start, r_items, r_cell, r_nc, r_reach)
@@ -102,7 +102,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         if grids is not None:
             k, n = sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov,
                                   sense_range2, rg, pg, puck_offset, robot_offset, robot_signal,
-                                  robot_ids, puck_ids, candidates)
+                                  robot_ids, puck_ids)
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                              sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
@@ -133,14 +133,15 @@ class HeadlessLoop:
         self.scratch = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n),
                         np.zeros(n, dtype=np.int64), np.ones(max(n, m), dtype=np.bool_), np.zeros(2))
         wc = sensors.cfg
-        robots, pucks = Grid(wc.arena_size, wc.robot_sense_range, n), Grid(wc.arena_size, wc.vision_range, m)
         if grid is None:
             grid = worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
         self.grid = bool(grid)
-        # the grids packed (one array each), and scratch: pucks' ids, then candidates; None
-        # for the all-pairs scans (numba compiles that case apart, with no grid at all)
-        self.grids = (robots.packed(1), pucks.packed(1), np.zeros(m + max(n, m, 1), dtype=np.int64)) \
-            if self.grid else None
+        # the grids packed (one array each), and scratch for the pucks' ids; None for the
+        # all-pairs scans (numba compiles that case apart, with no grid at all)
+        self.grids = None
+        if self.grid:
+            robots, pucks = Grid(wc.arena_size, wc.robot_sense_range, n), Grid(wc.arena_size, wc.vision_range, m)
+            self.grids = (robots.packed(1), pucks.packed(1), np.zeros(max(m, 1), dtype=np.int64))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
         self._args = positional(

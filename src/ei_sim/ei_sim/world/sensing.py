@@ -108,11 +108,11 @@ def _insert(ids, n, k):
 @njit(cache=True, inline="always")
 def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense_range2,
                    robot_grid, puck_grid, puck_offset, robot_offset, robot_signal, robot_ids,
-                   puck_ids, candidates):
+                   puck_ids):
     """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
     rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
-    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` and
-    ``candidates`` are scratch.  The contacts' indices are kept in ascending order as they
+    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` is
+    scratch.  The contacts' indices are kept in ascending order as they
     are found, then their rows written (the same subtractions as the scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
