@@ -154,6 +154,9 @@ def test_bad_input_one_line_exit_2_nothing_left(token, tmp_path):
     assert not Path(unwritable).exists()
     assert "robots" in _bad(["--robots", "0"], token)
     assert "unrecognized arguments" in _bad(["--robots", "3", "--bogus-flag"], token)
+    assert "invalid choice: 'sideways'" in _bad(["--record", str(tmp_path / "x.mcap"),
+                                                 "--recorder", "sideways"], token)
+    assert "leave no room" in _bad(["--robots", "300", "--density", "90"], token)
 
 
 @pytest.mark.parametrize("module, params, expected", [
