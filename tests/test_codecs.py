@@ -250,3 +250,30 @@ def test_an_observation_with_an_impossible_head_is_a_codec_error(head):
     struct.pack_into("<5d", good, at, *head[:5])
     with pytest.raises(codecs.CodecError):
         codecs.decode_observation(bytes(good))
+
+
+@pytest.mark.parametrize("where, bad", [
+    ("method", -4e152), ("method", float("nan")), ("method", 3.0), ("method", 1.5),
+    ("tick", float("inf")), ("tick", float("nan")), ("count", float("nan"))])
+def test_telemetry_with_numbers_that_are_not_ids_is_a_codec_error(where, bad):
+    """A stranger's telemetry whose ids, ticks or method code are not whole numbers (or
+    name no method) is refused as malformed, never a ValueError out of the decoder (the
+    1000-case fuzz run found one: a huge method code)."""
+    import struct
+
+    from ei_msgs_py.records import ConflictEvent, Method
+
+    e = ConflictEvent(robot=1, index=0, method=Method.REPEL, other=0, start_tick=0,
+                      active_end_tick=1, next_start_tick=99, fuel=0.0, c=0.0, dt=0.1, ei=0.5,
+                      reward=-0.5)
+    data = bytearray(codecs.encode_telemetry(1, 5, [e], total=1, selector="ei", token=3))
+    value = {"method": 2.0, "tick": 5.0}.get(where)
+    if where == "count":  # the preamble's event count (1.0; robot and total are 1.0 too)
+        at = bytes(data).index(struct.pack("<d", 5.0)) + 8 * 3
+    else:
+        assert bytes(data).count(struct.pack("<d", value)) == 1
+        at = bytes(data).index(struct.pack("<d", value))
+    assert codecs.decode_telemetry(bytes(data)).events[0].method == Method.REPEL
+    data[at:at + 8] = struct.pack("<d", bad)
+    with pytest.raises(codecs.CodecError):
+        codecs.decode_telemetry(bytes(data))

@@ -187,3 +187,20 @@ def test_replay_bad_input_is_one_line_and_exit_2(recorded, tmp_path, capsys, con
     code = main(["replay", str(path), *argv])
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1 and expected in err
+
+
+def test_a_channel_whose_name_is_not_a_ros_topic_is_one_line(tmp_path, capsys):
+    """A bag whose channel name no ROS 2 topic can have (a damaged byte, as the 1000-case
+    fuzz run found: '/robot_1/com\\x7fnd'): replay refuses it with one line, exit 2,
+    before any node starts."""
+    from ei_msgs_py import codecs
+    from ei_msgs_py.bag import BagWriter
+    from ei_msgs_py.records import Command
+
+    path = tmp_path / "odd.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/robot_1/com$nd", "geometry_msgs/msg/TwistStamped")
+        bag.write("/robot_1/com$nd", codecs.encode_command(Command.zeros(1), 0, 0, "robot_1"), 0)
+    code = main(["replay", str(path)])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1 and "not a valid ROS 2 topic name" in err, err

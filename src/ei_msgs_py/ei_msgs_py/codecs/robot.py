@@ -351,7 +351,18 @@ def _telemetry_parts(data: bytes):
         raise CodecError(f"not an {TELEMETRY_LABEL} message (dims {dims!r})")
     if offset != TELEMETRY_PREAMBLE or values.size < offset:
         raise CodecError("telemetry preamble missing")
+    if not _whole_numbers(values[[0, 2, 3, 4]]):
+        raise CodecError("telemetry preamble: tick, robot, count or total is not a whole number")
     return dims, values
+
+
+_MAX_WHOLE = float(2 ** 53)  # whole numbers a float64 holds exactly
+
+
+def _whole_numbers(x: np.ndarray) -> bool:
+    """Every value finite, whole and within +-2^53 (so ``int()`` of it is exact)."""
+    return bool(np.all(np.isfinite(x)) and np.all(np.abs(x) <= _MAX_WHOLE)
+                and np.all(x == np.floor(x)))
 
 
 def telemetry_tick(data: bytes) -> int:
@@ -367,6 +378,8 @@ def decode_telemetry(data: bytes) -> Telemetry:
     if values.size != TELEMETRY_PREAMBLE + n * c or columns[:12] != list(EVENT_COLUMNS):
         raise CodecError("telemetry table does not match its layout")
     rows = values[TELEMETRY_PREAMBLE:].reshape(n, c)
+    if not _whole_numbers(rows[:, :7]) or np.any((rows[:, 2] < 0) | (rows[:, 2] >= len(Method))):
+        raise CodecError("telemetry event: an id, tick or method is not one")
     qcols = [(j, name[2:]) for j, name in enumerate(columns) if name.startswith("q.")]
     events = []
     for r in rows:

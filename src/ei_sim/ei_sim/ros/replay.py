@@ -149,8 +149,15 @@ def run(args: argparse.Namespace) -> int:
         wanted.append(topic_names.CLOCK)
     synth_clock = bool(args.clock and not has_clock)
 
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_topic_name import validate_topic_name
+
     types = {}
     for t in wanted:
+        try:
+            validate_topic_name(t)
+        except InvalidTopicNameException:  # a damaged bag's channel, say
+            return fail(f"cannot replay topic {t[:60]!r}: not a valid ROS 2 topic name")
         try:
             types[t] = topic_names.message_class(info[t].type_name)
         except (ImportError, AttributeError, ValueError):
