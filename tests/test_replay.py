@@ -191,7 +191,7 @@ def test_replay_bad_input_is_one_line_and_exit_2(recorded, tmp_path, capsys, con
 
 def test_a_channel_whose_name_is_not_a_ros_topic_is_one_line(tmp_path, capsys):
     """A bag whose channel name no ROS 2 topic can have (a damaged byte, as the 1000-case
-    fuzz run found: '/robot_1/com\\x7fnd'): replay refuses it with one line, exit 2,
+    fuzz run found: a flipped byte in '/robot_1/command'): replay refuses it with one line, exit 2,
     before any node starts."""
     from ei_msgs_py import codecs
     from ei_msgs_py.bag import BagWriter
