@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark: a lockstep ROS 2 run against the headless run of the same trial.
 
-For each P (robot processes) it runs ``ei-forage launch`` in lockstep (via
+For each P (robot processes) and K (robots in the simulator's process) it runs ``ei-forage launch`` in lockstep (via
 :func:`ei_sim.ros.launch.launch_trial`, the same code path), checks that the summary equals
 the headless one, and reports the wall time of the trial (tick 0 to the summary; start-up
 and shutdown separately), the real-time factor (simulated seconds per wall second) and
@@ -34,7 +34,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ei_coordination.config import TrialConfig, at_density, parse_density
-from ei_sim.ros.launch import launch_trial
+from ei_sim.ros.launch import default_sim_robots, launch_trial
 from ei_sim.world.runner import run_trial
 
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
@@ -147,6 +147,9 @@ def main() -> int:
     ap.add_argument("--selector", default="ei")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--processes", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--sim-robots", nargs="+", default=["auto"], metavar="K|auto",
+                    help="robot nodes in the simulator's process, as launch --sim-robots "
+                         "(several: each is run with each P)")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--executor", default="events", choices=("events", "single"))
     ap.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True)
@@ -176,7 +179,10 @@ def main() -> int:
     print(f"headless: {head_s:.2f} s wall, real-time factor {cfg.duration_s / head_s:.0f}")
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
-        for p in args.processes:
+        for p, k in [(p, k) for p in args.processes for k in args.sim_robots]:
+            sim_robots = None if k == "auto" else int(k)
+            k = default_sim_robots(cfg.robots, p) if sim_robots is None else sim_robots
+            p = f"{p} K={k}"  # the label of the layout in every line below
             walls, totals, cpus = [], [], []
             viewed: list[float] = []
             viewed_cpu: list[dict[str, float]] = []
@@ -189,7 +195,8 @@ def main() -> int:
                     bag = str(Path(tmp) / f"bench_{p}_{r}.mcap") if args.record else None
                     server, viewer = _start_viewer(cfg, args.viewer_topics) if live else (None, None)
                     try:
-                        res = launch_trial(cfg, args.seed, processes=p, record=bag, recorder=args.recorder,
+                        res = launch_trial(cfg, args.seed, processes=int(p.split()[0]),
+                                           sim_robots=k, record=bag, recorder=args.recorder,
                                            executor=args.executor, sim_time=args.robot_clock,
                                            on_progress=meter, live=server)
                     finally:

@@ -110,6 +110,18 @@ def test_solver_world_launch_equals_its_sim(token):
     assert _wait_gone(token) == []
 
 
+def test_every_robot_in_the_simulators_process_equals_sim(token):
+    """``--sim-robots N``: no robot container at all, the whole graph in the launcher's
+    process (messages by Fast DDS's intra-process delivery), the same trial."""
+    trial = ["--robots", "4", "--selector", "ei", "--duration", "20", "--seed", "3", "--json"]
+    out = _launch(trial + ["--sim-robots", "4", "--verbose"], token)
+    assert out.returncode == 0, out.stderr
+    assert "started 0 processes" in out.stderr and "4 robot nodes in this one" in out.stderr
+    sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
+    assert out.stdout == sim.stdout
+    assert _wait_gone(token) == []
+
+
 def test_launch_text_summary_and_one_process(token):
     from ei_sim.ros.dds import fastdds_segments
 
@@ -117,7 +129,7 @@ def test_launch_text_summary_and_one_process(token):
     out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
                    "--no-robot-clock", "--executor", "single"], token)
     assert out.returncode == 0, out.stderr
-    assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 1 robot processes" in out.stdout
+    assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 1 robot processes and 1 robots in the simulator's" in out.stdout
     assert _wait_gone(token) == []
     # a clean run leaves no Fast DDS file of its own in /dev/shm (this test process's own
     # participants, if any, are not the run's)
@@ -138,6 +150,11 @@ def test_bad_input_one_line_exit_2_nothing_left(token, tmp_path):
     assert "unknown selector 'bogus'" in _bad(["--robots", "3", "--selector", "bogus"], token)
     assert "--processes" in _bad(["--robots", "3", "--processes", "4"], token)
     assert "--processes" in _bad(["--robots", "3", "--processes", "0"], token)
+    assert "--sim-robots" in _bad(["--robots", "3", "--sim-robots", "x"], token)
+    assert "--sim-robots" in _bad(["--robots", "3", "--sim-robots", "-1"], token)
+    assert "--sim-robots" in _bad(["--robots", "3", "--sim-robots", "4"], token)
+    # every robot in the simulator's process leaves none for a container
+    assert "--processes" in _bad(["--robots", "3", "--sim-robots", "3", "--processes", "1"], token)
     line = _bad(["--robots", "3", "--record", str(tmp_path / "nope" / "x.mcap")], token)
     assert "does not exist" in line
     (tmp_path / "file").write_text("")
@@ -218,7 +235,7 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     try:
         assert _wait_for(run.running, 60), run.err
         time.sleep(1.5)  # a second of data at least
-        assert len(_pids_with(token)) >= 3  # recorder + 2 robot processes
+        assert len(_pids_with(token)) >= 3  # the launcher, the recorder, a robot container
         run.p.send_signal(signal.SIGINT)
         out, err = run.finish(30)
     finally:

@@ -26,10 +26,17 @@ def test_two_hundred_robots_in_lockstep_equal_the_headless_run(token):  # noqa: 
     assert _wait_gone(token) == []
 
 
-def test_the_default_processes_follow_the_cores():
+def test_the_default_layout_follows_the_cores():
     import os
 
-    from ei_sim.ros.launch import default_processes
+    from ei_sim.ros.launch import SIM_SHARE, default_processes, default_sim_robots
 
     cores = len(os.sched_getaffinity(0))
-    assert default_processes(200) == cores and default_processes(1) == 1
+    # one core is the simulator's process, which hosts robots too
+    assert default_processes(200) == max(1, cores - 1) and default_processes(1) == 1
+    # a little more than an even share in the simulator's process, at least one robot
+    # left to each container, every robot there without containers
+    assert default_sim_robots(39, 1) == round(SIM_SHARE * 39 / 2) == 21
+    assert default_sim_robots(200, 3) == 55
+    assert default_sim_robots(3, 3) == 0 and default_sim_robots(4, 3) == 1
+    assert default_sim_robots(5, 0) == 5

@@ -387,3 +387,38 @@ def test_the_reader_fills_a_dead_robots_lost_telemetry_from_the_simulators_copy(
     notes = []
     events, _ = _events(own + [copy], notes)
     assert [e.index for e in events] == [0, 1, 2, 3, 4] and not notes
+
+
+def test_robot_nodes_of_a_process_share_one_clock_subscription(ros_domain):
+    """share_sim_clock: a container's robots take /clock once, and every node's clock
+    still follows it (their log stamps and now() are sim time)."""
+    from rclpy.node import Node
+
+    from ei_coordination.ros.process import RosProcess, share_sim_clock
+    from ei_coordination.ros.robot_node import RobotNode
+    from ei_sim.ros.graph import robot_parameters
+
+    cfg = TrialConfig(robots=3, selector="ei", duration_s=10.0).validate()
+    with RosProcess("shared clock test", domain_id=ros_domain, handle_signals=False) as proc:
+        robots = [proc.add(RobotNode(i, parameter_overrides=robot_parameters(cfg, 1),
+                                     context=proc.context, warm_up=False)) for i in range(3)]
+        talker = proc.add(Node("clock_talker", context=proc.context))
+        assert talker.count_subscribers(topics.CLOCK) == 3  # rclpy's default: one a node
+        assert share_sim_clock(robots) == 2
+        assert share_sim_clock(robots) == 0  # once is enough
+        assert talker.count_subscribers(topics.CLOCK) == 1
+        pub = talker.create_publisher(topics.message_class(topics.CLOCK_TYPE), topics.CLOCK, 10)
+        for sec in (42, 43):
+            def at(t=sec * 10**9):
+                pub.publish(_clock(t))  # again until it arrives (the first may precede matching)
+                return all(r.get_clock().now().nanoseconds == t for r in robots)
+
+            assert spin_until(proc.executor, at, timeout=10.0, context=proc.context, step=0.05)
+
+
+def _clock(ns: int):
+    from rosgraph_msgs.msg import Clock
+
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(ns, 10**9)
+    return msg

@@ -39,7 +39,7 @@ import time
 from typing import Callable
 
 __all__ = ["EXECUTORS", "Interrupted", "RosProcess", "StopFlag", "make_executor", "serve",
-           "set_parent_death_signal", "spin_until", "steady_clock"]
+           "set_parent_death_signal", "share_sim_clock", "spin_until", "steady_clock"]
 
 EXECUTORS = ("events", "single")
 
@@ -118,6 +118,36 @@ def steady_clock():
     from rclpy.clock import Clock, ClockType
 
     return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def share_sim_clock(nodes) -> int:
+    """One ``/clock`` subscription for the nodes of a process that follow sim time.
+
+    rclpy gives every node with ``use_sim_time`` its own subscription to ``/clock``, so
+    a container of 20 robot nodes takes each clock message 20 times, each time through
+    a Python callback (about 10% of a robot container's CPU in lockstep, measured with
+    ``scripts/bench_ros.py --no-robot-clock``).  Here the first such node keeps its
+    subscription and the clocks of the others are attached to its time source, which
+    sets them all from each message; their own subscriptions are destroyed.  Every node
+    still reads sim time from its own clock (``get_clock().now()``, log stamps).  The
+    nodes then share the first one's ``use_sim_time``: setting it on another node at
+    run time changes only whether that node's clock follows the shared time.  Returns
+    how many subscriptions were removed.
+    """
+    owner, removed = None, 0
+    for node in nodes:
+        source = getattr(node, "_time_source", None)  # rclpy.node.Node's, since Foxy
+        if source is None or not getattr(source, "ros_time_is_active", False):
+            continue
+        if owner is None:
+            owner = source
+            continue
+        if getattr(source, "_clock_sub", None) is None:  # shared already
+            continue
+        source.detach_node()  # destroys its /clock subscription; the clock stays attached
+        owner.attach_clock(node.get_clock())
+        removed += 1
+    return removed
 
 
 def spin_until(executor, done: Callable[[], bool], timeout: float | None = None,

@@ -17,6 +17,7 @@ from ei_sim.ros.launch import (
     LaunchInterrupted,
     check_record_path,
     default_processes,
+    default_sim_robots,
     launch_trial,
 )
 
@@ -24,8 +25,12 @@ from ei_sim.ros.launch import (
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_trial_arguments(p)
     p.add_argument("--processes", "-P", type=int, default=None, metavar="P",
-                   help="robot processes (containers); the N robots are split over them "
-                        "(default: one per core, at most N)")
+                   help="robot processes (containers); the robots not in the simulator's "
+                        "process are split over them (default: one per core but one, at least 1)")
+    p.add_argument("--sim-robots", default="auto", metavar="K|auto",
+                   help="robot nodes in the simulator's own process, whose messages never "
+                        "leave it (default auto: a little more than an even share, "
+                        "docs/ros.md; 0: every robot in a container)")
     p.add_argument("--realtime", action="store_true",
                    help="step at a fixed wall rate (dt); late commands are dropped "
                         "(default: lockstep, reproducible, as fast as possible)")
@@ -63,15 +68,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     live_options.add_arguments(p)
 
 
-def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
-    """The config, P and the record path; ConfigError for any bad input."""
+def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | None]:
+    """The config, P, the robots in the simulator's process and the record path;
+    ConfigError for any bad input."""
     cfg = config_from_args(args).check_dense()
     remote, peers = _hosts(args, cfg)
     local = cfg.robots - len(remote)
-    p = args.processes if args.processes is not None else default_processes(local) if local else 0
-    if not (1 if local else 0) <= p <= local:
-        raise ConfigError(f"--processes must be between 1 and the number of robots "
-                          f"({local}{' on this host' if remote else ''}), got {p}")
+    where = " on this host" if remote else ""
+    if args.sim_robots == "auto":
+        p = args.processes if args.processes is not None else default_processes(local) if local else 0
+        if not (1 if local else 0) <= p <= local:
+            raise ConfigError(f"--processes must be between 1 and the number of robots "
+                              f"({local}{where}), got {p}")
+        k = default_sim_robots(local, p)
+    else:
+        try:
+            k = int(args.sim_robots)
+        except ValueError:
+            raise ConfigError(f"--sim-robots must be a whole number or auto, got "
+                              f"{args.sim_robots!r}") from None
+        if not 0 <= k <= local:
+            raise ConfigError(f"--sim-robots must be between 0 and the number of robots "
+                              f"({local}{where}), got {k}")
+        rest = local - k
+        p = args.processes if args.processes is not None else default_processes(rest) if rest else 0
+        if not (1 if rest else 0) <= p <= rest:
+            raise ConfigError(f"--processes must be between {1 if rest else 0} and the robots "
+                              f"not in the simulator's process ({rest}), got {p}")
     args._remote, args._peers = remote, peers
     if not 0 < args.dead_timeout <= 3600:
         raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
@@ -87,7 +110,7 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, str | None]:
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))
-    return cfg, p, record
+    return cfg, p, k, record
 
 
 def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[str] | None]:
@@ -117,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     from ei_sim.world.summary import format_summary, to_json
 
     try:
-        cfg, processes, record = validate(args)
+        cfg, processes, sim_robots, record = validate(args)
     except ConfigError as e:
         return fail(str(e))
     mode = "realtime" if args.realtime else "lockstep"
@@ -139,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
                                   graph_timeout_s=args.graph_timeout, sim_time=args.robot_clock,
                                   on_progress=progress, verbose=args.verbose,
                                   live=live.server if live else None, recorder=args.recorder,
+                                  sim_robots=sim_robots,
                                   **({"remote_robots": args._remote, "peers": args._peers,
                                       "join_timeout_s": args.join_timeout} if args._remote else {}))
     except LaunchInterrupted:
@@ -166,7 +190,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_summary(result.summary))
         extra = f", late commands dropped: {result.late_commands}" if mode == "realtime" else ""
-        print(f"  ROS 2 graph: {mode}, {processes} robot processes, {result.wall_s:.2f} s wall "
+        print(f"  ROS 2 graph: {mode}, {processes} robot processes and {sim_robots} robots in "
+              f"the simulator's, {result.wall_s:.2f} s wall "
               f"({result.real_time_factor:.1f}x real time){extra}"
               + (f"\n  recorded to {record}" if record else ""))
     if result.recording_incomplete:

@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.process import RosProcess
+    from ei_coordination.ros.process import RosProcess, share_sim_clock
     from ei_coordination.ros.robot_node import RobotNode
 
     with RosProcess("robot_container", args=[], executor=args.executor) as proc:
@@ -84,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as e:
             print(f"robot_container: error: {e}", file=sys.stderr)
             return 2
+        share_sim_clock(proc.nodes)  # one /clock subscription for the container
         proc.spin(lambda: args.parent_pid is not None and os.getppid() != args.parent_pid, step=0.25)
         return 0
 

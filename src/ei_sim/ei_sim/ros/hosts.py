@@ -198,7 +198,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.process import RosProcess
+    from ei_coordination.ros.process import RosProcess, share_sim_clock
     from ei_coordination.ros.robot_node import RobotNode
 
     from ei_sim.ros.dds import DISCOVERY_VARIABLES, adopt_profile, network_env, shm_cleanup
@@ -243,6 +243,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
         except ConfigError as e:
             _say(f"error: the simulator's trial config is not usable here: {e}")
             return 2
+        share_sim_clock(robots)  # one /clock subscription for this host's robots
         say(f"joined: running robots {proto.format_ids(accepted)}")
         me.heard = time.monotonic()
         ended = lambda: all(r.finished for r in robots)  # noqa: E731

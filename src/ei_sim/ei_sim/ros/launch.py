@@ -3,9 +3,12 @@
 Process layout (the why is in docs/ros.md, "Executors and processes"):
 
 * this process: the launcher and the **simulator node** on one EventsExecutor (the
-  summary is computed here, so it never has to cross a process boundary);
-* P **robot containers** (:mod:`ei_sim.ros.container`), the N robot nodes split into P
-  contiguous groups, several nodes per process on one executor, as ROS 2 component
+  summary is computed here, so it never has to cross a process boundary), and the first
+  K **robot nodes** (``--sim-robots``, by default a share of the robots: see
+  :func:`default_sim_robots`), whose messages to and from the simulator never leave
+  the process;
+* P **robot containers** (:mod:`ei_sim.ros.container`), the other robot nodes split into
+  P contiguous groups, several nodes per process on one executor, as ROS 2 component
   containers do;
 * with ``--record``, the **recorder node** in its own process (``python -m
   ei_sim.ros.recorder_node``, the same entry point as ``ros2 run ei_sim recorder_node``),
@@ -50,14 +53,36 @@ MARKER_EVERY = 5  # the simulator node's default: the arena markers every 5 tick
 RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the run
 
 
-def default_processes(robots: int) -> int:
-    """Robot containers by default: one per core this process may run on (the simulator
-    shares them), never more than the robots."""
+#: the simulator's process hosts robots as if it were a container with this much more
+#: room than its share: a robot there costs the graph about half what a robot in a
+#: container costs (its two messages a tick never leave the process), which outweighs
+#: the simulator's own work (measured, docs/benchmarks.md "Robots in the simulator's
+#: process": 39 robots on 2 cores are fastest with 21 to 22 of them there)
+SIM_SHARE = 1.1
+
+
+def cores() -> int:
+    """The cores this process may run on."""
     try:
-        cores = len(os.sched_getaffinity(0))
+        return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, robots))
+        return os.cpu_count() or 1
+
+
+def default_processes(robots: int) -> int:
+    """Robot containers by default: one per core this process may run on, but for the
+    core of the simulator's process (which hosts robots too), at least one, never more
+    than the robots."""
+    return max(1, min(cores() - 1, robots))
+
+
+def default_sim_robots(robots: int, processes: int) -> int:
+    """How many of ``robots`` the simulator's process hosts beside ``processes`` robot
+    containers by default: :data:`SIM_SHARE` times an even share, leaving at least one
+    robot to each container."""
+    if processes <= 0:
+        return robots
+    return max(0, min(robots - processes, round(SIM_SHARE * robots / (processes + 1))))
 
 
 class LaunchError(RuntimeError):
@@ -79,7 +104,8 @@ class LaunchResult:
     total_wall_s: float  # including start-up and shutdown
     ticks_per_s: float
     domain_id: int
-    processes: int
+    processes: int  # robot containers
+    sim_robots: int = 0  # robot nodes in the simulator's process
     dead: list[int] = field(default_factory=list)
     late_commands: int = 0
     dropped: dict[str, int] = field(default_factory=dict)  # malformed messages, per topic
@@ -263,7 +289,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  on_progress: Callable[[int], None] | None = None,
                  verbose: bool = False, remote_robots: list[int] | None = None,
                  peers: list[str] | None = None, join_timeout_s: float = 120.0,
-                 live=None, recorder: str = "process") -> LaunchResult:
+                 live=None, recorder: str = "process",
+                 sim_robots: int | None = None) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
     (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
@@ -271,8 +298,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     :class:`ei_sim.live.server.LiveServer`) gets every message of the run.  ``recorder``:
     with ``record``, the recorder node in a process of its own (``process``) or the bag
     written in this process from the simulator node's messages (``composed``,
-    :mod:`ei_sim.ros.composed_recorder`)."""
-    from ei_coordination.ros.process import RosProcess, spin_until
+    :mod:`ei_sim.ros.composed_recorder`).  ``sim_robots``: how many of this host's robots
+    (the first ones) run as nodes in this process (None: :func:`default_sim_robots`);
+    ``processes`` robot containers run the others."""
+    from ei_coordination.ros.process import RosProcess, share_sim_clock, spin_until
 
     from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
                                 pick_domain_id, shm_cleanup)
@@ -281,6 +310,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
 
     remote = sorted(remote_robots or [])
     local = [i for i in range(cfg.robots) if i not in set(remote)]
+    if sim_robots is None:
+        if not processes:
+            processes = default_processes(len(local)) if local else 0
+        sim_robots = default_sim_robots(len(local), processes)
+    mine, local = local[:sim_robots], local[sim_robots:]
     if not processes:  # one per core by default
         processes = default_processes(len(local)) if local else 0
     t_start = time.monotonic()
@@ -308,6 +342,14 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             elif record is not None:
                 children.start_recorder(cfg, seed, record)
             children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
+            if mine:  # made while the containers start
+                from ei_coordination.ros.robot_node import RobotNode
+
+                from ei_sim.ros.graph import robot_parameters
+
+                params = robot_parameters(cfg, seed, sim_time, run_token)
+                share_sim_clock([proc.add(RobotNode(i, parameter_overrides=params,
+                                                    context=proc.context)) for i in mine])
             host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose)
                     if remote else None)
             sim = SimNode(parameter_overrides=sim_parameters(
@@ -324,7 +366,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             say = (lambda text: print(f"ei-forage: {text}", file=sys.stderr, flush=True)) \
                 if verbose else (lambda text: None)
             say(f"domain {domain}: started {len(children.all)} processes "
-                f"({', '.join(str(p.pid) for p in children.all)}); waiting for the graph")
+                f"({', '.join(str(p.pid) for p in children.all)}), {len(mine)} robot nodes "
+                "in this one; waiting for the graph")
             announced = [False]
             recording_lost: list[int | None] = [None]  # the recorder's exit status, if it died
 
@@ -380,6 +423,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             result = LaunchResult(
                 summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
+                sim_robots=len(mine),
                 dead=sorted(sim.dead), late_commands=sim.late_commands, dropped=dict(sim.dropped),
                 missing_final=sorted(sim.missing_final), record=record,
                 child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
