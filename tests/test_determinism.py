@@ -33,21 +33,33 @@ def test_same_seed_byte_identical_json_different_seed_differs():
                                     "method_uses", "events_digest"}
 
 
-def run_one_robot_per_batch(cfg: TrialConfig, seed: int) -> dict:
+def run_one_robot_per_batch(cfg: TrialConfig, seed: int, messages: bool = False) -> dict:
     """The headless loop, but every robot has its own controller state (batch of one)
-    and its own generator, built exactly as a robot node builds them."""
+    and its own generator, built exactly as a robot node builds them; with
+    ``messages``, each robot also gets its observation as a robot node does, through its
+    message (``encode_observations``, ``observation_values``, ``Controller.step_values``
+    into one reused command)."""
+    from ei_msgs_py import codecs
+
     world_rng, _ = robot_generators(seed, cfg.robots)
     world = make_world(cfg.robots, cfg.world, cfg.cost, world_rng)
     sensors = Sensors(cfg.world, cfg.robots, world.m)
     ctrl = Controller(cfg)
     batches = [RobotBatch.create(cfg, [i], [robot_generator(seed, i, cfg.robots)])
                for i in range(cfg.robots)]
+    out = Command.zeros(1)
     events = []
     for _ in range(cfg.ticks):
         obs = sensors.observe(world)
         parts = []
+        msgs = codecs.encode_observations(obs) if messages else None
         for i, rb in enumerate(batches):
-            cmd, closed = ctrl.step(obs.row(i), rb)
+            if messages:
+                d, k, l = codecs.observation_values(msgs[i])
+                cmd, closed = ctrl.step_values(d, k, l, rb, out)
+                cmd = Command.concat([cmd])  # a copy: ``out`` is written again
+            else:
+                cmd, closed = ctrl.step(obs.row(i), rb)
             parts.append(cmd)
             events.extend(closed)
         world.step(Command.concat(parts))
@@ -70,6 +82,7 @@ def test_batch_of_one_equals_the_whole_batch():
         whole = run_trial(cfg, 11).summary
         assert whole.conflicts > 0
         assert run_one_robot_per_batch(cfg, 11) == whole
+        assert run_one_robot_per_batch(cfg, 11, messages=True) == whole  # as a robot node
 
 
 def run_dense(cfg: TrialConfig, seed: int) -> dict:

@@ -26,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from ei_msgs_py.codecs.robot import (OBS_CARRYING, OBS_FUEL, OBS_HEAD, OBS_HOME, OBS_POSE,
+                                     OBS_TICK)
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
 from numba import njit
 
@@ -171,6 +173,29 @@ def _perceive(tick, pose, carrying, home, fuel, puck_offset, puck_mask, robot_of
     return n_starts
 
 
+@njit(cache=True)
+def _perceive_values(d, k, l, trues, memory, params, out):
+    """``_perceive`` for a batch of one robot, straight from the values of its observation
+    message (the layout of :mod:`ei_msgs_py.codecs.robot`: the fixed fields, then the K
+    pucks' offsets, the L robots' offsets, velocities, signals and ids; every mask all
+    true, ``trues``): the same ``perceive_one`` on views of the same numbers, so the same
+    result as ``_perceive`` on :func:`~ei_msgs_py.codecs.decode_observation`'s batch,
+    without building it.  Returns the number of robots who begin a conflict (0 or 1)."""
+    a = OBS_HEAD
+    puck = d[a:a + 2 * k].reshape((k, 2))
+    a += 2 * k
+    roff = d[a:a + 2 * l].reshape((l, 2))
+    a += 4 * l  # the robots' velocities: not perceived
+    rsig = d[a:a + l]
+    rids = d[a + l:a + 2 * l].astype(np.int64)
+    if perceive_one(0, np.int64(d[OBS_TICK]), d[OBS_POSE:OBS_POSE + 3], d[OBS_CARRYING] != 0.0,
+                    d[OBS_HOME:OBS_HOME + 2], d[OBS_FUEL], puck, trues[:k], roff, trues[:l], rids,
+                    rsig, memory, params, out):
+        out[P_STARTS][0] = 0
+        return 1
+    return 0
+
+
 class Controller:
     def __init__(self, cfg: TrialConfig):
         self.cfg = cfg
@@ -178,6 +203,24 @@ class Controller:
         params = {K_TASK: as_record(TaskParams.from_config(cfg.world, cfg.robot)),
                   K_DETECT: as_record(DetectParams.from_config(cfg.robot)), K_METHOD: self.mp}
         self.params = tuple(params[k] for k in sorted(params))
+        self._trues = np.ones(0, dtype=np.bool_)  # step_values' masks, grown as needed
+        self._one = np.arange(1)
+
+    def step_values(self, d: np.ndarray, k: int, l: int, rb: RobotBatch,
+                    out: Command) -> tuple[Command, list[ConflictEvent]]:
+        """:meth:`step` for a batch of one robot given the checked values of its observation
+        message (:func:`ei_msgs_py.codecs.observation_values`: ``d``, K pucks and L robots
+        seen), the command written into ``out`` (a batch of one, reused): what a robot node
+        runs each tick, the same command and events as ``step`` on the decoded batch at a
+        fraction of its cost in Python (no batch built, two compiled calls)."""
+        if self._trues.size < max(k, l):
+            self._trues = np.ones(max(k, l, 2 * self._trues.size), dtype=np.bool_)
+        rb.streams.ensure(KERNEL_DRAWS)
+        n_starts = _perceive_values(d, k, l, self._trues, rb.memory, self.params,
+                                    rb.perception.arrays)
+        pose, fuel = d[OBS_POSE:OBS_POSE + 3].reshape(1, 3), d[OBS_FUEL:OBS_FUEL + 1]
+        closed = self.handle_events(int(d[OBS_TICK]), pose, fuel, rb, n_starts) if n_starts else []
+        return self.command(pose, fuel, rb, out, self._one), closed
 
     def step(self, obs: Observation, rb: RobotBatch) -> tuple[Command, list[ConflictEvent]]:
         """This tick's command for every robot of the batch, and the events it closed."""

@@ -3,10 +3,11 @@
 Wiring only (DESIGN.md, style 1).  The node subscribes to its own observation topic
 and nothing else (plus ``/clock``, through rclpy's time source when ``use_sim_time``
 is true); it publishes its command and its telemetry.  On each observation it
-decodes the message into a batch of one (:func:`ei_msgs_py.codecs.decode_observation`
-rebuilds exactly ``Observation.row(i)`` of the simulator's batch, float64 values bit
-for bit, column order = simulator index order), runs the *same*
-:class:`~ei_coordination.controller.Controller` the headless runner runs, with robot
+checks the message's values (:func:`ei_msgs_py.codecs.observation_values`: exactly
+``Observation.row(i)`` of the simulator's batch, float64 values bit for bit, column
+order = simulator index order), runs the *same*
+:class:`~ei_coordination.controller.Controller` the headless runner runs on them
+(``step_values``: the same compiled per-robot code, on views of the values), with robot
 i's own generator ``robot_generator(seed, i, n)``, and answers with one command whose
 stamp is the observation's tick.  That is why a lockstep run reproduces the headless
 trial exactly.  Events the controller closes go out on telemetry at once; the final
@@ -37,7 +38,7 @@ from rclpy.parameter import Parameter
 
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import COMMAND, STREAM, TELEMETRY, to_rclpy
-from ei_msgs_py.records import Observation
+from ei_msgs_py.records import Command, Observation
 
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.controller import Controller, RobotBatch
@@ -74,6 +75,7 @@ class RobotNode(Node):
         if warm_up:
             _warm_up(self.cfg, thresholds)
         self.period_ns = codecs.dt_ns(self.cfg.world.dt)
+        self.command = Command.zeros(1)  # this tick's, published at once: reused
         self.frame = topics.robot_frame(i)
         self.last_tick = -1
         self.events_sent = 0
@@ -88,28 +90,30 @@ class RobotNode(Node):
 
     def _on_observation(self, data: bytes) -> None:
         try:
-            if codecs.observation_token(data) != self.run_token:
-                return self._drop("not this run's simulator (its run token differs)")
-            obs, final = codecs.decode_observation(data)
+            d, k, l = codecs.observation_values(data)
         except codecs.CodecError as e:
             return self._drop(e)
-        if int(obs.robot_id[0]) != self.robot_id or not 0 <= obs.tick <= self.cfg.ticks:
-            return self._drop(f"robot {int(obs.robot_id[0])}, tick {obs.tick}: not ours")
+        token, final = codecs.values_flags(d)
+        if token != self.run_token:
+            return self._drop("not this run's simulator (its run token differs)")
+        tick, robot = int(d[codecs.OBS_TICK]), int(d[codecs.OBS_ROBOT_ID])
+        if robot != self.robot_id or not 0 <= tick <= self.cfg.ticks:
+            return self._drop(f"robot {robot}, tick {tick}: not ours")
         if self.finished:
             return
         if final:
             self.finished = True
-            events = self.controller.finish(obs.tick, obs.fuel, self.batch)
-            self._publish_telemetry(obs.tick, events, final=True)
+            events = self.controller.finish(tick, d[codecs.OBS_FUEL:codecs.OBS_FUEL + 1], self.batch)
+            self._publish_telemetry(tick, events, final=True)
             return
-        if obs.tick <= self.last_tick:  # a repeat (transient delivery); answered already
+        if tick <= self.last_tick:  # a repeat (transient delivery); answered already
             return
-        self.last_tick = obs.tick
-        cmd, closed = self.controller.step(obs, self.batch)
-        self.command_pub.publish(codecs.encode_command(cmd, 0, obs.tick * self.period_ns, self.frame,
+        self.last_tick = tick
+        cmd, closed = self.controller.step_values(d, k, l, self.batch, self.command)
+        self.command_pub.publish(codecs.encode_command(cmd, 0, tick * self.period_ns, self.frame,
                                                        self.run_token))
         if closed:
-            self._publish_telemetry(obs.tick, closed)
+            self._publish_telemetry(tick, closed)
 
     def _drop(self, why: object) -> None:
         """A malformed or foreign observation: dropped and counted, logged the first time."""

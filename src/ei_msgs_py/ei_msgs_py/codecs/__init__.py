@@ -42,6 +42,7 @@ from ei_msgs_py.codecs.robot import (
     MAX_RUN_TOKEN,
     OBS_DATA_OFFSET,
     OBS_FUEL,
+    OBS_ROBOT_ID,
     OBS_TICK,
     TELEMETRY_LABEL,
     TELEMETRY_PREAMBLE,
@@ -55,6 +56,8 @@ from ei_msgs_py.codecs.robot import (
     encode_telemetry,
     observation_tick,
     observation_token,
+    observation_values,
+    values_flags,
     telemetry_tick,
 )
 from ei_msgs_py.codecs.standard import (
@@ -89,6 +92,7 @@ __all__ = [
     "MAX_RUN_TOKEN",
     "OBS_DATA_OFFSET",
     "OBS_FUEL",
+    "OBS_ROBOT_ID",
     "OBS_TICK",
     "SPHERE_LIST",
     "TELEMETRY_LABEL",
@@ -116,6 +120,8 @@ __all__ = [
     "marker_array_stamp_ns",
     "observation_tick",
     "observation_token",
+    "observation_values",
+    "values_flags",
     "robot_markers",
     "stamp_to_tick",
     "telemetry_tick",

@@ -191,13 +191,12 @@ def observation_tick(data: bytes) -> int:
     return int(_obs_values(data)[0])
 
 
-def decode_observation(data: bytes) -> tuple[Observation, bool]:
-    """A robot's observation message -> (its batch of one, final flag).
-
-    The arrays have the dtypes :meth:`Observation.row` gives (int64 ids, bool masks
-    and carrying, float64 values), so the controller sees the identical batch.
-    """
-    d = _obs_values(data).copy()  # writable, and independent of the message buffer
+def observation_values(data: bytes) -> tuple[np.ndarray, int, int]:
+    """A robot's observation message -> (its values, a writable copy independent of the
+    message buffer, in the layout above; K; L), every check of
+    :func:`decode_observation` made, no array built: what a robot node hands to
+    :meth:`ei_coordination.controller.Controller.step_values`."""
+    d = _obs_values(data).copy()
     if d.size < OBS_HEAD:
         raise CodecError("observation too short")
     # the same checks as np.isfinite(d).all() and five array comparisons, at a third of
@@ -211,6 +210,22 @@ def decode_observation(data: bytes) -> tuple[Observation, bool]:
     k, l = int(d[3]), int(d[4])
     if d.size != OBS_HEAD + 2 * k + 6 * l:
         raise CodecError(f"observation of {d.size} values does not match K={k}, L={l}")
+    return d, k, l
+
+
+def values_flags(d: np.ndarray) -> tuple[int, bool]:
+    """(the run token, the final flag) of checked observation values."""
+    flags = int(d[OBS_FLAGS])
+    return flags >> 1, bool(flags & FINAL_FLAG)
+
+
+def decode_observation(data: bytes) -> tuple[Observation, bool]:
+    """A robot's observation message -> (its batch of one, final flag).
+
+    The arrays have the dtypes :meth:`Observation.row` gives (int64 ids, bool masks
+    and carrying, float64 values), so the controller sees the identical batch.
+    """
+    d, k, l = observation_values(data)
     a = OBS_HEAD
     puck = d[a:a + 2 * k].reshape(1, k, 2)
     a += 2 * k
