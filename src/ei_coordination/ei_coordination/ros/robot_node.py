@@ -128,13 +128,21 @@ class RobotNode(Node):
             final=final, token=self.run_token))
 
 
+#: the selectors whose code a process has warmed up already (:func:`_warm_up`)
+_WARMED: set[str] = set()
+
+
 def _warm_up(cfg: TrialConfig, thresholds) -> None:
-    """Run a throwaway controller a few ticks so that lazy compilation and imports
-    happen before the graph is up, not at tick 0 (where a slow first answer would eat
-    into the dead-robot timeout).  Its state and generator are discarded; the robot's
-    own batch and generator are untouched."""
+    """Run a throwaway controller a few ticks, through the messages a node gets, so that
+    lazy compilation and imports happen before the graph is up, not at tick 0 (where a
+    slow first answer would eat into the dead-robot timeout): once a process and
+    selector (compiled code is the process's, not a node's).  Its state and generator
+    are discarded; the robot's own batch and generator are untouched."""
+    if cfg.selector in _WARMED:
+        return
     ctrl = Controller(cfg)
     batch = RobotBatch.create(cfg, [0], [np.random.default_rng(12345)], thresholds)
+    out = Command.zeros(1)
     r = cfg.world.robot_radius
     for tick in range(3):
         obs = Observation(
@@ -145,9 +153,11 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
             robot_offset=np.array([[[3 * r, 0.0]]]), robot_velocity=np.zeros((1, 1, 2)),
             robot_signal=np.zeros((1, 1)), robot_ids=np.array([[1]]),
             robot_mask=np.ones((1, 1), dtype=bool))
-        ctrl.step(obs, batch)
+        d, k, l = codecs.observation_values(codecs.encode_observations(obs)[0])
+        codecs.encode_command(ctrl.step_values(d, k, l, batch, out)[0], 0, 0, "warm_up")
     ctrl.finish(obs.tick, obs.fuel, batch)
     assert math.isfinite(float(batch.wander_heading[0]))
+    _WARMED.add(cfg.selector)
 
 
 def main(args: list[str] | None = None) -> int:
