@@ -344,6 +344,53 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
     assert reader.truncated and 0 < reader.time_range_ns[1] / 1e9 < 400
 
 
+def _composed_writer(token: str) -> int:
+    writer = [pid for pid in _pids_with(token)
+              if b"ei_sim.ros.composed_recorder" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+    assert len(writer) == 1
+    return writer[0]
+
+
+def test_the_composed_writer_finishes_the_bag_of_a_killed_launcher(token, tmp_path):
+    """``--recorder composed``: the bag's writer process reads the end of its pipe when the
+    launcher dies, even by SIGKILL, and finishes the bag: complete and indexed."""
+    bag = tmp_path / "killed.mcap"
+    run = _Run(["--robots", "3", "--duration", "1200", "--record", str(bag), "--recorder",
+                "composed"], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(2.0)
+        _composed_writer(token)
+        run.kill()  # SIGKILL
+    finally:
+        run.kill()
+    assert _wait_gone(token, 15) == []
+    reader = open_bag(bag)
+    assert reader.indexed and not reader.truncated
+    counts = {t: n for t, (_, n) in reader.topics().items()}
+    assert counts[topics.CLOCK] > 10 and counts.get(topics.SUMMARY, 0) == 0  # cut mid-run
+
+
+def test_a_killed_composed_writer_does_not_stop_a_lockstep_trial(token, tmp_path):
+    """The run finishes with the headless summary and exits 3 (recording incomplete)."""
+    bag = tmp_path / "part.mcap"
+    trial = ["--robots", "3", "--selector", "rnd", "--duration", "400", "--seed", "2", "--json"]
+    run = _Run(trial + ["--record", str(bag), "--recorder", "composed"], token)
+    try:
+        assert _wait_for(run.running, 60), run.err
+        time.sleep(2.0)
+        os.kill(_composed_writer(token), signal.SIGKILL)
+        out, err = run.finish(180)
+    finally:
+        run.kill()
+    assert run.p.returncode == 3, err
+    assert "bag writer" in err and "recording incomplete" in err and "Traceback" not in err, err
+    sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
+    assert out == sim.stdout
+    assert _wait_gone(token) == []
+    assert open_bag(bag).truncated
+
+
 def test_two_runs_in_one_domain_are_refused(token):
     from ei_sim.ros.dds import pick_domain_id
 

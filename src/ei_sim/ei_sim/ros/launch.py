@@ -3,7 +3,7 @@
 Process layout (the why is in docs/ros.md, "Executors and processes"):
 
 * this process: the launcher and the **simulator node** on one EventsExecutor (the
-  summary is computed here, so it never has to cross a process boundary), and the first
+  summary is computed here, so it never has to cross a process boundary), and the last
   K **robot nodes** (``--sim-robots``, by default a share of the robots: see
   :func:`default_sim_robots`), whose messages to and from the simulator never leave
   the process;
@@ -297,9 +297,9 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md).  ``live`` (a
     :class:`ei_sim.live.server.LiveServer`) gets every message of the run.  ``recorder``:
     with ``record``, the recorder node in a process of its own (``process``) or the bag
-    written in this process from the simulator node's messages (``composed``,
-    :mod:`ei_sim.ros.composed_recorder`).  ``sim_robots``: how many of this host's robots
-    (the first ones) run as nodes in this process (None: :func:`default_sim_robots`);
+    made from the simulator node's messages, by a writer process they are piped to
+    (``composed``, :mod:`ei_sim.ros.composed_recorder`).  ``sim_robots``: how many of this host's robots
+    (the last ones) run as nodes in this process (None: :func:`default_sim_robots`);
     ``processes`` robot containers run the others."""
     from ei_coordination.ros.process import RosProcess, share_sim_clock, spin_until
 
@@ -314,7 +314,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
         if not processes:
             processes = default_processes(len(local)) if local else 0
         sim_robots = default_sim_robots(len(local), processes)
-    mine, local = local[:sim_robots], local[sim_robots:]
+    # the last ones: the simulator publishes in index order, so the containers' robots get
+    # their observations first and work while it serves its own
+    cut = len(local) - sim_robots
+    local, mine = local[:cut], local[cut:]
     if not processes:  # one per core by default
         processes = default_processes(len(local)) if local else 0
     t_start = time.monotonic()
@@ -338,7 +341,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
             if record is not None and recorder == "composed":
                 from ei_sim.ros.composed_recorder import ComposedRecorder
 
-                composed = ComposedRecorder(cfg, seed, record, MARKER_EVERY)
+                from ei_coordination.ros.parameters import config_json
+                from ei_msgs_py.codecs import dt_ns
+
+                composed = ComposedRecorder(cfg, seed, record, MARKER_EVERY, config_json(cfg),
+                                            dt_ns(cfg.world.dt), env=env)
             elif record is not None:
                 children.start_recorder(cfg, seed, record)
             children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
@@ -359,6 +366,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 on_progress=on_progress)
             if composed is not None:
                 sim = composed.tap_node(sim)  # the bag, from what the simulator sends and gets
+                try:
+                    composed.wait_ready()
+                except ConfigError as e:
+                    raise LaunchError(str(e)) from None
             sim = proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
             ex = proc.executor
             reported: set[str] = set()
@@ -381,6 +392,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 if now - last_poll[0] < 0.5:
                     return
                 last_poll[0] = now
+                if composed is not None and composed.lost and recording_lost[0] is None:
+                    recording_lost[0] = composed.proc.poll()
+                    print(f"ei-forage: warning: {composed.lost}; the trial goes on unrecorded "
+                          "(the bag keeps what it wrote)", file=sys.stderr)
                 for who, code in children.exited():
                     if who in reported:
                         continue
@@ -420,6 +435,11 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                     raise LaunchInterrupted()
                 print("ei-forage: warning: the recorder did not finish in time; stopping it",
                       file=sys.stderr)
+            if composed is not None:  # the bag finished before the result says so
+                if composed.close(RECORDER_FINISH_S) != 0 and recording_lost[0] is None:
+                    print(f"ei-forage: warning: {composed.lost or 'the bag writer was stopped'}",
+                          file=sys.stderr)
+                    recording_lost[0] = composed.proc.returncode
             result = LaunchResult(
                 summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,

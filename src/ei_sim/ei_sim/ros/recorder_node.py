@@ -42,49 +42,16 @@ from rclpy.node import Node
 from ei_coordination.config import ConfigError
 from ei_coordination.ros.parameters import NODE_OPTIONS, config_json, trial_node_parameters
 from ei_msgs_py import codecs, topics
-from ei_msgs_py.bag import BagWriter
-from ei_msgs_py.qos import LATCHED, to_bag_yaml, to_rclpy
+from ei_msgs_py.qos import LATCHED, to_rclpy
+
+from ei_sim.ros.run_bag import LogClock, open_run_bag
 
 from ei_coordination.ros.process import steady_clock
 
-__all__ = ["RecorderNode", "main"]
+__all__ = ["LogClock", "RecorderNode", "main", "open_run_bag"]
 
 _REC_PARAMETERS = (("path", ""), ("marker_every", 5), ("exit_when_done", True),
                    ("quiet_s", 0.3), ("flush_s", 0.5), ("linger_s", 3.0))
-
-
-class LogClock:
-    """A message's log time (sim time, ns): its own (``stamp(data)``, see
-    :func:`ei_msgs_py.topics.log_time_function`), else the latest sim time seen."""
-
-    def __init__(self):
-        self.last_ns = 0
-
-    def time_of(self, stamp, data: bytes) -> int:
-        t = None
-        if stamp is not None:
-            try:
-                t = stamp(data)
-            except (codecs.CodecError, ValueError):
-                t = None
-        if t is None:
-            return self.last_ns
-        self.last_ns = max(self.last_ns, t)
-        return t
-
-
-def open_run_bag(path: str, cfg, seed: int, marker_every: int, period_ns: int):
-    """The run's bag, with every topic of the run added; (writer, topic -> log-time
-    function).  ConfigError (one line) when it cannot be written."""
-    try:
-        bag = BagWriter(path, custom_data={"ei.config": config_json(cfg), "ei.seed": str(seed)})
-    except OSError as e:
-        raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
-    stamps = {}
-    for spec in topics.run_topics(cfg.robots, marker_every):
-        bag.add_topic(spec.name, spec.type_name, to_bag_yaml(spec.qos))
-        stamps[spec.name] = topics.log_time_function(spec, period_ns)
-    return bag, stamps
 
 
 class RecorderNode(Node):
@@ -102,8 +69,8 @@ class RecorderNode(Node):
         self._summary_wall: float | None = None  # when the summary arrived
         self.flush_s = float(get("flush_s"))
         self.period_ns = codecs.dt_ns(self.cfg.world.dt)
-        self.bag, stamps = open_run_bag(path, self.cfg, self.seed, int(get("marker_every")),
-                                        self.period_ns)
+        self.bag, stamps = open_run_bag(path, config_json(self.cfg), self.seed, self.cfg.robots,
+                                        int(get("marker_every")), self.period_ns)
         self.path = self.bag.path
         self.counts: dict[str, int] = {}
         self.log_clock = LogClock()
