@@ -22,8 +22,9 @@ three under the GIL.  Two caveats, both handled here:
 
 * in the Kilted wheels, ``EventsExecutor.spin()`` busy-loops without dispatching
   anything (observed: two container processes at 30% CPU each, no callback ever run,
-  SIGTERM ignored); ``spin_once(timeout)`` works, so every process spins with
-  :func:`spin_until`, a loop of ``spin_once`` calls that also checks for shutdown;
+  SIGTERM ignored); ``spin_until_future_complete`` works, so every process spins with
+  :func:`spin_until`, a loop of those on a future a timer completes, that also checks
+  for shutdown;
 * it hangs when a thread other than the spinning one publishes, so all work happens
   inside callbacks (subscriptions and timers), never in a side thread.
 """
@@ -55,7 +56,7 @@ class StopFlag:
     Why not rclpy's own handlers: they shut the context down from the signal, and a
     callback the executor has already queued then runs against the dead context (its
     publish raises "publisher's context is invalid").  With a flag, the loop stops
-    between two ``spin_once`` calls, and the nodes and the context are torn down in
+    between two rounds of the spin loop, and the nodes and the context are torn down in
     order after it.  Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``.
     """
 
@@ -150,31 +151,89 @@ def share_sim_clock(nodes) -> int:
     return removed
 
 
+#: how often a spin of the EventsExecutor checks its condition (seconds, steady clock)
+POLL_S = 0.005
+
+
 def spin_until(executor, done: Callable[[], bool], timeout: float | None = None,
                context=None, step: float = 0.1, between: Callable[[], None] | None = None) -> bool:
     """Spin ``executor`` until ``done()``; False on timeout or when the context shut down.
 
-    ``between`` runs after every ``spin_once`` (in this thread, outside callbacks: it
+    ``between`` runs every ``step`` seconds or so (in this thread, outside callbacks: it
     must not publish; use it for signal flags and child-process checks).
+
+    The EventsExecutor dispatches in its C++ loop (``spin_until_future_complete``) and
+    comes back to Python only when a steady timer on one of its nodes, every
+    :data:`POLL_S`, finds ``done()`` true or ``step`` over: a return to Python after
+    every message (``spin_once``) cost the simulator's process a tenth of its time in
+    lockstep (the loop's checks, a few microseconds, a hundred times a tick).  A signal's
+    Python handler runs at that timer too, so a stop is seen within ``POLL_S``.  Other
+    executors (and an executor without nodes) spin ``spin_once`` by ``spin_once``.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     end = None if timeout is None else time.monotonic() + timeout
-    while not done():
-        if context is not None and not context.ok():
-            return False
-        if context is None and not rclpy.ok():
-            return False
-        if end is not None and time.monotonic() >= end:
-            return False
-        try:
-            executor.spin_once(timeout_sec=step)
-        except ExternalShutdownException:
-            return False
-        if between is not None:
-            between()
-    return True
+    poll = _Poll(executor, done, end, step)
+    try:
+        while not done():
+            if context is not None and not context.ok():
+                return False
+            if context is None and not rclpy.ok():
+                return False
+            if end is not None and time.monotonic() >= end:
+                return False
+            try:
+                poll.spin()
+            except ExternalShutdownException:
+                return False
+            if between is not None:
+                between()
+        return True
+    finally:
+        poll.close()
+
+
+class _Poll:
+    """One round of :func:`spin_until`: ``spin_until_future_complete`` on a future a
+    timer completes, where the executor has that (the EventsExecutor) and a node to
+    hold the timer; else ``spin_once``."""
+
+    def __init__(self, executor, done: Callable[[], bool], end: float | None, step: float):
+        self.executor, self.done, self.end, self.step = executor, done, end, step
+        self.timer = self.node = self.future = None
+        nodes = list(executor.get_nodes()) if hasattr(executor, "spin_until_future_complete") else []
+        if nodes and type(executor).__name__ == "EventsExecutor":
+            self.node = nodes[0]
+            self.timer = self.node.create_timer(POLL_S, self._check, clock=steady_clock())
+
+    def _check(self) -> None:
+        now = time.monotonic()
+        if self.future is not None and not self.future.done() and (
+                self.done() or now >= self.round_end):
+            self.future.set_result(True)
+
+    def spin(self) -> None:
+        if self.timer is None:
+            self.executor.spin_once(timeout_sec=self.step)
+            return
+        from rclpy.task import Future
+
+        self.round_end = time.monotonic() + self.step
+        if self.end is not None:
+            self.round_end = min(self.round_end, self.end)
+        self.future = Future()
+        # the timeout a little beyond the round: the timer ends it (a guard, should a
+        # timer stop firing)
+        self.executor.spin_until_future_complete(self.future, timeout_sec=self.step + 0.5)
+
+    def close(self) -> None:
+        if self.timer is not None:
+            try:
+                self.node.destroy_timer(self.timer)
+            except Exception:  # noqa: BLE001 - a node already destroyed takes its timers
+                pass
+            self.timer = None
 
 
 def set_parent_death_signal(sig: int = signal.SIGTERM) -> None:
