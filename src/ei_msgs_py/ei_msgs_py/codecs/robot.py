@@ -133,25 +133,32 @@ def encode_observations(obs: Observation, final: bool = False,
     head[:, 11] = obs.fuel
     head[:, 12] = obs.carrying
     head[:, 13:15] = obs.home
-    # every robot's visible columns at once, row-major (= per robot, in column order)
+    # every robot's values in one flat array, robot after robot, each in the layout above:
+    # the visible columns (row-major: per robot, in column order) scattered to their
+    # places at once, then one bytes object cut into the messages
+    size = OBS_HEAD + 2 * pk_n + 6 * rk_n
+    start = np.cumsum(size) - size
+    flat = np.empty(int(size.sum()))
+    flat[start[:, None] + np.arange(OBS_HEAD)] = head
     pr, pc = np.nonzero(obs.puck_mask)
+    if pr.size:
+        q = np.arange(pr.size) - (np.cumsum(pk_n) - pk_n)[pr]  # rank among the robot's pucks
+        at = start[pr] + OBS_HEAD + 2 * q
+        flat[at], flat[at + 1] = obs.puck_offset[pr, pc, 0], obs.puck_offset[pr, pc, 1]
     rr, rc = np.nonzero(obs.robot_mask)
-    pucks = obs.puck_offset[pr, pc]  # (sum K, 2)
-    roff = obs.robot_offset[rr, rc]
-    rvel = obs.robot_velocity[rr, rc]
-    rsig = obs.robot_signal[rr, rc]
-    rids = obs.robot_ids[rr, rc]
-    p_end = np.cumsum(pk_n)
-    r_end = np.cumsum(rk_n)
-    out = []
-    for i in idx:
-        p1, r1 = int(p_end[i]), int(r_end[i])
-        p0, r0 = p1 - int(pk_n[i]), r1 - int(rk_n[i])
-        parts = np.concatenate((head[i], pucks[p0:p1].ravel(), roff[r0:r1].ravel(),
-                                rvel[r0:r1].ravel(), rsig[r0:r1], rids[r0:r1]),
-                               dtype=np.float64)
-        out.append(_obs_prefix(parts.size) + parts.tobytes())
-    return out
+    if rr.size:
+        q = np.arange(rr.size) - (np.cumsum(rk_n) - rk_n)[rr]
+        l = rk_n[rr]
+        at = start[rr] + OBS_HEAD + 2 * pk_n[rr] + 2 * q  # the robots' offsets
+        flat[at], flat[at + 1] = obs.robot_offset[rr, rc, 0], obs.robot_offset[rr, rc, 1]
+        at = at + 2 * l  # their velocities
+        flat[at], flat[at + 1] = obs.robot_velocity[rr, rc, 0], obs.robot_velocity[rr, rc, 1]
+        at = at - q + 2 * l  # their signals, then their ids
+        flat[at] = obs.robot_signal[rr, rc]
+        flat[at + l] = obs.robot_ids[rr, rc]
+    data = flat.tobytes()
+    start8, size_ = (8 * start).tolist(), size.tolist()
+    return [_obs_prefix(size_[i]) + data[start8[i]:start8[i] + 8 * size_[i]] for i in idx]
 
 
 _OBS_MAGIC = ENCAPSULATION + struct.pack("<I", 1) + _label_block(OBSERVATION_LABEL)
