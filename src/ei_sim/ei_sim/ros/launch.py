@@ -318,7 +318,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     # their observations first and work while it serves its own
     cut = len(local) - sim_robots
     local, mine = local[:cut], local[cut:]
-    if not processes:  # one per core by default
+    if not processes:  # one per core but the simulator's by default
         processes = default_processes(len(local)) if local else 0
     t_start = time.monotonic()
     domain = pick_domain_id() if domain_id is None else domain_id
