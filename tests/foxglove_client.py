@@ -120,9 +120,12 @@ class FoxgloveClient:
 
     def abort(self) -> None:
         """Vanish: drop the TCP connection without a closing handshake."""
+        sock = self.ws.sock  # once: the client's reader thread drops it when it sees the end
+        if sock is None:
+            return
         try:
-            self.ws.sock.shutdown(socket.SHUT_RDWR)
-            self.ws.sock.close()
+            sock.shutdown(socket.SHUT_RDWR)
+            sock.close()
         except OSError:
             pass
 
