@@ -173,7 +173,8 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     """The simulator's host unreachable mid-run: each robot host exits 1 after about
     ``--sim-timeout`` with one line and leaves no process; the launcher, which sees its
     remote robots go silent, declares them dead and finishes."""
-    sim, hosts, _ = _start(net, "20", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
+    # long enough (6,000 ticks) that the link goes down mid-run however fast the graph is
+    sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
     wait_line(sim, "graph up", 60)
     net.link("sim", up=False)
     cut = time.monotonic()

@@ -84,6 +84,19 @@ def test_a_silent_robot_is_declared_dead_and_the_world_steps_without_it():
     assert not s.accepts_command(1)
 
 
+def test_a_stalled_watch_judges_no_robot():
+    """The simulator's own process stalled past the dead timeout: the robots it hosts
+    could not answer; they are judged at the next watch, not at this one."""
+    s, d = schedule()
+    s.watch(0.0, graph_up=True)
+    s.answered(0, 0.1)
+    s.watch(3.0, stalled=True)
+    assert s.dead == set() and s.pending == {1, 2}
+    s.answered(2, 3.01)  # the answer that waited behind the stalled watch
+    s.watch(3.05)
+    assert s.dead == {1}
+
+
 def test_when_every_robot_is_dead_the_trial_runs_to_its_end_on_the_watchdog():
     s, d = schedule(robots=1, ticks=4)
     s.watch(0.0, graph_up=True)

@@ -66,6 +66,7 @@ from ei_sim.world.solver import PuckState
 __all__ = ["SimNode", "LOCKSTEP", "REALTIME", "main"]
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
+WATCH_S = 0.05  # the watchdog's period
 WAITING, RUNNING, FINISHING, DONE, FAILED = (Phase.WAITING, Phase.RUNNING, Phase.FINISHING,
                                              Phase.DONE, Phase.FAILED)
 
@@ -155,7 +156,8 @@ class SimNode(Node):
             topics.message_class(topics.CLOCK_TYPE), topics.RECORDER_PROGRESS,
             self._on_recorder_progress, to_rclpy(LATCHED), raw=True)
         self._clock = steady_clock()
-        self._watch = self.create_timer(0.05, self._on_watch, clock=self._clock)
+        self._last_watch = time.monotonic()
+        self._watch = self.create_timer(WATCH_S, self._on_watch, clock=self._clock)
         self._rt_timer = None
 
     # ------------------------------------------------------------------ status
@@ -212,7 +214,11 @@ class SimNode(Node):
     def _on_watch(self) -> None:
         sched = self.schedule
         waiting = sched.phase is Phase.WAITING
-        sched.watch(time.monotonic(),
+        now = time.monotonic()
+        # a watch 10 periods late: this process was stalled (e.g. in a publish to a host
+        # that went away), and the robots it hosts have had no chance to answer yet
+        stalled, self._last_watch = now - self._last_watch > 10 * WATCH_S, now
+        sched.watch(now, stalled=stalled,
                     other_graph=self._other_graph() if waiting or sched.phase is Phase.RUNNING else "",
                     graph_up=waiting and self._graph_up(),
                     graph_status=self.graph_status() if waiting else "")

@@ -100,9 +100,12 @@ class TickSchedule:
     # ------------------------------------------------------------------ inputs
 
     def watch(self, now: float, *, graph_up: bool = False, other_graph: str = "",
-              graph_status: str = "") -> None:
+              graph_status: str = "", stalled: bool = False) -> None:
         """The watchdog, a few times a second: start, fail, declare robots dead, give up
-        waiting for the recorder or for final telemetry."""
+        waiting for the recorder or for final telemetry.  ``stalled``: the caller's own
+        process did not run for a while (its watch came late); robots are not judged
+        this time, since the answers of robots in that process (``launch
+        --sim-robots``) may be waiting behind this very call."""
         if self.phase is Phase.WAITING:
             if other_graph:
                 self._fail(f"another run shares this ROS domain ({other_graph}); "
@@ -122,6 +125,8 @@ class TickSchedule:
                                  "running on without waiting for it (the bag may miss messages)")
                 self.record_window = 0
                 self._resume(now)
+        elif stalled and self.phase in (Phase.RUNNING, Phase.FINISHING):
+            return
         elif self.phase is Phase.RUNNING and self.lockstep:
             if self.pending and now - self.tick_wall > self.dead_timeout_s:
                 for i in sorted(self.pending):
