@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ei_coordination.config import TrialConfig
-from ei_sim.world.grid import Grid, build, worthwhile
+from ei_sim.world.grid import Grid, build, gather, worthwhile
 from ei_sim.world.sensing import sense_one, sense_one_grid
 from ei_sim.world.solver import PuckState
 
@@ -44,10 +44,12 @@ def test_sensing_through_the_grid_equals_all_pairs(seed, cell_scale):
     signal = rng.uniform(0, 1, n)
     cos_half = math.cos(math.radians(90.0))
     rgrid, pgrid = Grid(arena, sense * cell_scale, n), Grid(arena, vision * cell_scale, m)
-    build(pose, np.zeros(n, dtype=np.int64), -1, rgrid.cell, rgrid.nc, *rgrid.arrays)
-    build(puck, state, int(PuckState.FREE), pgrid.cell, pgrid.nc, *pgrid.arrays)
-    rg = (rgrid.start, rgrid.items, rgrid.cell, rgrid.nc, math.ceil(sense / rgrid.cell))
-    pg = (pgrid.start, pgrid.items, pgrid.cell, pgrid.nc, math.ceil(vision / pgrid.cell))
+    gather(pose, rgrid.items, build(pose, np.zeros(n, dtype=np.int64), -1, rgrid.cell, rgrid.nc,
+                                    *rgrid.arrays), rgrid.xy)
+    gather(puck, pgrid.items, build(puck, state, int(PuckState.FREE), pgrid.cell, pgrid.nc,
+                                    *pgrid.arrays), pgrid.xy)
+    rg = (rgrid.start, rgrid.items, rgrid.xy, rgrid.cell, rgrid.nc, math.ceil(sense / rgrid.cell))
+    pg = (pgrid.start, pgrid.items, pgrid.xy, pgrid.cell, pgrid.nc, math.ceil(vision / pgrid.cell))
     seen_any = 0
     for i in range(n):
         a = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n, dtype=np.int64))

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["Grid", "build", "cell_of", "unpack", "window", "worthwhile"]
+__all__ = ["Grid", "build", "cell_of", "gather", "unpack", "window", "worthwhile"]
 
 
 class Grid:
@@ -48,6 +48,7 @@ class Grid:
         self.start = self.buf[:self.size]
         self.items = self.buf[self.size:self.size + self.n]
         self.cell_idx = self.buf[self.size + self.n:]
+        self.xy = np.zeros((self.n, 2))  # positions in ``items`` order (:func:`gather`)
 
     @property
     def arrays(self) -> tuple:
@@ -123,3 +124,15 @@ def build(pos, state, want, cell, nc, start, items, cell_idx):
             items[start[c + 1]] = k
             start[c + 1] += 1
     return count
+
+
+@njit(cache=True)
+def gather(pos, items, count, xy):
+    """The positions of the ``count`` objects listed in ``items`` (after :func:`build`),
+    copied into ``xy`` in the same (cell) order: a query then reads the candidates of a
+    row of cells from consecutive memory instead of jumping around ``pos`` (at 1,000
+    robots ``pos`` and the grids no longer fit the L1 cache, and those jumps were half of
+    the sensing's time).  The same numbers, so the same comparisons."""
+    for t in range(count):
+        k = items[t]
+        xy[t, 0], xy[t, 1] = pos[k, 0], pos[k, 1]

@@ -40,7 +40,7 @@ from ei_msgs_py.records import Command, ConflictEvent
 from numba import njit
 
 from ei_sim.world.models import make_world
-from ei_sim.world.grid import Grid, unpack, worthwhile
+from ei_sim.world.grid import Grid, gather, unpack, worthwhile
 from ei_sim.world.grid import build as build_grid
 from ei_sim.world.homes import nearest
 from ei_sim.world.sensing import (
@@ -89,14 +89,15 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
     home_pts = homes[0]
     if grids is not None:  # this tick's positions, once for every robot's queries
-        robot_grid, puck_grid, ids = grids
+        robot_grid, puck_grid, r_xy, p_xy, ids = grids
         r_start, r_items, r_cidx, r_cell, r_nc, r_reach = unpack(robot_grid)
         p_start, p_items, p_cidx, p_cell, p_nc, p_reach = unpack(puck_grid)
         puck_ids = ids
-        build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx)
-        build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items, p_cidx)
-        rg = (r_start, r_items, r_cell, r_nc, r_reach)
-        pg = (p_start, p_items, p_cell, p_nc, p_reach)
+        gather(pose, r_items, build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx), r_xy)
+        gather(puck_pos, p_items, build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items,
+                                             p_cidx), p_xy)
+        rg = (r_start, r_items, r_xy, r_cell, r_nc, r_reach)
+        pg = (p_start, p_items, p_xy, p_cell, p_nc, p_reach)
     n_starts = 0
     for i in range(pose.shape[0]):
         if grids is not None:
@@ -136,12 +137,14 @@ class HeadlessLoop:
         if grid is None:
             grid = worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
         self.grid = bool(grid)
-        # the grids packed (one array each), and scratch for the pucks' ids; None for the
-        # all-pairs scans (numba compiles that case apart, with no grid at all)
+        # the grids packed (one array each), their positions in cell order, and scratch
+        # for the pucks' ids; None for the all-pairs scans (numba compiles that case
+        # apart, with no grid at all)
         self.grids = None
         if self.grid:
             robots, pucks = Grid(wc.arena_size, wc.robot_sense_range, n), Grid(wc.arena_size, wc.vision_range, m)
-            self.grids = (robots.packed(1), pucks.packed(1), np.zeros(max(m, 1), dtype=np.int64))
+            self.grids = (robots.packed(1), pucks.packed(1), robots.xy, pucks.xy,
+                          np.zeros(max(m, 1), dtype=np.int64))
         self.command = Command.zeros(n)  # consumed by the world within the tick: reused
         # the kernel's arguments besides the tick: arrays updated in place, so built once
         self._args = positional(

@@ -111,26 +111,28 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
                    puck_ids):
     """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
     rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
-    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` is
-    scratch.  The contacts' indices are kept in ascending order as they
-    are found, then their rows written (the same subtractions as the scan's)."""
+    xy, cell, nc, reach), ``xy`` the objects' positions in ``items`` order
+    (:func:`ei_sim.world.grid.gather`), the puck grid holding the free pucks only;
+    ``puck_ids`` is scratch.  The candidates are tested on ``xy`` (the same numbers as
+    ``pose``'s and ``puck_pos``'s, read in order), the contacts' indices kept in
+    ascending order as they are found, then their rows written (the same subtractions as
+    the scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
-    start, items, cell, nc, reach = puck_grid
+    start, items, xy, cell, nc, reach = puck_grid
     x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_pucks = 0
     for row in range(y0 * nc, y1 * nc, nc):  # a row's cells x0..x1 are one run of items
         for t in range(start[row + x0], start[row + x1]):
-            k = items[t]
-            if puck_seen(puck_pos[k, 0] - x, puck_pos[k, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
-                n_pucks = _insert(puck_ids, n_pucks, k)
-    start, items, cell, nc, reach = robot_grid
+            if puck_seen(xy[t, 0] - x, xy[t, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
+                n_pucks = _insert(puck_ids, n_pucks, items[t])
+    start, items, xy, cell, nc, reach = robot_grid
     x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_robots = 0
     for row in range(y0 * nc, y1 * nc, nc):
         for t in range(start[row + x0], start[row + x1]):
             k = items[t]
-            if robot_sensed(i, k, pose[k, 0] - x, pose[k, 1] - y, sense_range2):
+            if robot_sensed(i, k, xy[t, 0] - x, xy[t, 1] - y, sense_range2):
                 n_robots = _insert(robot_ids, n_robots, k)
     for j in range(n_pucks):
         k = puck_ids[j]
