@@ -6,8 +6,8 @@ objects of cell ``c`` are ``items[start[c]:start[c + 1]]``), scanning them in in
 order, so that **each cell lists its objects in ascending index order**.  A query
 visits the cells within ``reach = ceil(r / cell)`` of the point's cell; what it keeps,
 it keeps in cell order, and the caller restores index order (a few contacts a robot:
-an insertion sort, :func:`ei_sim.world.sensing.sense_one_grid`).  So the grid's answer is the all-pairs scan's answer, row
-for row, in the same order: the consumers (the FSM's nearest puck, the detector's
+a small sort, :func:`ei_sim.world.sensing.sense_one_grid`).  So the grid's answer is
+the all-pairs scan's answer, row for row, in the same order: the consumers (the FSM's nearest puck, the detector's
 nearest robot, the gripper's first puck) see the same numbers.
 
 Positions outside the arena (a gripper point R ahead of a robot at the wall, a parked

@@ -95,14 +95,22 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
 
 
 @njit(cache=True, inline="always")
-def _insert(ids, n, k):
-    """Insert ``k`` into the ascending ``ids[:n]``; returns n + 1."""
-    j = n
-    while j > 0 and ids[j - 1] > k:
-        ids[j] = ids[j - 1]
-        j -= 1
-    ids[j] = k
-    return n + 1
+def puck_in_view(ox, oy, hx, hy, vision_range2, cos_half_fov):
+    """``puck_seen`` of a free puck, evaluated without branches (the same operations)."""
+    d2 = ox * ox + oy * oy
+    return (d2 <= vision_range2) & (ox * hx + oy * hy >= math.sqrt(d2) * cos_half_fov)
+
+
+@njit(cache=True, inline="always")
+def _sort(ids, n):
+    """Sort ``ids[:n]`` ascending in place (insertion sort: a robot has a few contacts)."""
+    for a in range(1, n):
+        k = ids[a]
+        j = a
+        while j > 0 and ids[j - 1] > k:
+            ids[j] = ids[j - 1]
+            j -= 1
+        ids[j] = k
 
 
 @njit(cache=True, inline="always")
@@ -114,9 +122,9 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     xy, cell, nc, reach), ``xy`` the objects' positions in ``items`` order
     (:func:`ei_sim.world.grid.gather`), the puck grid holding the free pucks only;
     ``puck_ids`` is scratch.  The candidates are tested on ``xy`` (the same numbers as
-    ``pose``'s and ``puck_pos``'s, read in order), the contacts' indices kept in
-    ascending order as they are found, then their rows written (the same subtractions as
-    the scan's)."""
+    ``pose``'s and ``puck_pos``'s, read in order), the contacts' indices collected, sorted
+    into ascending order, then their rows written (the same subtractions as the
+    scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
     start, items, xy, cell, nc, reach = puck_grid
@@ -124,16 +132,21 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     n_pucks = 0
     for row in range(y0 * nc, y1 * nc, nc):  # a row's cells x0..x1 are one run of items
         for t in range(start[row + x0], start[row + x1]):
-            if puck_seen(xy[t, 0] - x, xy[t, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
-                n_pucks = _insert(puck_ids, n_pucks, items[t])
+            # every candidate is written, and kept (counted) only if seen: no branch to
+            # mispredict on a test that fails for four candidates in five
+            puck_ids[n_pucks] = items[t]
+            n_pucks += puck_in_view(xy[t, 0] - x, xy[t, 1] - y, hx, hy, vision_range2, cos_half_fov)
     start, items, xy, cell, nc, reach = robot_grid
     x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_robots = 0
     for row in range(y0 * nc, y1 * nc, nc):
         for t in range(start[row + x0], start[row + x1]):
             k = items[t]
-            if robot_sensed(i, k, xy[t, 0] - x, xy[t, 1] - y, sense_range2):
-                n_robots = _insert(robot_ids, n_robots, k)
+            ox, oy = xy[t, 0] - x, xy[t, 1] - y
+            robot_ids[n_robots] = k
+            n_robots += (k != i) & (ox * ox + oy * oy <= sense_range2)
+    _sort(puck_ids, n_pucks)
+    _sort(robot_ids, n_robots)
     for j in range(n_pucks):
         k = puck_ids[j]
         puck_offset[j, 0], puck_offset[j, 1] = puck_pos[k, 0] - x, puck_pos[k, 1] - y
