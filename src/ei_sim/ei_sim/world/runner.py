@@ -16,6 +16,7 @@ the masked ones dropped, in the same order, so both paths compute the same numbe
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -40,7 +41,7 @@ from ei_msgs_py.records import Command, ConflictEvent
 from numba import njit
 
 from ei_sim.world.models import make_world
-from ei_sim.world.grid import Grid, gather, unpack, worthwhile
+from ei_sim.world.grid import Grid, gather, unpack, window, worthwhile
 from ei_sim.world.grid import build as build_grid
 from ei_sim.world.homes import nearest
 from ei_sim.world.sensing import (
@@ -48,8 +49,9 @@ from ei_sim.world.sensing import (
     R_SENSE2,
     R_VISION2,
     Sensors,
+    puck_in_view,
     sense_one,
-    sense_one_grid,
+    sort_ids,
 )
 from ei_sim.world.solver import PuckState, World
 from ei_sim.world.summary import TrialSummary, summarize
@@ -77,8 +79,8 @@ def build(cfg: TrialConfig, seed: int, thresholds: object | None = None):
 @njit(cache=True)
 def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying, homes, ranges,
                         scratch, memory, params, out, command, grids):
-    """Every robot: its contacts (``sense_one``, or ``sense_one_grid`` through the
-    neighbour grids when ``grids`` is not None) into the scratch row, ``perceive_one`` on
+    """Every robot: its contacts (``sense_one``, or what ``sense_one_grid`` finds through
+    the neighbour grids when ``grids`` is not None) into the scratch row, ``perceive_one`` on
     that row, and, unless it begins a conflict (Python chooses its method first), its
     command (``methods.write_command``).  Returns the number of robots beginning a
     conflict (their indices are in ``out``'s ``starts``)."""
@@ -89,21 +91,44 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
     home_pts = homes[0]
     if grids is not None:  # this tick's positions, once for every robot's queries
-        robot_grid, puck_grid, r_xy, p_xy, ids = grids
+        robot_grid, puck_grid, r_xy, p_xy, puck_ids = grids
         r_start, r_items, r_cidx, r_cell, r_nc, r_reach = unpack(robot_grid)
         p_start, p_items, p_cidx, p_cell, p_nc, p_reach = unpack(puck_grid)
-        puck_ids = ids
         gather(pose, r_items, build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx), r_xy)
         gather(puck_pos, p_items, build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items,
                                              p_cidx), p_xy)
-        rg = (r_start, r_items, r_xy, r_cell, r_nc, r_reach)
-        pg = (p_start, p_items, p_xy, p_cell, p_nc, p_reach)
     n_starts = 0
     for i in range(pose.shape[0]):
         if grids is not None:
-            k, n = sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov,
-                                  sense_range2, rg, pg, puck_offset, robot_offset, robot_signal,
-                                  robot_ids, puck_ids)
+            # sensing.sense_one_grid, written out: numba counts a reference for every array
+            # handed to an inlined function, each call (14 arrays: 0.07 us a robot, a
+            # quarter of the grid's sensing at 1,000 robots); tests/test_grid.py holds
+            # sense_one_grid to the scan and this loop's trial to the scans' trial
+            x, y = pose[i, 0], pose[i, 1]
+            hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
+            x0, x1, y0, y1 = window(x, y, p_cell, p_nc, p_reach)
+            k = 0
+            for row in range(y0 * p_nc, y1 * p_nc, p_nc):
+                for t in range(p_start[row + x0], p_start[row + x1]):
+                    puck_ids[k] = p_items[t]
+                    k += puck_in_view(p_xy[t, 0] - x, p_xy[t, 1] - y, hx, hy, vision_range2, cos_half_fov)
+            x0, x1, y0, y1 = window(x, y, r_cell, r_nc, r_reach)
+            n = 0
+            for row in range(y0 * r_nc, y1 * r_nc, r_nc):
+                for t in range(r_start[row + x0], r_start[row + x1]):
+                    j = r_items[t]
+                    ox, oy = r_xy[t, 0] - x, r_xy[t, 1] - y
+                    robot_ids[n] = j
+                    n += (j != i) & (ox * ox + oy * oy <= sense_range2)
+            sort_ids(puck_ids, k)
+            sort_ids(robot_ids, n)
+            for c in range(k):
+                j = puck_ids[c]
+                puck_offset[c, 0], puck_offset[c, 1] = puck_pos[j, 0] - x, puck_pos[j, 1] - y
+            for c in range(n):
+                j = robot_ids[c]
+                robot_offset[c, 0], robot_offset[c, 1] = pose[j, 0] - x, pose[j, 1] - y
+                robot_signal[c] = signal[j]
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
                              sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)

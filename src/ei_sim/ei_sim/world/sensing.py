@@ -102,7 +102,7 @@ def puck_in_view(ox, oy, hx, hy, vision_range2, cos_half_fov):
 
 
 @njit(cache=True, inline="always")
-def _sort(ids, n):
+def sort_ids(ids, n):
     """Sort ``ids[:n]`` ascending in place (insertion sort: a robot has a few contacts)."""
     for a in range(1, n):
         k = ids[a]
@@ -145,8 +145,8 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
             ox, oy = xy[t, 0] - x, xy[t, 1] - y
             robot_ids[n_robots] = k
             n_robots += (k != i) & (ox * ox + oy * oy <= sense_range2)
-    _sort(puck_ids, n_pucks)
-    _sort(robot_ids, n_robots)
+    sort_ids(puck_ids, n_pucks)
+    sort_ids(robot_ids, n_robots)
     for j in range(n_pucks):
         k = puck_ids[j]
         puck_offset[j, 0], puck_offset[j, 1] = puck_pos[k, 0] - x, puck_pos[k, 1] - y
