@@ -49,6 +49,7 @@ from ei_sim.world.sensing import (
     R_SENSE2,
     R_VISION2,
     Sensors,
+    cone_window,
     puck_in_view,
     sense_one,
     sort_ids,
@@ -90,6 +91,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     mp = params[K_METHOD][0]
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
     home_pts = homes[0]
+    vision_range, sin_half_fov = math.sqrt(vision_range2), math.sqrt(max(0.0, 1.0 - cos_half_fov * cos_half_fov))
     if grids is not None:  # this tick's positions, once for every robot's queries
         robot_grid, puck_grid, r_xy, p_xy, puck_ids = grids
         r_start, r_items, r_cidx, r_cell, r_nc, r_reach = unpack(robot_grid)
@@ -106,7 +108,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
             # sense_one_grid to the scan and this loop's trial to the scans' trial
             x, y = pose[i, 0], pose[i, 1]
             hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
-            x0, x1, y0, y1 = window(x, y, p_cell, p_nc, p_reach)
+            x0, x1, y0, y1 = cone_window(x, y, hx, hy, vision_range, cos_half_fov, sin_half_fov,
+                                         p_cell, p_nc)
             k = 0
             for row in range(y0 * p_nc, y1 * p_nc, p_nc):
                 for t in range(p_start[row + x0], p_start[row + x1]):

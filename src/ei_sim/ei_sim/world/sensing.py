@@ -20,7 +20,7 @@ from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
 from numba import njit
 
-from ei_sim.world.grid import window
+from ei_sim.world.grid import cell_of, window
 from ei_sim.world.homes import nearest_offsets
 from ei_sim.world.solver import PuckState, World
 
@@ -102,6 +102,33 @@ def puck_in_view(ox, oy, hx, hy, vision_range2, cos_half_fov):
 
 
 @njit(cache=True, inline="always")
+def cone_window(x, y, hx, hy, r, cos_half, sin_half, cell, nc):
+    """The grid cells (x0, x1, y0, y1, half-open, as ``grid.window``) covering the
+    camera's cone: apex (x, y), heading (hx, hy), range ``r``, half-angle of cosine
+    ``cos_half`` and sine ``sin_half``.  The cone's bounding box spans its apex, the two
+    ends of its arc and every axis direction within the arc; grown by a micrometre
+    against rounding.  About 4 cells of the vision range's side instead of the 9 around
+    the robot's cell."""
+    # the arc's ends: the heading turned by -+ the half-angle
+    ax, ay = hx * cos_half + hy * sin_half, hy * cos_half - hx * sin_half
+    bx, by = hx * cos_half - hy * sin_half, hy * cos_half + hx * sin_half
+    lo_x, hi_x = min(0.0, r * ax, r * bx), max(0.0, r * ax, r * bx)
+    lo_y, hi_y = min(0.0, r * ay, r * by), max(0.0, r * ay, r * by)
+    if hx >= cos_half:  # the arc holds the +x direction
+        hi_x = r
+    if -hx >= cos_half:
+        lo_x = -r
+    if hy >= cos_half:
+        hi_y = r
+    if -hy >= cos_half:
+        lo_y = -r
+    eps = 1e-6
+    x0, y0 = cell_of(x + lo_x - eps, y + lo_y - eps, cell, nc)
+    x1, y1 = cell_of(x + hi_x + eps, y + hi_y + eps, cell, nc)
+    return x0, x1 + 1, y0, y1 + 1
+
+
+@njit(cache=True, inline="always")
 def sort_ids(ids, n):
     """Sort ``ids[:n]`` ascending in place (insertion sort: a robot has a few contacts)."""
     for a in range(1, n):
@@ -128,7 +155,8 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
     start, items, xy, cell, nc, reach = puck_grid
-    x0, x1, y0, y1 = window(x, y, cell, nc, reach)
+    x0, x1, y0, y1 = cone_window(x, y, hx, hy, math.sqrt(vision_range2), cos_half_fov,
+                                 math.sqrt(max(0.0, 1.0 - cos_half_fov * cos_half_fov)), cell, nc)
     n_pucks = 0
     for row in range(y0 * nc, y1 * nc, nc):  # a row's cells x0..x1 are one run of items
         for t in range(start[row + x0], start[row + x1]):
