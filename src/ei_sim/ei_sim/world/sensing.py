@@ -20,7 +20,7 @@ from ei_coordination.config import WorldConfig
 from ei_msgs_py.records import Observation
 from numba import njit
 
-from ei_sim.world.grid import window
+from ei_sim.world.grid import cell_of, window
 from ei_sim.world.homes import nearest_offsets
 from ei_sim.world.solver import PuckState, World
 
@@ -95,14 +95,49 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
 
 
 @njit(cache=True, inline="always")
-def _insert(ids, n, k):
-    """Insert ``k`` into the ascending ``ids[:n]``; returns n + 1."""
-    j = n
-    while j > 0 and ids[j - 1] > k:
-        ids[j] = ids[j - 1]
-        j -= 1
-    ids[j] = k
-    return n + 1
+def puck_in_view(ox, oy, hx, hy, vision_range2, cos_half_fov):
+    """``puck_seen`` of a free puck, evaluated without branches (the same operations)."""
+    d2 = ox * ox + oy * oy
+    return (d2 <= vision_range2) & (ox * hx + oy * hy >= math.sqrt(d2) * cos_half_fov)
+
+
+@njit(cache=True, inline="always")
+def cone_window(x, y, hx, hy, r, cos_half, sin_half, cell, nc):
+    """The grid cells (x0, x1, y0, y1, half-open, as ``grid.window``) covering the
+    camera's cone: apex (x, y), heading (hx, hy), range ``r``, half-angle of cosine
+    ``cos_half`` and sine ``sin_half``.  The cone's bounding box spans its apex, the two
+    ends of its arc and every axis direction within the arc; grown by a micrometre
+    against rounding.  About 4 cells of the vision range's side instead of the 9 around
+    the robot's cell."""
+    # the arc's ends: the heading turned by -+ the half-angle
+    ax, ay = hx * cos_half + hy * sin_half, hy * cos_half - hx * sin_half
+    bx, by = hx * cos_half - hy * sin_half, hy * cos_half + hx * sin_half
+    lo_x, hi_x = min(0.0, r * ax, r * bx), max(0.0, r * ax, r * bx)
+    lo_y, hi_y = min(0.0, r * ay, r * by), max(0.0, r * ay, r * by)
+    if hx >= cos_half:  # the arc holds the +x direction
+        hi_x = r
+    if -hx >= cos_half:
+        lo_x = -r
+    if hy >= cos_half:
+        hi_y = r
+    if -hy >= cos_half:
+        lo_y = -r
+    eps = 1e-6
+    x0, y0 = cell_of(x + lo_x - eps, y + lo_y - eps, cell, nc)
+    x1, y1 = cell_of(x + hi_x + eps, y + hi_y + eps, cell, nc)
+    return x0, x1 + 1, y0, y1 + 1
+
+
+@njit(cache=True, inline="always")
+def sort_ids(ids, n):
+    """Sort ``ids[:n]`` ascending in place (insertion sort: a robot has a few contacts)."""
+    for a in range(1, n):
+        k = ids[a]
+        j = a
+        while j > 0 and ids[j - 1] > k:
+            ids[j] = ids[j - 1]
+            j -= 1
+        ids[j] = k
 
 
 @njit(cache=True, inline="always")
@@ -111,27 +146,35 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
                    puck_ids):
     """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
     rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
-    cell, nc, reach), the puck grid holding the free pucks only; ``puck_ids`` is
-    scratch.  The contacts' indices are kept in ascending order as they
-    are found, then their rows written (the same subtractions as the scan's)."""
+    xy, cell, nc, reach), ``xy`` the objects' positions in ``items`` order
+    (:func:`ei_sim.world.grid.gather`), the puck grid holding the free pucks only;
+    ``puck_ids`` is scratch.  The candidates are tested on ``xy`` (the same numbers as
+    ``pose``'s and ``puck_pos``'s, read in order), the contacts' indices collected, sorted
+    into ascending order, then their rows written (the same subtractions as the
+    scan's)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
-    start, items, cell, nc, reach = puck_grid
-    x0, x1, y0, y1 = window(x, y, cell, nc, reach)
+    start, items, xy, cell, nc, reach = puck_grid
+    x0, x1, y0, y1 = cone_window(x, y, hx, hy, math.sqrt(vision_range2), cos_half_fov,
+                                 math.sqrt(max(0.0, 1.0 - cos_half_fov * cos_half_fov)), cell, nc)
     n_pucks = 0
     for row in range(y0 * nc, y1 * nc, nc):  # a row's cells x0..x1 are one run of items
         for t in range(start[row + x0], start[row + x1]):
-            k = items[t]
-            if puck_seen(puck_pos[k, 0] - x, puck_pos[k, 1] - y, hx, hy, True, vision_range2, cos_half_fov):
-                n_pucks = _insert(puck_ids, n_pucks, k)
-    start, items, cell, nc, reach = robot_grid
+            # every candidate is written, and kept (counted) only if seen: no branch to
+            # mispredict on a test that fails for four candidates in five
+            puck_ids[n_pucks] = items[t]
+            n_pucks += puck_in_view(xy[t, 0] - x, xy[t, 1] - y, hx, hy, vision_range2, cos_half_fov)
+    start, items, xy, cell, nc, reach = robot_grid
     x0, x1, y0, y1 = window(x, y, cell, nc, reach)
     n_robots = 0
     for row in range(y0 * nc, y1 * nc, nc):
         for t in range(start[row + x0], start[row + x1]):
             k = items[t]
-            if robot_sensed(i, k, pose[k, 0] - x, pose[k, 1] - y, sense_range2):
-                n_robots = _insert(robot_ids, n_robots, k)
+            ox, oy = xy[t, 0] - x, xy[t, 1] - y
+            robot_ids[n_robots] = k
+            n_robots += (k != i) & (ox * ox + oy * oy <= sense_range2)
+    sort_ids(puck_ids, n_pucks)
+    sort_ids(robot_ids, n_robots)
     for j in range(n_pucks):
         k = puck_ids[j]
         puck_offset[j, 0], puck_offset[j, 1] = puck_pos[k, 0] - x, puck_pos[k, 1] - y
