@@ -154,7 +154,7 @@ def main() -> int:
     ap.add_argument("--executor", default="events", choices=("events", "single"))
     ap.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--record", action="store_true", help="also record a bag (to a temp dir)")
-    ap.add_argument("--recorder", choices=("process", "composed"), default="process",
+    ap.add_argument("--recorder", choices=("composed", "process"), default="composed",
                     help="with --record: which recorder (as launch --recorder)")
     ap.add_argument("--foxglove", action="store_true",
                     help="each run also with the live server and a viewer connected")

@@ -235,7 +235,7 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     try:
         assert _wait_for(run.running, 60), run.err
         time.sleep(1.5)  # a second of data at least
-        assert len(_pids_with(token)) >= 3  # the launcher, the recorder, a robot container
+        assert len(_pids_with(token)) >= 3  # the launcher, the bag's writer, a robot container
         run.p.send_signal(signal.SIGINT)
         out, err = run.finish(30)
     finally:
@@ -250,7 +250,8 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
 
 def test_killed_launcher_leaves_no_orphans(token, tmp_path):
     bag = tmp_path / "kill.mcap"
-    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag),
+                "--recorder", "process"], token)
     try:
         assert _wait_for(run.running, 60), run.err
         time.sleep(1.5)
@@ -298,7 +299,8 @@ def _kill_recorder(token: str) -> None:
 
 def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     bag = tmp_path / "cut.mcap"
-    run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag),
+                "--recorder", "process"], token)
     try:
         assert _wait_for(run.running, 60), run.err
         t_up = time.monotonic()
@@ -327,7 +329,7 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
     incomplete); the bag holds what was written before the recorder died."""
     bag = tmp_path / "part.mcap"
     trial = ["--robots", "3", "--selector", "rnd", "--duration", "400", "--seed", "2", "--json"]
-    run = _Run(trial + ["--processes", "1", "--record", str(bag)], token)
+    run = _Run(trial + ["--processes", "1", "--record", str(bag), "--recorder", "process"], token)
     try:
         assert _wait_for(run.running, 60), run.err
         time.sleep(2.0)

@@ -36,7 +36,7 @@ def test_the_default_layout_follows_the_cores():
     assert default_processes(200) == max(1, cores - 1) and default_processes(1) == 1
     # a little more than an even share in the simulator's process, at least one robot
     # left to each container, every robot there without containers
-    assert default_sim_robots(39, 1) == round(SIM_SHARE * 39 / 2) == 21
-    assert default_sim_robots(200, 3) == 55
+    assert default_sim_robots(39, 1) == int(SIM_SHARE * 39 / 2 + 0.5) == 24
+    assert default_sim_robots(200, 3) == 63
     assert default_sim_robots(3, 3) == 0 and default_sim_robots(4, 3) == 1
     assert default_sim_robots(5, 0) == 5

@@ -29,17 +29,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "process are split over them (default: one per core but one, at least 1)")
     p.add_argument("--sim-robots", default="auto", metavar="K|auto",
                    help="robot nodes in the simulator's own process, whose messages never "
-                        "leave it (default auto: a little more than an even share, "
+                        "leave it (default auto: 1.25 times an even share, "
                         "docs/ros.md; 0: every robot in a container)")
     p.add_argument("--realtime", action="store_true",
                    help="step at a fixed wall rate (dt); late commands are dropped "
                         "(default: lockstep, reproducible, as fast as possible)")
     p.add_argument("--record", metavar="FILE.mcap", default=None,
                    help="record every topic to a rosbag2-compatible MCAP file")
-    p.add_argument("--recorder", choices=("process", "composed"), default="process",
-                   help="with --record: the recorder node in a process of its own (default), or "
-                        "composed: the bag written in the simulator's process from the messages "
-                        "it sends and gets, with no DDS reader of its own (docs/ros.md)")
+    p.add_argument("--recorder", choices=("composed", "process"), default="composed",
+                   help="with --record: composed (default): the bag made from the messages the "
+                        "simulator's process sends and gets, by a writer process they are piped "
+                        "to, with no DDS reader of its own; process: the recorder node in a "
+                        "process of its own, subscribed to every topic (docs/ros.md)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="lockstep: a robot silent this long (wall) is declared dead (default 10)")

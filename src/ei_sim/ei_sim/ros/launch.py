@@ -57,8 +57,8 @@ RECORDER_FINISH_S = 15.0  # how long the recorder gets to write the end of the r
 #: room than its share: a robot there costs the graph about half what a robot in a
 #: container costs (its two messages a tick never leave the process), which outweighs
 #: the simulator's own work (measured, docs/benchmarks.md "Robots in the simulator's
-#: process": 39 robots on 2 cores are fastest with 21 to 22 of them there)
-SIM_SHARE = 1.1
+#: process": 39 robots on 2 cores are fastest with 24 to 27 of them there)
+SIM_SHARE = 1.25
 
 
 def cores() -> int:
@@ -82,7 +82,7 @@ def default_sim_robots(robots: int, processes: int) -> int:
     robot to each container."""
     if processes <= 0:
         return robots
-    return max(0, min(robots - processes, round(SIM_SHARE * robots / (processes + 1))))
+    return max(0, min(robots - processes, int(SIM_SHARE * robots / (processes + 1) + 0.5)))
 
 
 class LaunchError(RuntimeError):
@@ -289,7 +289,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  on_progress: Callable[[int], None] | None = None,
                  verbose: bool = False, remote_robots: list[int] | None = None,
                  peers: list[str] | None = None, join_timeout_s: float = 120.0,
-                 live=None, recorder: str = "process",
+                 live=None, recorder: str = "composed",
                  sim_robots: int | None = None) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
