@@ -344,7 +344,8 @@ def test_view_command_serves_the_page_for_a_given_server():
         config = json.loads(urllib.request.urlopen(page + "config.json", timeout=10).read())
         assert config == {"ws": "ws://127.0.0.1:9"}
         p.send_signal(signal.SIGINT)
-        assert p.wait(10) == 0
+        # 30 s: once, on a slow moment of the host, 10 were not enough (not reproduced since)
+        assert p.wait(30) == 0
     finally:
         if p.poll() is None:
             p.kill()
