@@ -335,8 +335,11 @@ def test_view_command_serves_the_page_for_a_given_server():
     that server; Ctrl-C ends it with status 0."""
     import urllib.request
 
+    # started with SIGINT ignored, as a child of a process that ignores it inherits it
+    # (once the suite's own state): Ctrl-C must stop it all the same
     p = subprocess.Popen(CLI + ["view", "--connect", "ws://127.0.0.1:9", "--listen", "0"],
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         line = p.stderr.readline()
         page = re.search(r"open (http://\S+)", line).group(1)
@@ -344,7 +347,6 @@ def test_view_command_serves_the_page_for_a_given_server():
         config = json.loads(urllib.request.urlopen(page + "config.json", timeout=10).read())
         assert config == {"ws": "ws://127.0.0.1:9"}
         p.send_signal(signal.SIGINT)
-        # 30 s: once, on a slow moment of the host, 10 were not enough (not reproduced since)
         assert p.wait(30) == 0
     finally:
         if p.poll() is None:

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 
@@ -35,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
         server = ViewServer(host, port, url, flag="--listen")
     except ConfigError as e:
         return fail(str(e))
+    # Ctrl-C stops it even when it was started with SIGINT ignored (a child inherits an
+    # ignored SIGINT, and Python then installs no KeyboardInterrupt of its own)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     print(f"ei-forage: view: open {server.url} (drawing {url}); Ctrl-C to stop",
           file=sys.stderr, flush=True)
     try:
