@@ -17,7 +17,7 @@ P_SOLVER = TaskParams.from_config(SOLVER.world, SOLVER.robot)
 
 
 def state_of(obs, wander=0.3, params=P):
-    s, target, v, w = task_one(obs.pose[0], obs.carrying[0], obs.home[0], obs.puck_offset[0],
+    s, target, v, w, _, _ = task_one(obs.pose[0], obs.carrying[0], obs.home[0], obs.puck_offset[0],
                                obs.puck_mask[0], wander, as_record(params)[0])
     return Task(s), target, v, w
 

@@ -41,7 +41,7 @@ class Run:
         buf, ptr = np.full((1, 4), 0.5), np.zeros(1, dtype=np.int64)
         out = Command.zeros(1)
         command_kernel(np.array([pose]), np.array([100.0]), np.array([task_state]), np.array([0.3]),
-                       np.array([0.0]), np.array([0.0]), st.records, buf, ptr, as_record(self.params),
+                       np.array([0.0]), np.array([0.3]), np.array([0.0]), np.array([0.0]), st.records, buf, ptr, as_record(self.params),
                        out.arrays, np.array([0]))
         return out.v, out.w, out.grasp, out.drop, out.signal
 

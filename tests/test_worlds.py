@@ -35,7 +35,11 @@ def test_the_issue_command_prints_exactly_what_it_printed_before():
     r = cli("sim", "--robots", "5", "--selector", "ei", "--duration", "120", "--seed", "0",
             "--world", "solver", "--json")
     assert r.returncode == 0, r.stderr
-    assert r.stdout == (DATA / "solver_issue_ei_5_120_seed0.json").read_text()
+    # every field it printed keeps its value; the regime's fields came later
+    before = json.loads((DATA / "solver_issue_ei_5_120_seed0.json").read_text())
+    now = json.loads(r.stdout)
+    assert {k: now[k] for k in before} == before
+    assert set(now) - set(before) == {"coordination_share", "reconflict_share", "timeout_share"}
 
 
 @pytest.mark.parametrize("key", sorted(BEFORE))

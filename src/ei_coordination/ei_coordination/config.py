@@ -27,6 +27,12 @@ class ConfigError(ValueError):
 
 
 MODELS = ("teambots", "solver")
+#: how the task steers (``robot.control``): TeamBots' forage control system, whose avoid
+#: and swirl schemas steer round other robots, or straight at the goal
+CONTROLS = ("forage", "direct")
+#: when a conflict event ends (``robot.event_end``): once the method finished with no
+#: conflict pending (the paper), or also when the method times out (the 2026-12 world)
+EVENT_ENDS = ("resolved", "timeout")
 
 
 @dataclass(frozen=True)
@@ -59,12 +65,12 @@ class WorldConfig:
     puck_turn_interval_s: float = 5.0  # teambots: fixed period of new headings; solver: mean of a random walk
     vision_range: float = 1.4  # m, puck camera
     vision_fov_deg: float = 100.0
-    robot_sense_range: float = 1.0  # m, all round
+    robot_sense_range: float = 3.247  # m centre to centre, all round: forage.java's setObstacleMaxRange(3.0) to the rim, plus R
     gripper_capture_radius: float = 0.06  # m around the point R ahead (teambots model)
     gripper_range: float = 0.35  # m from the robot centre (solver model)
     gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
     home_radius: float = 0.4  # m around the home point: delivery
-    home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (docs/calibration.md); x1, y1, x2, y2, ... for several homes
+    home_at: tuple[float, ...] = (0.5, 0.5)  # the home point, as fractions of the arena side: the centre, as forage.dsc (docs/calibration.md); x1, y1, x2, y2, ... for several homes
     puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
     dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
     physics_substeps: int = 1
@@ -199,8 +205,16 @@ class CostConfig:
 class RobotConfig:
     """The robot's task behaviour, conflict detector and the three methods."""
 
-    conflict_range: float = 0.75  # m centre to centre: a pending collision
+    control: str = "forage"  # the task's steering: forage (TeamBots' Clay schemas) | direct
+    event_end: str = "resolved"  # an event ends when the method finished and no conflict is pending | timeout
+    conflict_range: float = 0.594  # m centre to centre: a pending collision (2R + the avoid schema's 0.1 safety margin)
     conflict_fov_deg: float = 180.0  # the other robot must be within this cone ahead
+    avoid_sphere: float = 1.5  # m to the obstacle's rim: v_Avoid_va's sphere of influence (forage.java)
+    avoid_safety: float = 0.1  # m beyond R: v_Avoid_va's safety zone, R + 0.1
+    swirl_sphere: float = 2.0  # m: v_Swirl_vav's sphere of influence
+    swirl_safety: float = 0.22  # m beyond R: swirl round the target and home, R + 0.22
+    swirl_noise_safety: float = 0.1  # m beyond R: swirl round the noise vector, R + 0.1
+    task_noise_weight: float = 0.2  # the noise vector's weight while acquiring or delivering
     steer_gain: float = 2.0  # turn rate per radian of heading error
     wander_turn_interval_s: float = 5.0  # mean time between wander heading changes
     wall_margin: float = 0.45  # m: wander turns back inward closer than this to a wall
@@ -216,6 +230,14 @@ class RobotConfig:
     approach_slow_radius: float = 0.4  # m: slow down linearly within this of a target (0: never)
 
     def validate(self) -> None:
+        if self.control not in CONTROLS:
+            raise ConfigError(f"unknown robot.control {excerpt(self.control)}; expected one of {', '.join(CONTROLS)}")
+        if self.event_end not in EVENT_ENDS:
+            raise ConfigError(f"unknown robot.event_end {excerpt(self.event_end)}; expected one of {', '.join(EVENT_ENDS)}")
+        if self.avoid_safety >= self.avoid_sphere or self.swirl_safety >= self.swirl_sphere or \
+                self.swirl_noise_safety >= self.swirl_sphere:
+            raise ConfigError("robot.avoid_safety and the swirl safety zones must lie inside their spheres "
+                              "(robot.avoid_sphere, robot.swirl_sphere)")
         if not 0.0 < self.drop_fraction <= 1.0:
             raise ConfigError(f"robot.drop_fraction must be in (0, 1], got {self.drop_fraction}")
         _nonnegative(self, "ignore_home_radius", "approach_slow_radius")
@@ -340,12 +362,21 @@ class TrialConfig:
 # values on top of the dataclass defaults, which are the ``teambots`` world.  ``solver``
 # is the project's first world, every default the TeamBots world changed set back, so
 # that it runs bit for bit as before.  A config file or ``--set`` still overrides any field.
+#: ``direct`` is the TeamBots world as it was until 2026-12-20 (robots steering straight
+#: at their goal, a method's timeout ending its event, home near a corner), kept bit for
+#: bit with its committed results (docs/results/direct/).
+DIRECT_ROBOT: dict[str, Any] = {"control": "direct", "event_end": "timeout", "conflict_range": 0.75}
 WORLDS: dict[str, dict[str, dict[str, Any]]] = {
     "teambots": {},
+    "direct": {
+        "world": {"robot_sense_range": 1.0, "home_at": [0.12, 0.12]},
+        "robot": DIRECT_ROBOT,
+    },
     "solver": {
         "world": {"model": "solver", "max_speed": 0.508, "puck_radius": 0.04, "puck_speed": 0.1,
-                  "puck_turn_interval_s": 2.0, "home_radius": 0.6, "home_at": [0.5, 0.5]},
-        "robot": {"ignore_home_radius": 0.6, "drop_fraction": 0.8, "approach_slow_radius": 0.0,
+                  "puck_turn_interval_s": 2.0, "home_radius": 0.6, "home_at": [0.5, 0.5],
+                  "robot_sense_range": 1.0},
+        "robot": {**DIRECT_ROBOT, "ignore_home_radius": 0.6, "drop_fraction": 0.8, "approach_slow_radius": 0.0,
                   "conflict_range": 0.75, "conflict_fov_deg": 180.0, "steer_gain": 2.0,
                   "wander_turn_interval_s": 5.0, "wall_margin": 0.45, "clear_ticks": 3,
                   "max_coordination_s": 10.0, "noise_angle_deg": 90.0,
@@ -456,6 +487,9 @@ RANGES: dict[str, tuple[float, float]] = {
     "robot.aggression_backoff_s": (1e-3, 1e7), "robot.aggression_backoff_speed": (1e-6, 1.0),
     "robot.repel_min_distance": (0.0, 10_000.0), "robot.repel_max_distance": (1e-6, 10_000.0),
     "robot.ignore_home_radius": (0.0, 10_000.0), "robot.approach_slow_radius": (0.0, 10_000.0),
+    "robot.avoid_sphere": (1e-6, 10_000.0), "robot.avoid_safety": (0.0, 10_000.0),
+    "robot.swirl_sphere": (1e-6, 10_000.0), "robot.swirl_safety": (0.0, 10_000.0),
+    "robot.swirl_noise_safety": (0.0, 10_000.0), "robot.task_noise_weight": (0.0, 1e6),
     "learning.fuel_weight": (0.0, 1e6), "learning.q_init": (-1e6, 1e6),
     "acim.window_s": (1e-3, 1e7), "acim.fuel_weight": (0.0, 1e6),
 }

@@ -36,7 +36,7 @@ from ei_coordination.methods import core as methods
 from ei_coordination.config import TrialConfig
 from ei_coordination.detector import DetectParams, detect_one
 from ei_coordination.ei import Timeline
-from ei_coordination.fsm import TaskParams, task_one, wander_one
+from ei_coordination.fsm import TaskParams, control_one, task_one, wander_one
 from ei_coordination.methods.core import (
     CoordinationState,
     MethodParams,
@@ -63,8 +63,10 @@ class Perception:
 
     state: np.ndarray
     target: np.ndarray
-    v: np.ndarray
+    v: np.ndarray  # the command straight at the target (what a method steers from)
     w: np.ndarray
+    cs_v: np.ndarray  # the task's control system's command (forage: round obstacles)
+    cs_w: np.ndarray
     conflict_with: np.ndarray
     conflict_offset: np.ndarray
     starts: np.ndarray
@@ -72,7 +74,7 @@ class Perception:
     @classmethod
     def empty(cls, n: int) -> "Perception":
         return cls(state=np.zeros(n, dtype=np.int64), target=np.zeros(n), v=np.zeros(n),
-                   w=np.zeros(n), conflict_with=np.full(n, -1, dtype=np.int64),
+                   w=np.zeros(n), cs_v=np.zeros(n), cs_w=np.zeros(n), conflict_with=np.full(n, -1, dtype=np.int64),
                    conflict_offset=np.zeros((n, 2)), starts=np.zeros(n, dtype=np.int64))
 
     @property
@@ -83,9 +85,11 @@ class Perception:
 
 
 #: the fields of :attr:`Perception.arrays`, in order, and their indices there
-PERCEPTION_ARRAYS = ("state", "target", "v", "w", "conflict_with", "conflict_offset", "starts")
-P_STATE, P_TARGET, P_V, P_W, P_WITH, P_OFFSET, P_STARTS = (PERCEPTION_ARRAYS.index(f) for f in (
-    "state", "target", "v", "w", "conflict_with", "conflict_offset", "starts"))
+PERCEPTION_ARRAYS = ("state", "target", "v", "w", "cs_v", "cs_w", "conflict_with",
+                     "conflict_offset", "starts")
+P_STATE, P_TARGET, P_V, P_W, P_CSV, P_CSW, P_WITH, P_OFFSET, P_STARTS = (
+    PERCEPTION_ARRAYS.index(f) for f in ("state", "target", "v", "w", "cs_v", "cs_w",
+                                         "conflict_with", "conflict_offset", "starts"))
 #: the kernels' constants (:attr:`Controller.params`), in order
 K_TASK, K_DETECT, K_METHOD = 0, 1, 2
 
@@ -145,14 +149,19 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     tp, dp, mp = params[K_TASK][0], params[K_DETECT][0], params[K_METHOD][0]
     ptr = rand_ptr[i]
     rand_ptr[i] = ptr + wander_one(pose, r, rand_buf[i, ptr], rand_buf[i, ptr + 1], tp)
-    state, target, v, w = task_one(pose, carrying, home, puck_offset, puck_mask,
-                                   r.wander_heading, tp)
+    state, target, v, w, gx, gy = task_one(pose, carrying, home, puck_offset, puck_mask,
+                                           r.wander_heading, tp)
+    cs_v, cs_w = control_one(pose, state, v, w, gx, gy, r.wander_heading, robot_offset,
+                             robot_mask, tp)
     pending, other, ox, oy = detect_one(pose, robot_offset, robot_mask, robot_ids, dp)
     done = advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, mp)
     out[P_STATE][i], out[P_TARGET][i], out[P_V][i], out[P_W][i] = state, target, v, w
+    out[P_CSV][i], out[P_CSW][i] = cs_v, cs_w
     out[P_WITH][i], out[P_OFFSET][i, 0], out[P_OFFSET][i, 1] = other, ox, oy
     starts = pending and (r.method < 0 or done) and fuel > 0.0
-    if done:
+    # a method done with the conflict still pending: under the paper's rule the event goes
+    # on (Python restarts the manoeuvre, the method still set); otherwise it ends here
+    if done and not (starts and mp.restart):
         end_one(r, tick, fuel)
     return starts
 
@@ -240,11 +249,24 @@ class Controller:
         closed: list[ConflictEvent] = []
         pc = rb.perception
         for i in pc.starts[:n_starts].tolist():
+            if rb.coord.method[i] != NO_METHOD:  # done with the conflict pending: same event
+                self._restart(tick, pose, rb, i, int(pc.conflict_with[i]), pc.conflict_offset[i])
+                continue
             ev = self._begin_conflict(tick, pose, fuel, rb, i, int(pc.conflict_with[i]),
                                       pc.conflict_offset[i])
             if ev is not None:
                 closed.append(ev)
         return closed
+
+    def _restart(self, tick: int, pose: np.ndarray, rb: RobotBatch, i: int, other: int,
+                 offset: np.ndarray) -> None:
+        """Robot i's method finished (or timed out) with a conflict still pending: the
+        event goes on and the method's manoeuvre begins again, against the robot now in
+        the way (``robot.event_end = "resolved"``, the paper's event)."""
+        streams = rb.streams
+        method = Method(int(rb.coord.method[i]))
+        begin(rb.coord, i, method, tick, pose, other, offset, self.cfg.robot,
+              lambda: streams.one(i), restart=True)
 
     def command(self, pose: np.ndarray, fuel: np.ndarray, rb: RobotBatch,
                 out: Command | None = None, robots: np.ndarray | None = None) -> Command:
@@ -255,7 +277,8 @@ class Controller:
         pc = rb.perception
         n = pose.shape[0]
         cmd = Command.zeros(n) if out is None else out
-        command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.target, rb.records, rb.streams.buf,
+        command_kernel(pose, fuel, pc.state, pc.v, pc.w, pc.cs_v, pc.cs_w, pc.target, rb.records,
+                       rb.streams.buf,
                        rb.streams.ptr, self.mp, cmd.arrays, np.arange(n) if robots is None else robots)
         return cmd
 
@@ -283,7 +306,7 @@ class Controller:
         closed = []
         for i, (tl, sel) in enumerate(zip(rb.timelines, rb.selectors)):
             _settle(tl, rb.coord, i)
-            ev = tl.finish(tick, float(fuel[i]))
+            ev = tl.finish(tick, float(fuel[i]), int(rb.coord.timeouts[i]))
             if ev is not None:
                 sel.observe(ev)
                 closed.append(ev)
@@ -294,4 +317,4 @@ def _settle(tl: Timeline, st: CoordinationState, i: int) -> None:
     """Tell robot i's timeline where its active interval ended, if its method completed
     (in compiled code, ``methods.end_one``) since the timeline last heard of it."""
     if tl.active and st.method[i] == NO_METHOD:
-        tl.end_active(int(st.ended_tick[i]), float(st.ended_fuel[i]))
+        tl.end_active(int(st.ended_tick[i]), float(st.ended_fuel[i]), int(st.timeouts[i]))

@@ -46,6 +46,7 @@ class _Open:
     fuel_start: float
     active_end_tick: int = -1
     fuel_end: float = 0.0
+    timeouts: int = 0
 
 
 class Timeline:
@@ -74,18 +75,21 @@ class Timeline:
         self.count += 1
         return prev
 
-    def end_active(self, tick: int, fuel: float) -> None:
-        """The method finished at ``tick``: the passive interval begins."""
+    def end_active(self, tick: int, fuel: float, timeouts: int = 0) -> None:
+        """The method finished at ``tick`` (having reached its timeout ``timeouts`` times
+        in the event): the passive interval begins."""
         cur = self.current
         if cur is None or cur.active_end_tick >= 0:
             raise RuntimeError("end_active without an active conflict event")
         cur.active_end_tick = tick
         cur.fuel_end = fuel
+        cur.timeouts = timeouts
 
-    def finish(self, tick: int, fuel: float) -> ConflictEvent | None:
-        """The trial ends at ``tick``: close the last event (ending it first if active)."""
+    def finish(self, tick: int, fuel: float, timeouts: int = 0) -> ConflictEvent | None:
+        """The trial ends at ``tick``: close the last event (ending it first if active,
+        its method having reached its timeout ``timeouts`` times)."""
         if self.active:
-            self.end_active(tick, fuel)
+            self.end_active(tick, fuel, timeouts)
         return self._close(tick)
 
     def _close(self, next_start: int) -> ConflictEvent | None:
@@ -98,7 +102,7 @@ class Timeline:
         ev = ConflictEvent(robot=self.robot, index=cur.index, method=cur.method, other=cur.other,
                            start_tick=cur.start_tick, active_end_tick=cur.active_end_tick,
                            next_start_tick=next_start, fuel=fuel, c=self.fuel_weight * fuel,
-                           dt=self.dt, selector=self.selector)
+                           dt=self.dt, selector=self.selector, timeouts=cur.timeouts)
         ev.ei = effectiveness_index(ev.i_active, ev.i_passive, ev.c)
         ev.reward = -ev.ei
         self.current = None

@@ -27,6 +27,7 @@ from numba import njit
 
 from ei_coordination.config import RobotConfig, WorldConfig
 
+from ei_coordination.forage import forage_vector, noise_one
 from ei_coordination.geometry import head_for, steer
 
 
@@ -62,6 +63,14 @@ class TaskParams(NamedTuple):
     slow_radius: float  # slow down linearly within this of the target (0: never)
     grip_offset: float  # the gripper point, this far ahead (teambots)
     capture2: float  # squared capture radius around it (teambots)
+    forage: int  # 1: the steering of TeamBots' forage control system (``robot.control``)
+    noise_ticks: float  # its noise vector's period, in ticks
+    avoid_sphere: float
+    avoid_safety: float  # beyond R
+    swirl_sphere: float
+    swirl_safety: float  # beyond R, round the target and home
+    swirl_noise_safety: float  # beyond R, round the noise vector
+    task_noise_weight: float
 
     @classmethod
     def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "TaskParams":
@@ -74,7 +83,13 @@ class TaskParams(NamedTuple):
                    wander_ticks=robot.wander_turn_interval_s / world.dt,
                    teambots=int(world.teambots), inv_dt=1.0 / world.dt,
                    slow_radius=robot.approach_slow_radius, grip_offset=world.robot_radius,
-                   capture2=world.gripper_capture_radius ** 2)
+                   capture2=world.gripper_capture_radius ** 2,
+                   forage=int(robot.control == "forage"),
+                   noise_ticks=robot.wander_turn_interval_s / world.dt,
+                   avoid_sphere=robot.avoid_sphere, avoid_safety=robot.avoid_safety,
+                   swirl_sphere=robot.swirl_sphere, swirl_safety=robot.swirl_safety,
+                   swirl_noise_safety=robot.swirl_noise_safety,
+                   task_noise_weight=robot.task_noise_weight)
 
 
 # The wander timer's memory: fields of the batch's memory record (``controller.MEMORY``).
@@ -83,6 +98,15 @@ FIELDS = [("wander_heading", np.float64), ("wander_left", np.int64)]
 
 @njit(cache=True, inline="always")
 def wander_one(pose, r, u_heading, u_time, p):
+    """The wander heading's timer: the forage control system's noise vector
+    (``forage.noise_one``, a fixed period) or the direct control's wander."""
+    if p.forage:
+        return noise_one(r, u_heading, u_time, p.noise_ticks)
+    return direct_wander_one(pose, r, u_heading, u_time, p)
+
+
+@njit(cache=True, inline="always")
+def direct_wander_one(pose, r, u_heading, u_time, p):
     """Count down a robot's wander timer (``r``: its memory record); when it runs out,
     or the heading points at a nearby wall, draw a new heading from the next two numbers
     of its stream, ``u_heading`` and ``u_time``.  Returns how many numbers it read."""
@@ -124,6 +148,7 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
         state = _DROP if dist <= p.drop_radius else _CARRY
         target = math.atan2(gy, gx)
     elif best2 < math.inf:
+        gx, gy = bx, by
         dist = math.sqrt(best2)
         hx, hy = math.cos(th), math.sin(th)
         if p.teambots:  # the puck's centre near the gripper point, R ahead
@@ -136,6 +161,7 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
     else:
         state = _SEARCH
         target = wander_heading
+        gx, gy = 0.0, 0.0
     if p.teambots:
         speed = p.max_speed
         if p.slow_radius > 0.0 and dist < p.slow_radius:  # v_LinearAttraction_v
@@ -143,4 +169,23 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
         v, w = head_for(target, th, speed, p.inv_dt)
     else:
         v, w = steer(target, th, p.gain, p.max_speed, p.max_turn)
-    return state, target, v, w
+    return state, target, v, w, gx, gy
+
+
+@njit(cache=True, inline="always")
+def control_one(pose, state, v, w, gx, gy, wander_heading, robot_offset, robot_mask, p):
+    """The task's command (v, w): with the forage control system, the direction and
+    length of its motor-schema sum (``forage.forage_vector``: WANDER while searching or
+    putting a puck down, ACQUIRE while approaching or grasping, DELIVER while carrying),
+    the length clipped to [0, 1] of the base speed; with direct control, (v, w) as
+    ``task_one`` computed them, straight at the goal."""
+    if not p.forage:
+        return v, w
+    wander = state == _SEARCH or state == _DROP
+    fx, fy = forage_vector(wander, gx, gy, wander_heading, robot_offset, robot_mask, p)
+    n = math.sqrt(fx * fx + fy * fy)
+    heading = math.atan2(fy, fx) if n > 0.0 else pose[2]
+    speed = p.max_speed * min(n, 1.0)
+    if p.teambots:
+        return head_for(heading, pose[2], speed, p.inv_dt)
+    return steer(heading, pose[2], p.gain, speed, p.max_turn)

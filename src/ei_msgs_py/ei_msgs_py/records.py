@@ -227,6 +227,7 @@ class ConflictEvent:
     reward: float = float("nan")
     q: dict[str, float] = field(default_factory=dict)
     selector: str = ""
+    timeouts: int = 0  # how often the method reached its timeout within the event
 
     @property
     def i_active(self) -> float:
@@ -254,6 +255,7 @@ class ConflictEvent:
             "reward": self.reward,
             "q": dict(self.q),
             "selector": self.selector,
+            "timeouts": self.timeouts,
         }
 
     @classmethod
@@ -264,4 +266,4 @@ class ConflictEvent:
                    next_start_tick=int(d["next_start_tick"]), fuel=float(d.get("fuel", 0.0)),
                    c=float(d["c"]), dt=dt, ei=float(d["ei"]), reward=float(d["reward"]),
                    q={k: float(v) for k, v in d.get("q", {}).items()},
-                   selector=str(d.get("selector", "")))
+                   selector=str(d.get("selector", "")), timeouts=int(d.get("timeouts", 0)))

@@ -49,6 +49,7 @@ COMMON_FIELDS = [
     ("clear", np.int64),  # consecutive ticks without a pending collision
     ("ended_tick", np.int64),  # when the last method completed, and the fuel gauge then:
     ("ended_fuel", np.float64),  # the end of the active interval, for the robot's timeline
+    ("timeouts", np.int64),  # how often the event's method reached max_coordination_s
 ]
 FIELDS = COMMON_FIELDS + registry.fields()
 
@@ -88,6 +89,7 @@ class MethodParams(NamedTuple):
     max_turn: float
     teambots: int  # 1: TeamBots' commands (geometry.head_for) and a gripper armed while approaching
     inv_dt: float
+    restart: int  # 1: a method done with a conflict pending restarts within its event
 
     @classmethod
     def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "MethodParams":
@@ -97,7 +99,8 @@ class MethodParams(NamedTuple):
                    noise_angle=math.radians(robot.noise_angle_deg),
                    backoff_speed=robot.aggression_backoff_speed, gain=robot.steer_gain,
                    max_speed=world.max_speed, max_turn=world.max_turn_rate,
-                   teambots=int(world.teambots), inv_dt=1.0 / world.dt)
+                   teambots=int(world.teambots), inv_dt=1.0 / world.dt,
+                   restart=int(robot.event_end == "resolved"))
 
 
 @njit(cache=True, inline="always")
@@ -119,7 +122,10 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     finished = advance_method(m, r, p, x, y, th, fuel, seen, r.clear >= p.clear_ticks)
     if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
-    return finished and elapsed >= 1
+    done = finished and elapsed >= 1
+    if done and elapsed >= p.max_ticks:
+        r.timeouts += 1
+    return done
 
 
 @njit(cache=True, inline="always")
@@ -132,13 +138,14 @@ def end_one(r, tick, fuel):
 
 
 @njit(cache=True, inline="always")
-def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
+def command_one(theta, fuel, task_state, task_v, task_w, cs_v, cs_w, target, r, u, p):
     """A robot's command (v, w, grasp, drop, signal, method, numbers read): its
-    method's if coordinating, its task's otherwise.  ``theta``, ``fuel`` and the task's
-    state, command and target heading are its own, ``r`` its memory record; a method
-    may read one number, ``u``, the next of its stream.  ``p``: ``MethodParams``."""
+    method's if coordinating, its task's control system's (``cs_v``, ``cs_w``)
+    otherwise.  ``theta``, ``fuel`` and the task's state, command straight at its target
+    (what a method steers from) and target heading are its own, ``r`` its memory record;
+    a method may read one number, ``u``, the next of its stream.  ``p``: ``MethodParams``."""
     m = r.method
-    v, w, signal, used = task_v, task_w, 0.0, 0
+    v, w, signal, used = cs_v, cs_w, 0.0, 0
     if m >= 0:
         v, w, signal, used = command_method(m, r, p, theta, target, task_v, task_w, u)
     if fuel <= 0.0:
@@ -149,36 +156,40 @@ def command_one(theta, fuel, task_state, task_v, task_w, target, r, u, p):
 
 
 @njit(cache=True, inline="always")
-def write_command(i, pose, fuel, task_state, task_v, task_w, target, records, rand_buf, rand_ptr,
-                  p, out):
+def write_command(i, pose, fuel, task_state, task_v, task_w, cs_v, cs_w, target, records,
+                  rand_buf, rand_ptr, p, out):
     """Robot i's ``command_one`` into ``out`` (``Command.arrays``, indexed by the
     ``CMD_*`` constants), reading its stream (``rand_buf``, ``rand_ptr``:
     ``rng.UniformStreams``)."""
     ptr = rand_ptr[i]
     (out[CMD_V][i], out[CMD_W][i], out[CMD_GRASP][i], out[CMD_DROP][i], out[CMD_SIGNAL][i],
      out[CMD_METHOD][i], used) = command_one(
-        pose[i, 2], fuel[i], task_state[i], task_v[i], task_w[i], target[i], records[i],
-        rand_buf[i, ptr], p)
+        pose[i, 2], fuel[i], task_state[i], task_v[i], task_w[i], cs_v[i], cs_w[i], target[i],
+        records[i], rand_buf[i, ptr], p)
     rand_ptr[i] = ptr + used
 
 
 @njit(cache=True)
-def command_kernel(pose, fuel, task_state, task_v, task_w, target, records, rand_buf, rand_ptr,
-                   params, out, robots):
+def command_kernel(pose, fuel, task_state, task_v, task_w, cs_v, cs_w, target, records,
+                   rand_buf, rand_ptr, params, out, robots):
     """``command_one`` for each robot index in ``robots``.  ``params``: ``MethodParams`` as
     a record (``params.as_record``)."""
     p = params[0]
     for i in robots:
-        write_command(i, pose, fuel, task_state, task_v, task_w, target, records, rand_buf,
-                      rand_ptr, p, out)
+        write_command(i, pose, fuel, task_state, task_v, task_w, cs_v, cs_w, target, records,
+                      rand_buf, rand_ptr, p, out)
 
 
 def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.ndarray,
-          other: int, offset: np.ndarray, robot: RobotConfig, draw: Callable[[], float]) -> None:
+          other: int, offset: np.ndarray, robot: RobotConfig, draw: Callable[[], float],
+          restart: bool = False) -> None:
     """Robot ``i`` starts ``method`` at ``tick`` against robot ``other`` (at ``offset``);
-    the method's own ``begin`` sets its fields, drawing from the robot's own stream."""
+    the method's own ``begin`` sets its fields, drawing from the robot's own stream.
+    ``restart``: the same event goes on (its count of timeouts is kept)."""
     st.method[i] = int(method)
     st.start_tick[i] = tick
     st.other[i] = other
     st.clear[i] = 0
+    if not restart:
+        st.timeouts[i] = 0
     registry.get(method).begin(st, i, pose, offset, robot, draw)

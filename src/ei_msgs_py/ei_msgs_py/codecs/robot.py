@@ -77,6 +77,7 @@ OBS_HEAD = 15  # fixed fields before the variable blocks
 OBS_TICK, OBS_FLAGS, OBS_ROBOT_ID, OBS_K, OBS_L = 0, 1, 2, 3, 4
 OBS_POSE, OBS_VELOCITY, OBS_FUEL, OBS_CARRYING, OBS_HOME = 5, 8, 11, 12, 13
 TELEMETRY_PREAMBLE = 5
+TIMEOUTS_COLUMN = "timeouts"  # the last column of the event table
 EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
                  "next_start_tick", "fuel", "c", "dt", "ei", "reward")
 GRASP_BIT, DROP_BIT = 1, 2
@@ -350,7 +351,7 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for k in e.q:
             if k not in qkeys:
                 qkeys.append(k)
-    columns = list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys]
+    columns = list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys] + [TIMEOUTS_COLUMN]
     c = len(columns)
     rows = np.full((len(events), c), np.nan)
     for j, e in enumerate(events):
@@ -360,6 +361,7 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for m, k in enumerate(qkeys):
             if k in e.q:
                 rows[j, 12 + m] = e.q[k]
+        rows[j, c - 1] = e.timeouts
     pre = np.array([tick, _flags(final, token), robot, len(events), total], dtype=float)
     dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
             (",".join(columns), c, c)]
@@ -403,6 +405,10 @@ def decode_telemetry(data: bytes) -> Telemetry:
     if not _whole_numbers(rows[:, :7]) or np.any((rows[:, 2] < 0) | (rows[:, 2] >= len(Method))):
         raise CodecError("telemetry event: an id, tick or method is not one")
     qcols = [(j, name[2:]) for j, name in enumerate(columns) if name.startswith("q.")]
+    # the count of timeouts: a column bags from before 2026-12-20 do not have (0 there)
+    tcol = columns.index(TIMEOUTS_COLUMN) if TIMEOUTS_COLUMN in columns else -1
+    if tcol >= 0 and (not _whole_numbers(rows[:, tcol]) or np.any(rows[:, tcol] < 0)):
+        raise CodecError("telemetry event: a count of timeouts is not one")
     events = []
     for r in rows:
         q = {k: float(r[j]) for j, k in qcols if not math.isnan(r[j])}
@@ -410,7 +416,8 @@ def decode_telemetry(data: bytes) -> Telemetry:
             robot=int(r[0]), index=int(r[1]), method=Method(int(r[2])), other=int(r[3]),
             start_tick=int(r[4]), active_end_tick=int(r[5]), next_start_tick=int(r[6]),
             fuel=float(r[7]), c=float(r[8]), dt=float(r[9]), ei=float(r[10]),
-            reward=float(r[11]), q=q, selector=selector))
+            reward=float(r[11]), q=q, selector=selector,
+            timeouts=int(r[tcol]) if tcol >= 0 else 0))
     flags = float(values[1])
     if not (0.0 <= flags < 2.0 * MAX_RUN_TOKEN and flags == math.floor(flags)):
         raise CodecError("telemetry flags are not flags")

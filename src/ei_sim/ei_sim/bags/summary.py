@@ -53,7 +53,7 @@ from ei_msgs_py.bag import CUSTOM_DATA_RECORD, BagReader, open_bag
 from ei_msgs_py.bag.errors import BagError, MissingTopicsError, TruncatedBagError
 from ei_msgs_py.records import ConflictEvent, Method
 
-from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest,
+from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest, regime,
                                method_uses)
 
 __all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "describe_diagnostics", "read_run", "recompute_summary",
@@ -498,6 +498,7 @@ def recompute_summary(run: BagRun) -> TrialSummary:
         method_uses=method_uses(run.events),
         dead_robots=dead,
         events_digest=events_digest(run.events),
+        **regime(run.events, run.n_robots, cfg.ticks),
     )
 
 

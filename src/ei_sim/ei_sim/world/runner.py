@@ -25,6 +25,8 @@ from ei_coordination.config import TrialConfig
 from ei_coordination.controller import (
     K_METHOD,
     KERNEL_DRAWS,
+    P_CSV,
+    P_CSW,
     P_STARTS,
     P_STATE,
     P_TARGET,
@@ -90,6 +92,7 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
     records, rand_buf, rand_ptr = memory
     mp = params[K_METHOD][0]
     state, target, v, w, start_idx = out[P_STATE], out[P_TARGET], out[P_V], out[P_W], out[P_STARTS]
+    cs_v, cs_w = out[P_CSV], out[P_CSW]
     home_pts = homes[0]
     vision_range, sin_half_fov = math.sqrt(vision_range2), math.sqrt(max(0.0, 1.0 - cos_half_fov * cos_half_fov))
     if grids is not None:  # this tick's positions, once for every robot's queries
@@ -143,8 +146,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
             start_idx[n_starts] = i
             n_starts += 1
         else:
-            write_command(i, pose, fuel, state, v, w, target, records, rand_buf, rand_ptr, mp,
-                          command)
+            write_command(i, pose, fuel, state, v, w, cs_v, cs_w, target, records, rand_buf,
+                          rand_ptr, mp, command)
     return n_starts
 
 

@@ -17,7 +17,7 @@ from typing import Any, Iterable
 from ei_coordination.config import TrialConfig
 from ei_msgs_py.records import ConflictEvent, Method
 
-__all__ = ["FIELDS", "RECOMPUTED_FIELDS", "TrialSummary", "events_digest", "format_summary",
+__all__ = ["FIELDS", "RECOMPUTED_FIELDS", "REGIME_FIELDS", "TrialSummary", "regime", "events_digest", "format_summary",
            "summarize", "to_json"]
 
 
@@ -38,6 +38,11 @@ class TrialSummary:
     method_uses: dict[str, int]  # method label -> conflicts handled with it
     dead_robots: int
     events_digest: str
+    # the regime (docs/world.md): the robots' summed active time over robots x duration;
+    # events followed by another with no passive interval; events whose method timed out
+    coordination_share: float | None = None
+    reconflict_share: float | None = None
+    timeout_share: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -52,7 +57,10 @@ FIELDS = tuple(f.name for f in fields(TrialSummary))
 #: the fields a bag's report recomputes from the per-tick messages and checks against
 #: the recorded summary (the rest describe the trial, not what happened in it)
 RECOMPUTED_FIELDS = ("pucks_delivered", "delivered_at", "conflicts", "fuel_spent",
-                     "method_uses", "dead_robots", "events_digest")
+                     "method_uses", "dead_robots", "events_digest", "coordination_share",
+                     "reconflict_share", "timeout_share")
+#: the regime's fields, as :func:`regime` computes them
+REGIME_FIELDS = ("coordination_share", "reconflict_share", "timeout_share")
 
 
 def events_digest(events: Iterable[ConflictEvent]) -> str:
@@ -68,6 +76,27 @@ def method_uses(events: Iterable[ConflictEvent]) -> dict[str, int]:
     for e in events:
         uses[e.method.label] += 1
     return uses
+
+
+def regime(events: list[ConflictEvent], robots: int, ticks: int) -> dict[str, float]:
+    """How much the robots coordinate, from a trial's closed events (``ticks``: its
+    length; an event whose next start is the trial's end is its robot's last):
+
+    * ``coordination_share``: the active intervals summed over every robot, over
+      robots x ticks (the paper's loose coordination: well below 1);
+    * ``reconflict_share``: of all events, those followed by another of the same robot
+      that starts the tick the first one ended (I_passive = 0, so EI = 1 exactly);
+    * ``timeout_share``: of all events, those whose method reached its timeout
+      (``robot.max_coordination_s``) at least once.
+
+    Each is rounded to 6 decimals; a trial without events has 0.0 for each."""
+    n = len(events)
+    active = sum(e.active_end_tick - e.start_tick for e in events)
+    again = sum(1 for e in events if e.next_start_tick == e.active_end_tick and e.next_start_tick < ticks)
+    timed = sum(1 for e in events if e.timeouts > 0)
+    return {"coordination_share": round(active / (robots * ticks), 6) if robots and ticks else 0.0,
+            "reconflict_share": round(again / n, 6) if n else 0.0,
+            "timeout_share": round(timed / n, 6) if n else 0.0}
 
 
 def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
@@ -88,6 +117,7 @@ def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
         method_uses=method_uses(events),
         dead_robots=dead_robots,
         events_digest=events_digest(events),
+        **regime(events, cfg.robots, cfg.ticks),
     )
 
 
@@ -112,5 +142,8 @@ def format_summary(s: TrialSummary, *, unknown: str | None = None) -> str:
             f"{show(s.duration_s, 'g')} s, seed {show(s.seed)}\n"
             f"  pucks delivered: {s.pucks_delivered}" + (f" ({at})" if at else "") + "\n"
             f"  conflicts: {s.conflicts} ({uses})\n"
+            + (f"  coordinating: {100 * s.coordination_share:.1f} % of robot-time; events with "
+               f"no passive interval {100 * s.reconflict_share:.1f} %, timed out "
+               f"{100 * s.timeout_share:.1f} %\n" if s.coordination_share is not None else "") +
             f"  fuel spent: {s.fuel_spent:.1f}, robots out of fuel: {s.dead_robots}\n"
             f"  events digest: {s.events_digest[:16]}...")
