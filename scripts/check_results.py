@@ -42,8 +42,11 @@ def config_of_row(header: list[str], row: list[str], config_columns: list[str]):
             nested.setdefault(section, {})[key] = value
         else:
             nested.setdefault("trial", {})[col] = value
-    # a row from before the TeamBots world (no world.model column) is the solver world's
-    base = world_config("solver" if "world.model" not in header else "teambots", TrialConfig())
+    # a row from before the TeamBots world (no world.model column) is the solver world's;
+    # one from before the forage control system (no robot.control column) the direct world's
+    name = ("solver" if "world.model" not in header else
+            "direct" if "robot.control" not in header else "teambots")
+    base = world_config(name, TrialConfig())
     return from_mapping(nested, base).validate()
 
 
@@ -72,7 +75,7 @@ def check_dir(d: Path, sample: int | None) -> tuple[int, int, list[str], list[st
         seed, chash = int(row[header.index("seed")]), row[header.index("config_hash")]
         table_, digest = None, ""
         if uses_thresholds(cfg.selector):
-            k = (cfg.selector, cfg.acim.thresholds_file, cfg.world.model)
+            k = (cfg.selector, cfg.acim.thresholds_file, cfg.world.model, cfg.robot.control)
             if k not in loaded:
                 loaded[k] = load_acim_thresholds(cfg, cfg.selector)
             table_, digest = loaded[k]

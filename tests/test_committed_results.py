@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_a_sample_of_committed_rows_reproduces_byte_for_byte():
-    dirs = ["docs/results/fig2a", "docs/results/fig2b", "docs/results/fig2c",
+    dirs = ["docs/results/direct/fig2a", "docs/results/direct/fig2b", "docs/results/direct/fig2c",
             "docs/results/solver/fig2a"]
     out = subprocess.run([sys.executable, "scripts/check_results.py", "--sample", "3", *dirs],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
@@ -23,7 +23,7 @@ def test_the_checker_sees_a_changed_row(tmp_path):
     """The check can fail: a committed row with one delivery more is reported."""
     import csv
 
-    src = ROOT / "docs" / "results" / "fig2c" / "results.csv"
+    src = ROOT / "docs" / "results" / "direct" / "fig2c" / "results.csv"
     rows = list(csv.reader(src.open()))
     header, first = rows[0], rows[1]
     first[header.index("pucks_delivered")] = str(int(first[header.index("pucks_delivered")]) + 1)

@@ -123,7 +123,7 @@ def test_a_completed_method_ends_the_active_interval_where_it_completed():
     cfg = TrialConfig(robots=2, selector="noise")
     ctrl = Controller(cfg)
     rb = RobotBatch.create(cfg, [0], [np.random.default_rng(3)])
-    ahead = [(1, *polar(0.6, 0), 0.0)]
+    ahead = [(1, *polar(0.55, 0), 0.0)]
 
     def step(tick, robots, fuel):
         return ctrl.step(observation(tick=tick, robots=robots, fuel=fuel), rb)[1]

@@ -53,8 +53,17 @@ from ei_coordination.selectors.registry import SelectorSpec, register
 VARIANTS: dict[str, str] = {"acim": "fuel_aware", "acim-nofuel": "fuel_unaware"}
 FORMAT = "ei-foraging/acim-thresholds/1"
 DEFAULT_RESOURCE = "data/acim_thresholds.json"  # trained in the teambots world
-#: the shipped thresholds of each world model (each trained in its own world)
-SHIPPED = {"teambots": DEFAULT_RESOURCE, "solver": "data/acim_thresholds_solver.json"}
+#: the shipped thresholds of each named world (each trained in its own world)
+SHIPPED = {"teambots": DEFAULT_RESOURCE, "direct": "data/acim_thresholds_direct.json",
+           "solver": "data/acim_thresholds_solver.json"}
+
+
+def thresholds_world(cfg: Any) -> str:
+    """Which world's shipped thresholds a trial of ``cfg`` uses: the solver model's, the
+    direct-steering TeamBots world's, or the forage TeamBots world's."""
+    if cfg.world.model == "solver":
+        return "solver"
+    return "direct" if cfg.robot.control == "direct" else "teambots"
 
 
 # ---------------------------------------------------------------------------- CCC
@@ -290,7 +299,7 @@ class AcimSelector:
 
 
 def _load(cfg) -> AcimTable:
-    return load_thresholds(cfg.acim.thresholds_file, cfg.world.model)
+    return load_thresholds(cfg.acim.thresholds_file, thresholds_world(cfg))
 
 
 def _digest(table: AcimTable) -> str:

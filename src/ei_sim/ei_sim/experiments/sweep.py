@@ -50,7 +50,7 @@ from typing import Any, Callable, Sequence
 from ei_coordination.config import TrialConfig, flatten
 from ei_msgs_py.records import Method
 
-from ei_sim.world.summary import TrialSummary
+from ei_sim.world.summary import REGIME_FIELDS, TrialSummary
 from ei_sim.experiments.spec import (
     SpecError,
     SweepSpec,
@@ -86,6 +86,7 @@ def columns(base: TrialConfig) -> list[str]:
     cols += ["conflicts", "fuel_spent"]
     cols += [f"method_uses_{m.label}" for m in Method]
     cols += ["dead_robots", "events_digest"]
+    cols += list(REGIME_FIELDS)
     return cols
 
 
@@ -116,6 +117,7 @@ def make_row(cfg: TrialConfig, seed: int, chash: str, summary: TrialSummary) -> 
     values += [summary.conflicts, float(summary.fuel_spent)]
     values += [summary.method_uses[m.label] for m in Method]
     values += [summary.dead_robots, summary.events_digest]
+    values += [float(getattr(summary, f)) for f in REGIME_FIELDS]
     return [cell(v) for v in values]
 
 
