@@ -289,6 +289,15 @@ class AcimConfig:
         _nonnegative(self, "fuel_weight")
 
 
+def unknown_selector(name: Any) -> str:
+    """The one line that refuses selector ``name``."""
+    why = selector_registry.explain(name)
+    if why:
+        return f"selector {excerpt(name)}: {why}"
+    families = "".join(f", {f}:METHOD=P,..." for f in selector_registry.families())
+    return f"unknown selector {excerpt(name)}; expected one of {', '.join(selector_names())}{families}"
+
+
 def selector_names() -> tuple[str, ...]:
     """The registered selectors (:mod:`ei_coordination.selectors.registry`), in table order."""
     return selector_registry.names()
@@ -310,8 +319,7 @@ class TrialConfig:
         if self.robots < 1:
             raise ConfigError(f"robots must be >= 1, got {excerpt(self.robots)}")
         if selector_registry.get(self.selector) is None:
-            raise ConfigError(f"unknown selector {excerpt(self.selector)}; expected one of "
-                              f"{', '.join(selector_names())}")
+            raise ConfigError(unknown_selector(self.selector))
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
             raise ConfigError(f"duration must be a positive number of seconds, got {excerpt(self.duration_s)}")
         if any(not (c >= 0) for c in self.checkpoints_s):

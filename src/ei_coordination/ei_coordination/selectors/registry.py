@@ -19,7 +19,8 @@ from typing import Any, Callable
 
 from ei_coordination import plugins
 
-__all__ = ["SelectorSpec", "get", "load_needs", "names", "register", "specs"]
+__all__ = ["SelectorSpec", "explain", "families", "get", "load_needs", "names", "register",
+           "register_family", "specs"]
 
 ENTRY_POINT_GROUP = "ei_foraging.selectors"
 
@@ -47,7 +48,26 @@ class SelectorSpec:
 
 
 _SPECS: dict[str, SelectorSpec] = {}
+#: parametric selectors, ``PREFIX:ARGUMENT`` (``mix:repel=0.9,noise=0.1``): the prefix's
+#: ``make(name, argument)`` returns the spec, or raises ValueError with a one-line reason
+_FAMILIES: dict[str, Callable[[str, str], SelectorSpec]] = {}
 _loaded = False
+
+
+def register_family(prefix: str, make: Callable[[str, str], SelectorSpec]) -> None:
+    """Add a parametric selector: every name ``prefix:ARGUMENT`` is ``make(name, ARGUMENT)``."""
+    _FAMILIES[prefix] = make
+
+
+def _from_family(name: str) -> tuple[SelectorSpec | None, str | None]:
+    prefix, sep, arg = name.partition(":") if isinstance(name, str) else ("", "", "")
+    make = _FAMILIES.get(prefix) if sep else None
+    if make is None:
+        return None, None
+    try:
+        return make(name, arg), None
+    except ValueError as e:
+        return None, str(e)
 
 
 def register(spec: SelectorSpec) -> SelectorSpec:
@@ -87,9 +107,24 @@ def names() -> tuple[str, ...]:
 
 
 def get(name: str) -> SelectorSpec | None:
-    """The selector called ``name``, or None."""
+    """The selector called ``name`` (a registered one, or a parametric one such as
+    ``mix:repel=0.9,noise=0.1``), or None."""
     _load_builtin()
-    return _SPECS.get(name)
+    spec = _SPECS.get(name) if isinstance(name, str) else None
+    return spec if spec is not None else _from_family(name)[0]
+
+
+def explain(name: str) -> str | None:
+    """Why a parametric selector's name is not valid (None when it is, or is no
+    parametric name at all)."""
+    _load_builtin()
+    return _from_family(name)[1]
+
+
+def families() -> tuple[str, ...]:
+    """The parametric selectors' prefixes."""
+    _load_builtin()
+    return tuple(sorted(_FAMILIES))
 
 
 def load_needs(cfg) -> Any:

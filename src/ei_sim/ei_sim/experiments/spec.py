@@ -49,6 +49,7 @@ from ei_coordination.config import (
     parse_yaml,
     read_bounded_text,
     selector_names,
+    unknown_selector,
     world_config,
 )
 from ei_coordination.methods import registry as method_registry
@@ -565,7 +566,7 @@ def _points(data: dict, where: str) -> list[Point]:
         selectors = _list(block, "selectors", bwhere)
         for s in selectors:
             if selector_registry.get(s) is None:
-                raise SpecError(f"{bwhere}: unknown selector {s!r}; expected one of {', '.join(selector_names())}")
+                raise SpecError(f"{bwhere}: {unknown_selector(s)}")
         costs = _list(block, "costs", bwhere)
         for c in costs:
             if c not in COST_SCENARIOS:
