@@ -46,3 +46,25 @@ def test_events_recompute_and_q_values_follow_the_rewards(tmp_path, selector, co
     for e in events:
         uses[e["method"]] += 1
     assert dict(uses) == {k: v for k, v in summary["method_uses"].items() if v}
+
+
+@pytest.mark.parametrize("world, robots", [("teambots", 39), ("direct", 25)])
+def test_the_regime_fields_count_what_the_events_file_holds(tmp_path, world, robots):
+    """coordination_share, reconflict_share and timeout_share against a count made here
+    from the events (seconds, not ticks: an independent path)."""
+    summary, events = run_events(tmp_path, "--robots", str(robots), "--duration", "200",
+                                 "--selector", "ei", "--world", world, "--seed", "4")
+    assert len(events) == summary["conflicts"] > 30
+    active = sum(e["i_active"] for e in events)
+    assert summary["coordination_share"] == pytest.approx(active / (robots * 200.0), abs=1e-6)
+    last = {}
+    for e in events:
+        last[e["robot"]] = max(last.get(e["robot"], -1), e["index"])
+    again = sum(1 for e in events if e["i_passive"] == 0 and e["index"] < last[e["robot"]])
+    assert summary["reconflict_share"] == pytest.approx(again / len(events), abs=1e-6)
+    timed = sum(1 for e in events if e["timeouts"] > 0)
+    assert summary["timeout_share"] == pytest.approx(timed / len(events), abs=1e-6)
+    if world == "direct":  # a timeout ends the event there: one timeout at most
+        assert {e["timeouts"] for e in events} <= {0, 1} and again > 0
+    else:  # the paper's event: a pending conflict never ends one, so none follows at once
+        assert again == 0 and summary["reconflict_share"] == 0.0

@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from dataclasses import replace
+
 from ei_coordination.config import RobotConfig, WorldConfig, world_config
 from ei_coordination.methods.core import CoordinationState, MethodParams, advance_one, begin, command_kernel
 from ei_coordination.params import as_record
@@ -143,3 +145,52 @@ def test_a_completed_method_ends_the_active_interval_where_it_completed():
     assert (ev.start_tick, ev.active_end_tick, ev.next_start_tick) == (100, completed, tick + 20)
     assert ev.fuel == pytest.approx(90.0 - fuel_then)
     assert ev.ei == pytest.approx((ev.i_active + ev.c) / (ev.i_active + ev.i_passive))
+
+
+def _controller(world: str, selector: str = "repel"):
+    from ei_coordination.controller import Controller, RobotBatch
+
+    cfg = replace(world_config(world), robots=2, selector=selector)
+    return cfg, Controller(cfg), RobotBatch.create(cfg, [0], [np.random.default_rng(3)])
+
+
+def test_a_method_that_times_out_with_the_conflict_pending_stays_in_the_same_event():
+    """The paper's event (``robot.event_end = "resolved"``): Repel cannot move (the robot
+    is held where it is) and reaches its timeout while the other robot is still in the
+    way: the manoeuvre restarts, the event goes on; it ends only when the method has
+    finished with no conflict pending, and the next conflict closes it."""
+    cfg, ctrl, rb = _controller("teambots")
+    limit = round(cfg.robot.max_coordination_s / cfg.world.dt)
+    ahead = [(1, *polar(0.5, 0), 0.0)]
+
+    def step(tick, robots):
+        return ctrl.step(observation(tick=tick, robots=robots), rb)[1]
+
+    assert step(100, ahead) == []
+    for t in range(101, 100 + 2 * limit + 1):  # two timeouts, the conflict pending throughout
+        assert step(t, ahead) == []
+        assert rb.coord.method[0] == Method.REPEL and rb.timelines[0].active
+    assert rb.coord.timeouts[0] == 2 and rb.coord.start_tick[0] == 100 + 2 * limit
+    t = 100 + 2 * limit + 1
+    while rb.coord.method[0] != -1:  # clear now: the third run times out with nothing pending
+        assert step(t, []) == []
+        t += 1
+    ended = t - 1
+    assert ended == 100 + 3 * limit
+    (ev,) = step(t + 10, ahead)
+    assert (ev.start_tick, ev.active_end_tick, ev.next_start_tick) == (100, ended, t + 10)
+    assert ev.timeouts == 3 and ev.method == Method.REPEL
+
+
+def test_in_the_direct_world_a_timeout_ends_the_event_and_the_next_begins_at_once():
+    """``robot.event_end = "timeout"`` (the world of 2026-12-18): the same jam is a run
+    of events with no passive interval between them, each of EI exactly 1."""
+    cfg, ctrl, rb = _controller("direct")
+    limit = round(cfg.robot.max_coordination_s / cfg.world.dt)
+    ahead = [(1, *polar(0.6, 0), 0.0)]
+    closed = []
+    for t in range(100, 100 + 2 * limit + 1):
+        closed += ctrl.step(observation(tick=t, robots=ahead), rb)[1]
+    assert [(e.start_tick, e.active_end_tick, e.next_start_tick, e.timeouts) for e in closed] == [
+        (100, 100 + limit, 100 + limit, 1), (100 + limit, 100 + 2 * limit, 100 + 2 * limit, 1)]
+    assert all(e.ei == 1.0 for e in closed)
