@@ -30,6 +30,7 @@ from typing import Iterable, Sequence
 
 from ei_coordination.selectors import registry as selector_registry
 
+from ei_sim.experiments import regime
 from ei_sim.experiments.spec import SpecError
 from ei_sim.experiments.sweep import (
     FAILURES,
@@ -506,5 +507,7 @@ def analyze_dirs(dirs: Sequence[Path], out: Path, *, command: str, alpha: float 
     points = out / "points.csv"
     write_points(groups, data.checkpoints, points)
     report = out / "report.md"
-    report.write_text(report_text(data, groups, tests, figures, out, command, alpha))
+    regime_lines, _ = regime.write_all(groups, out, plots=plots, label=selector_label, rank=_sel_rank)
+    report.write_text(report_text(data, groups, tests, figures, out, command, alpha)
+                      + "\n" + "\n".join(regime_lines))
     return Analysis(report, points, figures, tests)
