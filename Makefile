@@ -8,14 +8,23 @@ DEMO_ARGS ?=
 
 .PHONY: demo test bench clean colcon
 
+# One line a step; pip's and the build's output go to $(LOG), shown only when a step fails.
+LOG    := $(VENV)/install.log
+QUIET  = >>$(LOG) 2>&1 || { tail -n 40 $(LOG); echo "make: failed; the whole log: $(LOG)"; exit 1; }
+
 $(STAMP): pyproject.toml
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	@echo "[1/3] creating the virtual environment $(VENV)"
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@: > $(LOG)
+	@echo "[2/3] upgrading pip"
+	@$(PY) -m pip install --quiet --upgrade pip $(QUIET)
+	@echo "[3/3] installing ei-foraging and its pinned dependencies (a few minutes the first time; log: $(LOG))"
+	@$(PY) -m pip install --quiet -e '.[test]' $(QUIET)
+	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/ei-forage demo $(DEMO_ARGS)
+	@echo "running the demo: ei-forage demo $(DEMO_ARGS)"
+	@$(VENV)/bin/ei-forage demo $(DEMO_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -591,10 +591,17 @@ def q_timeline(run: BagRun) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def method_at(run: BagRun, tick: int) -> np.ndarray:
-    """Each robot's method at ``tick`` (-1: not coordinating), from the event intervals."""
+    """Each robot's method at ``tick`` (-1: not coordinating), from the event intervals.
+
+    An event's active interval is [start, active end): at its end tick the robot is
+    back at its task.  The events still active when the trial ended are the exception:
+    the end of the trial closes them (``Controller.finish``) with the trial's last tick
+    as their active end, so at that tick the robot is still in its method."""
     out = np.full(run.n_robots, -1, dtype=np.int64)
+    end = run.config.ticks if run.config_known else run.last_tick
     for e in run.events:
-        if e.start_tick <= tick < e.active_end_tick and 0 <= e.robot < run.n_robots:
+        cut_by_end = e.active_end_tick == end == tick and e.start_tick < tick
+        if (e.start_tick <= tick < e.active_end_tick or cut_by_end) and 0 <= e.robot < run.n_robots:
             out[e.robot] = int(e.method)
     return out
 

@@ -28,6 +28,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: the subcommands that run kernels in their own process: a compile there is announced
+COMPILING = frozenset({"sim", "launch", "demo", "robots", "acim-train"})
+
+
 class UsageError(Exception):
     """Raised by the parsers instead of argparse's print-usage-and-exit."""
 
@@ -98,7 +102,12 @@ def main(argv: list[str] | None = None) -> int:
     if run is None:
         return fail(f"the {args.command!r} command is not available in this build")
     try:
-        return int(run(args) or 0)
+        if args.command not in COMPILING:
+            return int(run(args) or 0)
+        from ei_sim.cli.notices import CompileNotice
+
+        with CompileNotice():
+            return int(run(args) or 0)
     except KeyboardInterrupt:
         print("ei-forage: interrupted", file=sys.stderr)
         return 130
