@@ -23,6 +23,7 @@ pytest.importorskip("rclpy")
 
 from ei_msgs_py import topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
+from ei_sim.ros.run_bag import partial_path  # noqa: E402
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 
@@ -230,7 +231,10 @@ def _wait_for(pred, timeout: float) -> bool:
 
 
 def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
+    """... under its partial name: the finished bag of an earlier run is left as it was
+    (issue 24: Ctrl-C on a recorded demo overwrote the previous good bag)."""
     bag = tmp_path / "int.mcap"
+    bag.write_bytes(b"the bag of an earlier, finished run")
     run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag)], token)
     try:
         assert _wait_for(run.running, 60), run.err
@@ -243,7 +247,9 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     assert run.p.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err, err
     assert _wait_gone(token) == [], err
-    reader = open_bag(bag)
+    assert bag.read_bytes() == b"the bag of an earlier, finished run"
+    assert f"its bag, cut short, is {partial_path(bag)}" in err, err
+    reader = open_bag(partial_path(bag))
     assert reader.indexed and not reader.truncated, err  # closed properly, not cut
     assert reader.topics()[topics.CLOCK][1] > 0
 
@@ -317,7 +323,8 @@ def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
         run.kill()
     assert run.p.returncode == 130 and "trial goes on unrecorded" in err, err
     assert _wait_gone(token) == []
-    reader = open_bag(bag)
+    assert not bag.exists()  # a cut run's bag keeps its partial name
+    reader = open_bag(partial_path(bag))
     assert reader.truncated  # no footer: it was killed
     first, last = reader.time_range_ns
     assert last / 1e9 >= sim_s_at_kill - 2.0, (last / 1e9, sim_s_at_kill, err)
@@ -342,7 +349,8 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
     sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
     assert out == sim.stdout
     assert _wait_gone(token) == []
-    reader = open_bag(bag)
+    assert str(partial_path(bag)) in err
+    reader = open_bag(partial_path(bag))
     assert reader.truncated and 0 < reader.time_range_ns[1] / 1e9 < 400
 
 
@@ -367,7 +375,8 @@ def test_the_composed_writer_finishes_the_bag_of_a_killed_launcher(token, tmp_pa
     finally:
         run.kill()
     assert _wait_gone(token, 15) == []
-    reader = open_bag(bag)
+    assert not bag.exists()  # the run did not finish: the bag keeps its partial name
+    reader = open_bag(partial_path(bag))
     assert reader.indexed and not reader.truncated
     counts = {t: n for t, (_, n) in reader.topics().items()}
     assert counts[topics.CLOCK] > 10 and counts.get(topics.SUMMARY, 0) == 0  # cut mid-run
@@ -390,7 +399,7 @@ def test_a_killed_composed_writer_does_not_stop_a_lockstep_trial(token, tmp_path
     sim = subprocess.run(CLI + ["sim"] + trial, capture_output=True, text=True, timeout=120)
     assert out == sim.stdout
     assert _wait_gone(token) == []
-    assert open_bag(bag).truncated
+    assert open_bag(partial_path(bag)).truncated
 
 
 def test_two_runs_in_one_domain_are_refused(token):

@@ -22,10 +22,10 @@ def test_the_json_is_the_fields_in_sorted_order():
     assert SUMMARY_FIELDS == FIELDS and set(RECOMPUTED_FIELDS) < set(FIELDS)
 
 
-def test_a_checkpoint_past_the_end_is_null():
+def test_a_checkpoint_past_the_end_is_left_out_and_the_end_reported():
     cfg = replace(TrialConfig(), robots=3, duration_s=60.0, checkpoints_s=(30.0, 90.0))
     s = summarize(cfg, 1, [5, 100, 400], [], 0.0)
-    assert s.delivered_at == {"30": 2, "90": None} and s.pucks_delivered == 3
+    assert s.delivered_at == {"30": 2, "60": 3} and s.pucks_delivered == 3
 
 
 def test_one_formatter_for_a_run_and_for_a_bag():

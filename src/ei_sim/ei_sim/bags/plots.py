@@ -66,6 +66,8 @@ def _end_s(run: BagRun) -> float:
 def _title(run: BagRun, what: str) -> str:
     seed = "?" if run.seed is None else run.seed
     cut = ", truncated bag" if run.truncation is not None else ""
+    if not cut and run.config_known and not run.complete:
+        cut = f", cut short at {max(run.last_tick, 0) * run.dt:g} s"
     return f"{what}: {run.n_robots} robots, selector {run.config.selector}, seed {seed}{cut}"
 
 

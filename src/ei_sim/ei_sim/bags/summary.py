@@ -54,7 +54,7 @@ from ei_msgs_py.bag.errors import BagError, MissingTopicsError, TruncatedBagErro
 from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest,
-                               method_uses)
+                               method_uses, reported_checkpoints)
 
 __all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "describe_diagnostics", "read_run", "recompute_summary",
            "compare_summaries", "method_timeline", "method_share", "q_timeline"]
@@ -471,7 +471,8 @@ def recompute_summary(run: BagRun) -> TrialSummary:
     # deliveries are known through the step before the last recorded world state
     covered = cfg.ticks if run.complete else run.last_tick - 1
     delivered_at: dict[str, int | None] = {}
-    for label, tick in cfg.checkpoint_ticks().items():
+    checkpoints = reported_checkpoints(cfg) if run.config_known else cfg.checkpoint_ticks()
+    for label, tick in checkpoints.items():
         reached = tick <= covered and (not run.config_known or tick <= cfg.ticks)
         delivered_at[label] = (sum(1 for t in run.delivery_ticks if t <= tick)
                                if reached else None)

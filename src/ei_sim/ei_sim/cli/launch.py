@@ -138,6 +138,7 @@ def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[
 
 def run(args: argparse.Namespace) -> int:
     from ei_sim.cli.main import fail
+    from ei_sim.ros.run_bag import partial_path
     from ei_sim.world.summary import format_summary, to_json
 
     try:
@@ -168,7 +169,8 @@ def run(args: argparse.Namespace) -> int:
                                       "join_timeout_s": args.join_timeout} if args._remote else {}))
     except LaunchInterrupted:
         print("ei-forage: interrupted; the run was stopped" +
-              (f" and {record} closed" if record else ""), file=sys.stderr)
+              (f"; its bag, cut short, is {partial_path(record)} ({record} is left as it was)"
+               if record else ""), file=sys.stderr)
         return 130
     except JoinTimeout as e:
         print(f"ei-forage: error: {e}", file=sys.stderr)
@@ -196,8 +198,9 @@ def run(args: argparse.Namespace) -> int:
               f"({result.real_time_factor:.1f}x real time){extra}"
               + (f"\n  recorded to {record}" if record else ""))
     if result.recording_incomplete:
-        print(f"ei-forage: warning: recording incomplete: {record} holds the run up to the "
-              "recorder's death (read it as a truncated bag); exit status 3", file=sys.stderr)
+        print(f"ei-forage: warning: recording incomplete: {partial_path(record)} holds the run "
+              "up to the recorder's death (read it as a truncated bag); exit status 3",
+              file=sys.stderr)
         return EXIT_RECORDING_INCOMPLETE
     return 0
 

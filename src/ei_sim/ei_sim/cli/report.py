@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ei_sim.cli.common import positive_int
 
-__all__ = ["add_arguments", "run", "default_out_dir"]
+__all__ = ["add_arguments", "run", "default_out_dir", "cut_short"]
 
 
 def _times(text: str) -> list[float]:
@@ -67,6 +67,17 @@ def _warn(kind: str, message: str) -> None:
     print(f"ei-forage: {kind}: {message}", file=sys.stderr)
 
 
+def cut_short(rec) -> str | None:
+    """One line when the bag holds less than the whole trial (a run stopped by Ctrl-C,
+    a crash, a killed recorder): where it stops, of how long a trial; None otherwise."""
+    if rec.complete or not rec.config_known:
+        return None
+    end = max(rec.last_tick, 0) * rec.dt
+    return (f"the run was cut short: the bag ends at sim time {end:.1f} s of the trial's "
+            f"{rec.config.duration_s:g} s (tick {max(rec.last_tick, 0)} of {rec.config.ticks}); "
+            "checkpoints after that are unknown (?)")
+
+
 def run(args: argparse.Namespace) -> int:
     from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
 
@@ -97,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         _warn("warning", f"bag truncated at byte {t.bytes_read} of {t.file_size} "
                          f"(sim time {max(rec.last_tick, 0) * rec.dt:.1f} s): "
                          f"{t.messages_read} messages read; reporting what precedes the cut")
+    cut = cut_short(rec) if rec.truncation is None else None  # a truncated one said where
+    if cut is not None:
+        _warn("warning", cut)
     for note in rec.notes:
         _warn("note", note)
 

@@ -112,7 +112,7 @@ def make_row(cfg: TrialConfig, seed: int, chash: str, summary: TrialSummary) -> 
             raise RuntimeError(f"summary field {k}={getattr(summary, k)!r} does not match the trial's {v!r}")
     values: list[Any] = list(flatten(cfg).values())
     values += [chash, seed, summary.cost, summary.pucks_delivered]
-    values += [summary.delivered_at[label] for label in cfg.checkpoint_ticks()]
+    values += [summary.delivered_at.get(label) for label in cfg.checkpoint_ticks()]  # None: past the end
     values += [summary.conflicts, float(summary.fuel_spent)]
     values += [summary.method_uses[m.label] for m in Method]
     values += [summary.dead_robots, summary.events_digest]

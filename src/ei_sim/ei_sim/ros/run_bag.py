@@ -1,15 +1,61 @@
 """The run's bag, opened the same way by every recorder: the recorder node, and the
 writer process of the composed recorder (:mod:`ei_sim.ros.composed_recorder`).  No
-rclpy here, so the writer process starts without it."""
+rclpy here, so the writer process starts without it.
+
+A recording never overwrites a finished bag: it is written to ``NAME.partial.mcap``
+beside ``NAME.mcap`` (:func:`partial_path`) and renamed to ``NAME.mcap`` when it is
+closed with the run's ``/trial/summary`` in it, i.e. when the trial ran to its end.  A
+run cut short (Ctrl-C, a crash) leaves its bag under the partial name, a finished,
+readable file whose report says where it stops, and the bag of the last finished run
+untouched.  Chunks are compressed (:data:`COMPRESSION`, docs/replay.md says why).
+"""
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
 
 from ei_coordination.config import ConfigError
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import BagWriter
 from ei_msgs_py.qos import to_bag_yaml
 
-__all__ = ["LogClock", "open_run_bag"]
+__all__ = ["COMPRESSION", "LogClock", "RunBagWriter", "open_run_bag", "partial_path"]
+
+#: the chunk compression of a run's bag: one of rosbag2's MCAP storage presets (zstd)
+COMPRESSION = "zstd"
+
+
+def partial_path(path: str | os.PathLike[str]) -> Path:
+    """Where a recording of ``path`` is written until the run ends: ``x.mcap`` ->
+    ``x.partial.mcap`` (``x`` -> ``x.partial.mcap`` for a name without the suffix)."""
+    p = Path(path)
+    stem = p.name[:-len(".mcap")] if p.name.endswith(".mcap") else p.name
+    return p.with_name(stem + ".partial.mcap")
+
+
+class RunBagWriter(BagWriter):
+    """A run's bag: written under :func:`partial_path`, renamed to ``final_path`` on
+    close once the trial's summary was written (the run finished)."""
+
+    def __init__(self, path: str | os.PathLike[str], **kwargs):
+        self.final_path = Path(path)
+        self.finished = False
+        super().__init__(partial_path(path), **kwargs)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, *args, **kwargs) -> None:
+        super().write(topic, data, log_time_ns, *args, **kwargs)
+        if topic == topics.SUMMARY:
+            self.finished = True
+
+    def close(self) -> None:
+        if self.closed or not self.finished:
+            super().close()  # a run cut short: the bag keeps its partial name
+            return
+        written = self.path
+        self.path = self.final_path  # the file name the rosbag2 metadata record gives
+        super().close()
+        os.replace(written, self.final_path)
 
 
 class LogClock:
@@ -38,7 +84,8 @@ def open_run_bag(path: str, config_text: str, seed: int, robots: int, marker_eve
     every topic of a run of ``robots`` added; (writer, topic -> log-time function).
     ConfigError (one line) when it cannot be written."""
     try:
-        bag = BagWriter(path, custom_data={"ei.config": config_text, "ei.seed": str(seed)})
+        bag = RunBagWriter(path, compression=COMPRESSION,
+                           custom_data={"ei.config": config_text, "ei.seed": str(seed)})
     except OSError as e:
         raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
     stamps = {}

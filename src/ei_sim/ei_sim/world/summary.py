@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Iterable
 
 from ei_coordination.config import TrialConfig
 from ei_msgs_py.records import ConflictEvent, Method
 
 __all__ = ["FIELDS", "RECOMPUTED_FIELDS", "TrialSummary", "events_digest", "format_summary",
-           "summarize", "to_json"]
+           "reported_checkpoints", "summarize", "to_json"]
 
 
 @dataclass(frozen=True)
@@ -70,9 +70,19 @@ def method_uses(events: Iterable[ConflictEvent]) -> dict[str, int]:
     return uses
 
 
+def reported_checkpoints(cfg: TrialConfig) -> dict[str, int]:
+    """The checkpoints a trial reports (label in s -> tick), in time order: the
+    configured ones within the trial, and the trial's last moment always (a 60 s trial
+    of the paper's checkpoints 600 and 1200 reports 60)."""
+    out = {label: tick for label, tick in cfg.checkpoint_ticks().items() if tick <= cfg.ticks}
+    if cfg.ticks not in out.values():
+        out.update(replace(cfg, checkpoints_s=(cfg.duration_s,)).checkpoint_ticks())
+    return dict(sorted(out.items(), key=lambda kv: kv[1]))
+
+
 def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
               events: list[ConflictEvent], fuel_spent: float, dead_robots: int = 0) -> TrialSummary:
-    checkpoints = cfg.checkpoint_ticks()
+    checkpoints = reported_checkpoints(cfg)
     return TrialSummary(
         seed=seed,
         robots=cfg.robots,
@@ -80,8 +90,7 @@ def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
         cost=cfg.cost.scenario,
         duration_s=cfg.duration_s,
         pucks_delivered=len(delivery_ticks),
-        # a checkpoint past the end of the trial was not reached: null
-        delivered_at={label: (sum(1 for t in delivery_ticks if t <= tick) if tick <= cfg.ticks else None)
+        delivered_at={label: sum(1 for t in delivery_ticks if t <= tick)
                       for label, tick in checkpoints.items()},
         conflicts=len(events),
         fuel_spent=round(float(fuel_spent), 6),
