@@ -14,8 +14,17 @@ import numpy as np
 from ei_coordination.game.empirical import QUANTITIES, GroupSizeDrift, HalvesDrift
 from ei_coordination.game.matching import MatchingResult, SweepRow
 from ei_coordination.game.matrix import Equilibrium
+from ei_msgs_py.palette import method_color
 
 _LABEL = {"i_active": "I_active (s)", "i_passive": "I_passive (s)", "c": "C", "ei": "EI"}
+
+
+def _action_color(label: str, index: int) -> str:
+    """An action's colour: its method's (the project's palette), else matplotlib's cycle."""
+    try:
+        return method_color(label)
+    except ValueError:
+        return f"C{index}"
 
 
 def _pyplot():
@@ -66,7 +75,7 @@ def plot_population(result: MatchingResult, eq: Equilibrium | None, labels_row: 
     for ax, (name, shares, labels, target) in zip(axes[0], panels):
         run = _running_mean(shares[start:])
         for a, lab in enumerate(labels):
-            color = f"C{a}"
+            color = _action_color(lab, a)
             ax.plot(t, shares[:, a], color=color, lw=0.4, alpha=0.35)
             ax.plot(t[start:], run[:, a], color=color, lw=2.0,
                     label=f"{lab} (avg {shares[start:, a].mean():.3f})")
@@ -148,7 +157,7 @@ def plot_group_size(drift: Sequence[GroupSizeDrift], path: str | Path, title: st
             means = [e.mean for e in d.estimates]
             errs = [0.0 if not np.isfinite(e.hi) else e.hi - e.mean for e in d.estimates]
             ax.errorbar(d.group_sizes, means, yerr=errs, marker="o", capsize=3,
-                        label=d.method.label, color=f"C{int(d.method)}")
+                        label=d.method.label, color=method_color(d.method))
         ax.set_xlabel("group size")
         ax.set_title(_LABEL[q], fontsize=9)
     axes[0].legend(fontsize=8)

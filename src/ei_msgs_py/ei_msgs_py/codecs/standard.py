@@ -23,6 +23,7 @@ from ei_msgs_py.codecs.cdr import (
     _split_ns,
     header_stamp_ns,
 )
+from ei_msgs_py import palette
 from ei_msgs_py.records import Method
 
 # ------------------------------------------------------- std_msgs & friends
@@ -133,7 +134,7 @@ ADD = 0
 
 # method -> RGBA, used for robots in the MarkerArray (documented in docs/ros.md); a
 # method's colour is its ``Method.rgba``, so a plugin's method has its own
-FORAGING_RGBA = (0.20, 0.45, 0.90, 1.0)  # foraging (no method): blue
+FORAGING_RGBA = palette.FORAGING_RGBA  # foraging (no method): blue (ei_msgs_py.palette)
 
 
 def method_rgba(code: int) -> tuple[float, float, float, float]:
@@ -144,7 +145,7 @@ def method_rgba(code: int) -> tuple[float, float, float, float]:
         return FORAGING_RGBA
 
 
-DEAD_COLOR = (0.15, 0.15, 0.15, 1.0)
+DEAD_COLOR = palette.DEAD_RGBA
 
 
 @dataclass
@@ -213,7 +214,7 @@ def arena_markers(arena_size: float, home: np.ndarray, home_radius: float) -> li
     return [Marker("arena", 0, LINE_STRIP, scale=(0.05, 0.0, 0.0), color=(0.5, 0.5, 0.5, 1.0),
                    points=walls)] + [
         Marker("home", k, CYLINDER, position=(float(h[0]), float(h[1]), 0.0),
-               scale=(2 * home_radius, 2 * home_radius, 0.01), color=(0.2, 0.8, 0.3, 0.35))
+               scale=(2 * home_radius, 2 * home_radius, 0.01), color=palette.HOME_RGBA)
         for k, h in enumerate(homes)]
 
 
@@ -240,5 +241,5 @@ def robot_markers(pos: np.ndarray, theta: np.ndarray, method: np.ndarray, alive:
         Marker("headings", 0, LINE_LIST, scale=(0.03, 0.0, 0.0), color=(0.0, 0.0, 0.0, 1.0),
                points=nose),
         Marker("pucks", 0, SPHERE_LIST, scale=(2 * puck_radius,) * 3,
-               color=(1.0, 0.55, 0.0, 1.0), points=pp),
+               color=palette.PUCK_RGBA, points=pp),
     ]

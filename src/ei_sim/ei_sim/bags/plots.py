@@ -18,6 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ei_msgs_py import palette
 from ei_msgs_py.records import Method
 
 from ei_sim.bags.summary import BagRun, fuel_at, method_at, method_share, method_timeline, q_timeline
@@ -25,10 +26,10 @@ from ei_sim.bags.summary import BagRun, fuel_at, method_at, method_share, method
 __all__ = ["write_all", "plot_deliveries", "plot_methods", "plot_ei_q",
            "plot_method_share", "plot_fuel", "plot_arena", "animate", "snapshot_ticks"]
 
-FORAGING_COLOR = "#3373e6"
-DEAD_COLOR = "#262626"
-PUCK_COLOR = "#ff8c00"
-HOME_COLOR = "#33cc4d"
+FORAGING_COLOR = palette.FORAGING  # the project's one palette (ei_msgs_py.palette)
+DEAD_COLOR = palette.DEAD
+PUCK_COLOR = palette.PUCK
+HOME_COLOR = palette.HOME
 DPI = 110
 
 

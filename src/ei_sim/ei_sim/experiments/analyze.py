@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ei_coordination.selectors import registry as selector_registry
+from ei_msgs_py.palette import selector_color
 
 from ei_sim.experiments.spec import SpecError
 from ei_sim.experiments.sweep import (
@@ -314,7 +315,7 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
                 ys.append(st.mean)
                 es.append(0.0 if math.isnan(st.half) else st.half)
             ax.errorbar(xs, ys, yerr=es, marker="o", markersize=4, capsize=3, linewidth=1.3,
-                        label=selector_label(sel, sel))
+                        label=selector_label(sel, sel), color=selector_color(sel))
         ax.set_title(f"({letter}) {title}: {cp_name(cp)}")
         ax.set_xlabel("group size (robots)")
         ax.set_xticks(sizes)

@@ -18,6 +18,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 
 from ei_coordination.config import ConfigError
+from ei_msgs_py import palette
 
 from ei_sim.live.address import url_host
 
@@ -74,7 +75,7 @@ class ViewServer:
     connects to ``ws_url``.  ConfigError when it cannot listen."""
 
     def __init__(self, host: str, port: int, ws_url: str, *, flag: str = "--view"):
-        config = json.dumps({"ws": ws_url}).encode()
+        config = json.dumps({"ws": ws_url, "palette": palette.as_json()}).encode()
         handler = partial(_Handler, files=page_files(), config=config)
         try:
             self.httpd = (_Server6 if ":" in host else _Server)((host, port), handler)

@@ -76,6 +76,17 @@ const state = {
   messages: 0, errors: 0, channels: 0,
 };
 window.eiView = state; // read by the browser test
+// the project's palette (ei_msgs_py.palette), from config.json; these stand in until it came
+let palette = { foraging: "rgba(51,115,230,1)", puck: "rgba(255,140,0,1)", dead: "rgba(38,38,38,1)",
+                methods: {} };
+
+function drawKey() {
+  const rows = [["foraging", palette.foraging]];
+  for (const [name, c] of Object.entries(palette.methods)) rows.push([name[0].toUpperCase() + name.slice(1), c]);
+  rows.push(["out of fuel", palette.dead], ["puck", palette.puck]);
+  document.getElementById("key").innerHTML =
+    rows.map(([n, c]) => `<p><span style="background:${c}"></span>${n}</p>`).join("");
+}
 
 function css(c) {
   return `rgba(${Math.round(c[0] * 255)},${Math.round(c[1] * 255)},${Math.round(c[2] * 255)},${c[3]})`;
@@ -102,7 +113,7 @@ function draw() {
   }
   const pm = state.markers.pucks;
   const pr = pm ? pm.scale[0] / 2 : 0.0762;
-  g.fillStyle = "#ff8c00";
+  g.fillStyle = palette.puck;
   for (const p of state.pucks) {
     if (p.z === 2) continue; // delivered
     g.beginPath(); g.arc(X(p.x), Y(p.y), Math.max(2, pr * s), 0, 2 * Math.PI); g.fill();
@@ -111,8 +122,7 @@ function draw() {
   const rr = rm ? rm.scale[0] / 2 : 0.247;
   let drawn = 0;
   state.robots.forEach((p, i) => {
-    const c = rm && rm.colors[i] ? rm.colors[i] : [0.2, 0.45, 0.9, 1];
-    g.fillStyle = css(c);
+    g.fillStyle = rm && rm.colors[i] ? css(rm.colors[i]) : palette.foraging;
     g.beginPath(); g.arc(X(p.x), Y(p.y), rr * s, 0, 2 * Math.PI); g.fill();
     g.strokeStyle = "#000"; g.lineWidth = 2; g.beginPath();
     g.moveTo(X(p.x), Y(p.y)); g.lineTo(X(p.x + rr * Math.cos(p.yaw)), Y(p.y + rr * Math.sin(p.yaw)));
@@ -201,6 +211,8 @@ function connect(url) {
 }
 
 fetch("config.json").then(r => r.json()).then(cfg => {
+  if (cfg.palette) palette = cfg.palette;
+  drawKey();
   let url = cfg.ws;
   const q = new URLSearchParams(location.search).get("ws");
   if (q) url = q;
