@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
+from ei_coordination.intervals import mean_interval
 from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_coordination.game import matrix as gm
@@ -217,7 +218,9 @@ def _num(v: float) -> float | None:
 
 def estimate(values: np.ndarray, clusters: np.ndarray | None = None,
              level: float = CONFIDENCE) -> Estimate:
-    """Mean of ``values`` and a t-interval computed over cluster means.
+    """Mean of ``values`` and a t-interval computed over cluster means (for a
+    non-negative quantity whose t-interval would reach below 0, the percentile
+    bootstrap interval of :func:`ei_coordination.intervals.mean_interval`).
 
     Samples sharing a cluster id (the two sides of one diagonal-cell conflict) are
     averaged first, so the interval counts independent conflicts, not events.
@@ -240,6 +243,9 @@ def estimate(values: np.ndarray, clusters: np.ndarray | None = None,
         return Estimate(mean, float("nan"), float("nan"), float("nan"), n)
     sd = float(units.std(ddof=1))
     half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * sd / math.sqrt(n)
+    if mean - half < 0 <= float(units.min()):  # a non-negative quantity: keep the bound
+        lo, hi, _ = mean_interval(units, level)
+        return Estimate(mean, lo, hi, sd, n)
     return Estimate(mean, mean - half, mean + half, sd, n)
 
 

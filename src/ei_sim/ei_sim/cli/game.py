@@ -373,6 +373,7 @@ def render_text(report: dict, game: gm.MatrixGame) -> str:
     out: list[str] = []
     if "pairing" in report:
         pr = report["pairing"]
+        out += [f"warning: {w}" for w in sample_size_warnings(report)]
         out.append(f"Events: {pr['n_files']} file(s), {pr['n_lines']} events, {pr['n_invalid']} "
                    f"invalid, {pr['n_pairs']} paired conflicts (tolerance {pr['tol_ticks']} "
                    f"ticks), {pr['n_unpaired']} unpaired events")
@@ -496,11 +497,37 @@ def run(args: argparse.Namespace) -> int:
         print(f"ei-forage game: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    for w in sample_size_warnings(report):
+        print(f"ei-forage game: warning: {w}", file=sys.stderr)
     if args.json:
         print(json.dumps(_jsonable(report), allow_nan=False))
     else:
         print(render_text(report, game))
     return 0
+
+
+#: a cell's estimate, and an equilibrium resting on it, wants at least this many conflicts
+MIN_CELL_CONFLICTS = 10
+
+
+def sample_size_warnings(report: dict) -> list[str]:
+    """What the equilibria rest on, when it is thin: few paired conflicts among the
+    events, cells of the game estimated from fewer than ``MIN_CELL_CONFLICTS``."""
+    pr, cells = report.get("pairing"), report.get("cells")
+    if not pr or cells is None:
+        return []  # a game given as a matrix: no samples
+    out = []
+    thin = [c for c in cells if c["n_conflicts"] < MIN_CELL_CONFLICTS]
+    pairs, events = pr["n_pairs"], pr["n_lines"]
+    if thin or pairs < 5 * MIN_CELL_CONFLICTS:
+        worst = min(cells, key=lambda c: c["n_conflicts"], default=None)
+        out.append(f"the game's equilibria rest on {pairs} paired conflicts of {events} events"
+                   + (f"; {len(thin)} cell(s) have fewer than {MIN_CELL_CONFLICTS} conflicts "
+                      f"(fewest: ({worst['own']}, {worst['other']}) with {worst['n_conflicts']})"
+                      if thin else "")
+                   + "; read the payoffs and equilibria as indicative (more or longer runs: "
+                     "docs/game.md)")
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
