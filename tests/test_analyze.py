@@ -46,8 +46,9 @@ def write_table(d: Path, data: dict[tuple[str, str, int], list[tuple[int, int]]]
     return d
 
 
-EI_C = [(20, 30), (22, 33), (21, 31), (23, 34), (20, 32)]
-ACIM_C = [(15, 25), (17, 26), (16, 27), (14, 24), (18, 28)]
+# ten seeds a point: the fewest a claim's verdict takes (MIN_TRIALS)
+EI_C = [(20, 30), (22, 33), (21, 31), (23, 34), (20, 32)] * 2
+ACIM_C = [(15, 25), (17, 26), (16, 27), (14, 24), (18, 28)] * 2
 
 
 def test_mean_and_ci_match_scipy():
@@ -80,22 +81,22 @@ def test_unknown_costs_claim_and_report(tmp_path: Path):
     assert c1[("1200", "3")].p == pytest.approx(p) and c1[("1200", "3")].verdict == "holds"
     assert c1[("1200", "5")].verdict == "does not hold"  # identical samples
     pooled = c1[("1200", "all")]
-    assert pooled.a_stat.n == 10 and pooled.p == pytest.approx(
+    assert pooled.a_stat.n == 20 and pooled.p == pytest.approx(
         stats.ttest_ind(a + a, b + a, equal_var=False, alternative="greater").pvalue)
     text = res.report.read_text()
     assert "ei-forage analyze fig2c" in text and "p = 0.0027" in text
-    assert f"{p:.4f}" in text
+    assert (f"{p:.2g}" if p < 0.001 else f"{p:.4f}") in text
     assert "![Figure 2(c)](figures/fig2c_unknown.png)" in text
     png = d / "figures" / "fig2c_unknown.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with open(res.points, newline="") as f:
         pts = list(csv.DictReader(f))
     row = next(r for r in pts if r["selector"] == "ei" and r["robots"] == "3" and r["checkpoint_s"] == "1200")
-    assert row["n"] == "5" and float(row["mean"]) == pytest.approx(32.0)
+    assert row["n"] == "10" and float(row["mean"]) == pytest.approx(32.0)
 
 
 def test_no_cost_and_known_cost_claims(tmp_path: Path):
-    good, bad = [(30, 38), (31, 39), (29, 37), (30, 38)], [(10, 15), (12, 14), (11, 16), (9, 13)]
+    good, bad = [(30, 38), (31, 39), (29, 37), (30, 38)] * 3, [(10, 15), (12, 14), (11, 16), (9, 13)] * 3
     d = write_table(tmp_path / "ab", {
         ("none", "ei", 3): good, ("none", "acim", 3): good, ("none", "repel", 3): bad,
         ("known", "ei", 3): good, ("known", "ei-nofuel", 3): good, ("known", "acim", 3): good,
@@ -109,8 +110,8 @@ def test_no_cost_and_known_cost_claims(tmp_path: Path):
 
 
 def test_a_worse_ei_fails_the_not_worse_claim(tmp_path: Path):
-    d = write_table(tmp_path / "a", {("none", "ei", 3): [(10, 15), (12, 14), (11, 16), (9, 13)],
-                                     ("none", "repel", 3): [(30, 38), (31, 39), (29, 37), (30, 38)]})
+    d = write_table(tmp_path / "a", {("none", "ei", 3): [(10, 15), (12, 14), (11, 16), (9, 13)] * 3,
+                                     ("none", "repel", 3): [(30, 38), (31, 39), (29, 37), (30, 38)] * 3})
     res = analyze_dirs([d], d, command="x", plots=False)
     t = next(t for t in res.tests if t.claim.cid == "a1" and t.checkpoint == "1200")
     assert t.b == "repel" and t.p < 0.05 and t.verdict == "does not hold"
@@ -124,10 +125,10 @@ def test_partial_table_with_a_torn_row(tmp_path: Path):
         f.write("3,acim,1200.0,")
     assert cli.main(["analyze", str(d)]) == 0
     text = (d / "report.md").read_text()
-    assert "partial: 6 of 360 planned trials" in text and "partial last row" in text
+    assert "partial: 11 of 360 planned trials" in text and "partial last row" in text
     assert "ei-forage sweep fig2c --out p" in text
     c1 = [line for line in text.splitlines() if line.startswith("| c1 | 20 min | 3 |")]
-    assert c1 and "n/a" in c1[0]  # one ACIM trial: no test yet, but no crash either
+    assert c1 and "not tested: 10 and 1 trials" in c1[0]  # no test yet, but no crash either
 
 
 def test_several_dirs_merge_into_one_report(tmp_path: Path):
@@ -137,7 +138,7 @@ def test_several_dirs_merge_into_one_report(tmp_path: Path):
     assert cli.main(["analyze", str(a), str(c), str(a), "--out", str(out), "--no-plots"]) == 0
     text = (out / "report.md").read_text()
     assert "## (a) no costs" in text and "## (c) unknown" in text
-    assert "20 trials" in text  # the directory given twice counts once
+    assert "40 trials" in text  # the directory given twice counts once
 
 
 def test_bad_input_exits_2(tmp_path: Path, capsys):
@@ -164,6 +165,6 @@ def test_tables_with_other_checkpoints_merge(tmp_path: Path):
         w.append(make_row(cfg, 0, config_hash(base), s))
     res = analyze_dirs([a, b], tmp_path / "out", command="x")
     text = res.report.read_text()
-    assert "| EI | 21.2 ± 1.6 (5) | 20.0 ± - (1) |" in text  # 10 min: both tables
-    assert "| EI | 32.0 ± 2.0 (5) |  |" in text  # 20 min: only the first has it
+    assert "| EI | 21.2 ± 0.9 (10) | 20.0 ± - (1) |" in text  # 10 min: both tables
+    assert "| EI | 32.0 ± 1.1 (10) |  |" in text  # 20 min: only the first has it
     assert (tmp_path / "out" / "figures" / "fig2c_unknown.png").exists()

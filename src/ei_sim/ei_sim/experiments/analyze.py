@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ei_coordination.selectors import registry as selector_registry
+from ei_coordination.intervals import mean_interval
 from ei_msgs_py.palette import selector_color
 
 from ei_sim.experiments.spec import SpecError
@@ -212,6 +213,12 @@ CLAIMS = (
 )
 
 
+#: a claim's verdict needs at least this many trials (seeds) a point
+MIN_TRIALS = 10
+#: the equivalence margin of an "as good as" claim: this share of the better mean
+EQUIVALENCE_MARGIN = 0.10
+
+
 @dataclass(frozen=True)
 class Test:
     claim: Claim
@@ -222,6 +229,10 @@ class Test:
     b_stat: Stat
     p: float
     verdict: str
+    #: "as good as" claims: the two one-sided tests' p (equivalence within +-margin)
+    tost_p: float = float("nan")
+    margin: float = float("nan")
+    equivalence: str = ""
 
 
 def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Test]:
@@ -251,17 +262,45 @@ def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Te
     return out
 
 
+def untestable(a: Sequence[float], b: Sequence[float]) -> str | None:
+    """Why two samples give no verdict (None: they do): too few trials, or no variance
+    in either (a test of two constants says nothing the means do not)."""
+    if len(a) < MIN_TRIALS or len(b) < MIN_TRIALS:
+        return (f"not tested: {len(a)} and {len(b)} trials; a verdict needs at least "
+                f"{MIN_TRIALS} a point")
+    if len(set(a)) == 1 and len(set(b)) == 1:
+        return (f"not tested: both samples are constant ({_f(a[0], 1)} and {_f(b[0], 1)} in "
+                "every trial), no variance to test with")
+    return None
+
+
+def tost(a: Sequence[float], b: Sequence[float], margin: float) -> float:
+    """Two one-sided Welch tests of equivalence, H1: |mean a - mean b| < margin; the
+    larger of the two p-values (small: equivalent within the margin)."""
+    lower = welch([x + margin for x in a], b, "greater")  # H1: a - b > -margin
+    upper = welch([x - margin for x in a], b, "less")  # H1: a - b < margin
+    return max(lower, upper)
+
+
 def _test(claim: Claim, cp: str, robots: str, bsel: str, a: list[float], b: list[float],
           alpha: float) -> Test:
     alternative = "greater" if claim.kind == "better" else "less"
     p = welch(a, b, alternative)
-    if math.isnan(p):
-        verdict = "n/a (needs 2+ trials each)"
+    why = untestable(a, b)
+    if why is not None:
+        verdict = why
     elif claim.kind == "better":
         verdict = "holds" if p < alpha else "does not hold"
     else:
         verdict = "does not hold" if p < alpha else "holds"
-    return Test(claim, cp, robots, bsel, describe(a), describe(b), p, verdict)
+    sa, sb = describe(a), describe(b)
+    if claim.kind != "not-worse":
+        return Test(claim, cp, robots, bsel, sa, sb, p, verdict)
+    margin = EQUIVALENCE_MARGIN * max(sa.mean, sb.mean)
+    tp = tost(a, b, margin) if why is None else float("nan")
+    equivalence = ("not tested" if why is not None else
+                   "equivalent" if tp < alpha else "equivalence not shown")
+    return Test(claim, cp, robots, bsel, sa, sb, p, verdict, tp, margin, equivalence)
 
 
 def _values(rows: list[dict[str, str]], cp: str) -> list[float]:
@@ -307,14 +346,16 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
                 rows = groups.get((cost, sel, r))
                 if not rows:
                     continue
-                st = describe(_values(rows, cp))
+                vals = _values(rows, cp)
+                st = describe(vals)
                 if st.n == 0:
                     continue
                 # a small offset per selector keeps overlapping error bars readable
                 xs.append(r + (i - (len(selectors) - 1) / 2) * span * 0.006)
                 ys.append(st.mean)
-                es.append(0.0 if math.isnan(st.half) else st.half)
-            ax.errorbar(xs, ys, yerr=es, marker="o", markersize=4, capsize=3, linewidth=1.3,
+                lo, hi, _ = mean_interval(vals)  # never below 0 (see points.csv)
+                es.append((0.0, 0.0) if math.isnan(lo) else (st.mean - lo, hi - st.mean))
+            ax.errorbar(xs, ys, yerr=list(zip(*es)) if es else None, marker="o", markersize=4, capsize=3, linewidth=1.3,
                         label=selector_label(sel, sel), color=selector_color(sel))
         ax.set_title(f"({letter}) {title}: {cp_name(cp)}")
         ax.set_xlabel("group size (robots)")
@@ -364,10 +405,11 @@ def write_points(groups: dict, checkpoints: Sequence[str], path: Path) -> None:
             extra = [describe([float(x[m]) for x in rows]).mean
                      for m in ("conflicts", "fuel_spent", "dead_robots")]
             for cp in checkpoints:
-                st = describe(_values(rows, cp))
+                vals = _values(rows, cp)
+                st = describe(vals)
+                lo, hi, _ = mean_interval(vals)
                 w.writerow([c, s, r, cp, st.n, _f(st.mean, 4), _f(st.sd, 4),
-                            _f(st.mean - st.half, 4), _f(st.mean + st.half, 4),
-                            *(_f(e, 4) for e in extra)])
+                            _f(lo, 4), _f(hi, 4), *(_f(e, 4) for e in extra)])
 
 
 def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, Path], out: Path,
@@ -391,8 +433,9 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
     durations = sorted({float(r["duration_s"]) for r in data.rows})
     lines += [f"Data: {status} from {', '.join(f'`{results_path(d)}`' for d in data.sources)}; "
               f"seeds {_ranges(seeds)} (the same seeds at every point: common random numbers); "
-              f"trial length {', '.join(f'{d:g}' for d in durations)} s; config hash "
-              f"{', '.join(f'`{h}`' for h in hashes)}.", ""]
+              f"trial length {', '.join(f'{d:g}' for d in durations)} s; "
+              + _hash_text(data.rows, hashes), ""]
+    lines += _sample_warning(data, groups)
     for note in data.notes:
         lines.append(f"- Note: {note}")
     if data.notes:
@@ -427,17 +470,26 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
                 c = next(t.claim for t in ctests if t.claim.cid == cid)
                 ts = [t for t in ctests if t.claim.cid == cid and t.robots != "all"]
                 held = sum(t.verdict == "holds" for t in ts)
+                untested = sum(t.verdict.startswith("not tested") for t in ts)
                 kind = "A > B" if c.kind == "better" else "A not significantly < B"
+                extra = f"; {untested} not tested" if untested else ""
+                if c.kind == "not-worse":
+                    eq = sum(t.equivalence == "equivalent" for t in ts)
+                    extra += (f"; equivalent within ±{EQUIVALENCE_MARGIN:.0%} of the better mean "
+                              f"(TOST) at {eq} of {len(ts)}")
                 lines.append(f"- **{cid}**: {c.text} ({kind}); holds at {held} of {len(ts)} "
-                             f"(group size, checkpoint) pairs at alpha = {alpha:g}.")
-            lines += ["", "| claim | checkpoint | robots | A | mean A | B | mean B | A − B | p | verdict |",
-                      "| --- | --- | ---: | --- | ---: | --- | ---: | ---: | ---: | --- |"]
+                             f"(group size, checkpoint) pairs at alpha = {alpha:g}{extra}.")
+            lines += ["", "| claim | checkpoint | robots | A | mean A | B | mean B | A − B | p | verdict "
+                      "| equivalence (TOST p, margin) |",
+                      "| --- | --- | ---: | --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
             for t in ctests:
+                eqv = (f"{t.equivalence} (p = {_p(t.tost_p)}, ±{_f(t.margin)})"
+                       if t.equivalence and t.equivalence != "not tested" else t.equivalence)
                 lines.append(
                     f"| {t.claim.cid} | {cp_name(t.checkpoint)} | {t.robots} | "
                     f"{selector_label(t.claim.a, t.claim.a)} | {_f(t.a_stat.mean)} | "
                     f"{selector_label(t.b, t.b)} | {_f(t.b_stat.mean)} | "
-                    f"{_f(t.a_stat.mean - t.b_stat.mean)} | {_p(t.p)} | {t.verdict} |")
+                    f"{_f(t.a_stat.mean - t.b_stat.mean)} | {_p(t.p)} | {t.verdict} | {eqv} |")
             lines.append("")
         else:
             lines += ["(No claim of the paper compares the selectors present here.)", ""]
@@ -456,10 +508,47 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
               "that is failing to show a difference, not showing equality, and with few trials it "
               "holds easily.",
               "- For a1 B is whichever of ACIM and Repel has the higher mean at that point.",
-              "- When both samples have zero variance (e.g. all 40 pucks always delivered) the "
-              "difference is certain: p is 0 if it lies in H1's direction, else 1.",
+              f"- A verdict needs at least {MIN_TRIALS} trials a point and samples that vary: "
+              "otherwise the claim is \"not tested\", with the reason (the p of two constant "
+              "samples, 0 if the difference lies in H1's direction and 1 otherwise, is shown "
+              "but is no evidence).",
+              f"- \"As good as\" claims also get an equivalence test: two one-sided Welch tests "
+              f"(TOST) of |mean A − mean B| < margin, the margin {EQUIVALENCE_MARGIN:.0%} of the "
+              f"better of the two means; \"equivalent\" when the larger p is below {alpha:g}.",
+              "- points.csv: the 95% interval of a mean is Student t's unless it would reach "
+              "below 0 (deliveries are never negative); then the percentile bootstrap interval "
+              "(`scipy.stats.bootstrap`, 9,999 resamples, fixed seed).",
               ""]
     return "\n".join(lines)
+
+
+def _hash_text(rows: list[dict[str, str]], hashes: list[str]) -> str:
+    """The config hashes, and what tells them apart: the hash covers every config field
+    but robots, selector, cost scenario and seed, and for ACIM trials the thresholds
+    table they use, so ACIM's rows have a hash of their own."""
+    sels = {h: sorted({r["selector"] for r in rows if r["config_hash"] == h}, key=_sel_rank)
+            for h in hashes}
+    what = "; ".join(f"`{h}` ({', '.join(selector_label(s, s) for s in sels[h])})" for h in hashes)
+    return (f"config hash{'es' if len(hashes) > 1 else ''} {what}.  A config hash covers "
+            "every setting of a trial but its group size, selector, cost scenario and seed "
+            "(trials of one hash ran the same world, length and parameters); an ACIM "
+            "trial's also covers the thresholds table it used, which is why ACIM's rows "
+            "have a hash of their own.")
+
+
+def _sample_warning(data: Data, groups: dict) -> list[str]:
+    """The sweep's own description (a preset says when it is not for conclusions) and a
+    warning when points have fewer trials than a verdict needs."""
+    out = []
+    for m in data.metas:
+        if m.get("description"):
+            out.append(f"Sweep `{m.get('name', '?')}`: {m['description']}.")
+    smallest = min((len(rows) for rows in groups.values()), default=0)
+    if smallest < MIN_TRIALS:
+        out.append(f"**Warning: some points have only {smallest} trials; a claim gets a verdict "
+                   f"only from at least {MIN_TRIALS} trials a point, so those are \"not "
+                   "tested\". Not for conclusions.**")
+    return out + [""] if out else []
 
 
 def _ranges(xs: list[int]) -> str:
