@@ -196,15 +196,22 @@ class HeadlessLoop:
 
 
 def run_trial(cfg: TrialConfig, seed: int, *, thresholds: object | None = None,
-              progress: Callable[[int], None] | None = None) -> TrialResult:
+              progress: Callable[[int], None] | None = None,
+              observe: Callable[[World, RobotBatch], None] | None = None) -> TrialResult:
+    """One trial.  ``observe(world, batch)``, if given, is called before the first tick
+    and after each one (read-only: it sees the state the next tick starts from)."""
     cfg.validate()
     world, sensors, ctrl, batch = build(cfg, seed, thresholds)
     loop = HeadlessLoop(world, sensors, ctrl, batch)
     events: list[ConflictEvent] = []
     ticks = cfg.ticks
     report_every = max(1, ticks // 100)
+    if observe is not None:
+        observe(world, batch)
     for k in range(ticks):
         events.extend(loop.tick())
+        if observe is not None:
+            observe(world, batch)
         if progress is not None and (k + 1) % report_every == 0:
             progress(report_every)
     events.extend(ctrl.finish(world.tick, world.fuel, batch))
