@@ -50,3 +50,13 @@ def test_report_of_a_short_bag_gives_its_end_not_question_marks(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "?" not in r.stdout and f"(20 s: {made['pucks_delivered']})" in r.stdout, r.stdout
     assert "summary check: the fields recomputed from the bag equal" in r.stderr
+
+
+def test_an_unknown_set_key_lists_the_valid_ones():
+    r = subprocess.run(CLI + ["sim", "--set", "world.arena=3", "--duration", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert "did you mean 'arena_size'?" in r.stderr and "(valid: arena_size, dt," in r.stderr
+    r = subprocess.run(CLI + ["sim", "--set", "robts=3", "--duration", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "did you mean 'robots'?" in r.stderr and "world" in r.stderr

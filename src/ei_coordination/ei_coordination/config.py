@@ -598,9 +598,19 @@ def _apply(cls: type, base: Any, table: Any, where: str) -> Any:
     updates = {}
     for k, v in table.items():
         if k not in known:
-            raise ConfigError(f"{where}: unknown key {excerpt(k)}")
+            raise ConfigError(f"{where}: unknown key {excerpt(k)}{_valid(k, known)}")
         updates[k] = _coerce(cls, k, v, f"{where}.{k}")
     return replace(base, **updates)
+
+
+def _valid(key: Any, names) -> str:
+    """The tail of an unknown-key error: the closest name, then every valid one."""
+    import difflib
+
+    names = sorted(names)
+    close = difflib.get_close_matches(str(key), names, n=1) if isinstance(key, str) else []
+    return ((f"; did you mean {close[0]!r}?" if close else "")
+            + f" (valid: {', '.join(names)})")
 
 
 def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "config") -> TrialConfig:
@@ -620,7 +630,8 @@ def from_mapping(data: dict, base: TrialConfig | None = None, where: str = "conf
         elif k in TOP_LEVEL:
             top[k] = v
         else:
-            raise ConfigError(f"{where}: unknown section or key {excerpt(k)}")
+            raise ConfigError(f"{where}: unknown section or key {excerpt(k)}"
+                              f"{_valid(k, [*TOP_LEVEL, *SECTIONS])}")
     for k in top:
         if k not in TOP_LEVEL:
             raise ConfigError(f"{where}: unknown key trial.{excerpt(k)}")
