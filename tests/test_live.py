@@ -345,7 +345,7 @@ def test_view_command_serves_the_page_for_a_given_server():
         page = re.search(r"open (http://\S+)", line).group(1)
         assert "view.js" in urllib.request.urlopen(page, timeout=10).read().decode()
         config = json.loads(urllib.request.urlopen(page + "config.json", timeout=10).read())
-        assert config == {"ws": "ws://127.0.0.1:9"}
+        assert config["ws"] == "ws://127.0.0.1:9" and set(config) == {"ws", "palette"}
         p.send_signal(signal.SIGINT)
         assert p.wait(30) == 0
     finally:
