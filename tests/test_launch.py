@@ -265,7 +265,7 @@ def test_killed_launcher_leaves_no_orphans(token, tmp_path):
     finally:
         run.kill()
     assert _wait_gone(token, 15) == []
-    reader = open_bag(bag)  # the recorder closed it on its SIGTERM
+    reader = open_bag(partial_path(bag))  # the recorder closed it on its SIGTERM (cut: partial name)
     assert reader.indexed
 
 
