@@ -53,8 +53,8 @@ from ei_msgs_py.bag import CUSTOM_DATA_RECORD, BagReader, open_bag
 from ei_msgs_py.bag.errors import BagError, MissingTopicsError, TruncatedBagError
 from ei_msgs_py.records import ConflictEvent, Method
 
-from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest, regime,
-                               method_uses)
+from ei_sim.world.summary import (FIELDS, RECOMPUTED_FIELDS, TrialSummary, events_digest,
+                               method_uses, regime, reported_checkpoints)
 
 __all__ = ["BagRun", "SUMMARY_FIELDS", "RECOMPUTED_FIELDS", "describe_diagnostics", "read_run", "recompute_summary",
            "compare_summaries", "method_timeline", "method_share", "q_timeline"]
@@ -471,7 +471,8 @@ def recompute_summary(run: BagRun) -> TrialSummary:
     # deliveries are known through the step before the last recorded world state
     covered = cfg.ticks if run.complete else run.last_tick - 1
     delivered_at: dict[str, int | None] = {}
-    for label, tick in cfg.checkpoint_ticks().items():
+    checkpoints = reported_checkpoints(cfg) if run.config_known else cfg.checkpoint_ticks()
+    for label, tick in checkpoints.items():
         reached = tick <= covered and (not run.config_known or tick <= cfg.ticks)
         delivered_at[label] = (sum(1 for t in run.delivery_ticks if t <= tick)
                                if reached else None)
@@ -592,10 +593,17 @@ def q_timeline(run: BagRun) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def method_at(run: BagRun, tick: int) -> np.ndarray:
-    """Each robot's method at ``tick`` (-1: not coordinating), from the event intervals."""
+    """Each robot's method at ``tick`` (-1: not coordinating), from the event intervals.
+
+    An event's active interval is [start, active end): at its end tick the robot is
+    back at its task.  The events still active when the trial ended are the exception:
+    the end of the trial closes them (``Controller.finish``) with the trial's last tick
+    as their active end, so at that tick the robot is still in its method."""
     out = np.full(run.n_robots, -1, dtype=np.int64)
+    end = run.config.ticks if run.config_known else run.last_tick
     for e in run.events:
-        if e.start_tick <= tick < e.active_end_tick and 0 <= e.robot < run.n_robots:
+        cut_by_end = e.active_end_tick == end == tick and e.start_tick < tick
+        if (e.start_tick <= tick < e.active_end_tick or cut_by_end) and 0 <= e.robot < run.n_robots:
             out[e.robot] = int(e.method)
     return out
 
