@@ -7,7 +7,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = {"ei_msgs_py", "ei_coordination", "ei_sim"}
+PACKAGES = {"ei_msgs_py", "ei_coordination", "ei_sim", "ei_foraging"}
 
 
 def modules() -> dict[str, Path]:
@@ -100,4 +100,8 @@ def test_pyproject_lists_every_subpackage():
 
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     on_disk = {name for name, path in modules().items() if path.name == "__init__.py"}
-    assert listed == on_disk
+    # data directories are listed as packages too (their files are package data)
+    data = {name for name in listed - on_disk
+            if (ROOT / "src" / name.split(".")[0] / name.replace(".", "/")).is_dir()}
+    assert listed - data == on_disk and data == {"ei_sim.presets", "ei_sim.live.web",
+                                                  "ei_coordination.data"}

@@ -35,9 +35,12 @@ def test_the_issue_command_prints_exactly_what_it_printed_before():
     r = cli("sim", "--robots", "5", "--selector", "ei", "--duration", "120", "--seed", "0",
             "--world", "solver", "--json")
     assert r.returncode == 0, r.stderr
-    # every field it printed keeps its value; the regime's fields came later
+    # every field it printed keeps its value; the regime's fields came later, and the
+    # checkpoints past the trial's end, null then, gave way to its last moment (120 s)
     before = json.loads((DATA / "solver_issue_ei_5_120_seed0.json").read_text())
     now = json.loads(r.stdout)
+    assert before.pop("delivered_at") == {"1200": None, "600": None}
+    assert now.pop("delivered_at") == {"120": before["pucks_delivered"]}
     assert {k: now[k] for k in before} == before
     assert set(now) - set(before) == {"coordination_share", "reconflict_share", "timeout_share"}
 

@@ -117,7 +117,7 @@ def make_row(cfg: TrialConfig, seed: int, chash: str, summary: TrialSummary) -> 
     values += [summary.conflicts, float(summary.fuel_spent)]
     values += [summary.method_uses[m.label] for m in Method]
     values += [summary.dead_robots, summary.events_digest]
-    values += [float(getattr(summary, f)) for f in REGIME_FIELDS]
+    values += [getattr(summary, f) for f in REGIME_FIELDS]  # None: a summary made without them
     return [cell(v) for v in values]
 
 
