@@ -70,7 +70,7 @@ class WorldConfig:
     gripper_range: float = 0.35  # m from the robot centre (solver model)
     gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
     home_radius: float = 0.4  # m around the home point: delivery
-    home_at: tuple[float, ...] = (0.5, 0.5)  # the home point, as fractions of the arena side: the centre, as forage.dsc (docs/calibration.md); x1, y1, x2, y2, ... for several homes
+    home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (calibrated, docs/calibration.md); x1, y1, x2, y2, ... for several homes
     puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
     dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
     physics_substeps: int = 1
@@ -207,8 +207,8 @@ class RobotConfig:
 
     control: str = "forage"  # the task's steering: forage (TeamBots' Clay schemas) | direct
     event_end: str = "resolved"  # an event ends when the method finished and no conflict is pending | timeout
-    conflict_range: float = 0.594  # m centre to centre: a pending collision (2R + the avoid schema's 0.1 safety margin)
-    conflict_fov_deg: float = 180.0  # the other robot must be within this cone ahead
+    conflict_range: float = 0.57  # m centre to centre: a pending collision (calibrated; inside the avoid schema's 2R + 0.1)
+    conflict_fov_deg: float = 90.0  # the other robot must be within this cone ahead (calibrated)
     avoid_sphere: float = 1.5  # m to the obstacle's rim: v_Avoid_va's sphere of influence (forage.java)
     avoid_safety: float = 0.1  # m beyond R: v_Avoid_va's safety zone, R + 0.1
     swirl_sphere: float = 2.0  # m: v_Swirl_vav's sphere of influence
@@ -373,11 +373,12 @@ class TrialConfig:
 #: ``direct`` is the TeamBots world as it was until 2026-12-20 (robots steering straight
 #: at their goal, a method's timeout ending its event, home near a corner), kept bit for
 #: bit with its committed results (docs/results/direct/).
-DIRECT_ROBOT: dict[str, Any] = {"control": "direct", "event_end": "timeout", "conflict_range": 0.75}
+DIRECT_ROBOT: dict[str, Any] = {"control": "direct", "event_end": "timeout", "conflict_range": 0.75,
+                                "conflict_fov_deg": 180.0}
 WORLDS: dict[str, dict[str, dict[str, Any]]] = {
     "teambots": {},
     "direct": {
-        "world": {"robot_sense_range": 1.0, "home_at": [0.12, 0.12]},
+        "world": {"robot_sense_range": 1.0},
         "robot": DIRECT_ROBOT,
     },
     "solver": {
