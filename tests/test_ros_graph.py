@@ -24,7 +24,7 @@ from ei_sim.ros.graph import InProcessRun  # noqa: E402
 from ei_sim.world.runner import run_trial  # noqa: E402
 from ei_sim.world.summary import events_digest  # noqa: E402
 
-N, DURATION, SEED = 4, 30.0, 11
+N, DURATION, SEED = 8, 30.0, 2  # 8 robots: 5 conflicts in 30 s (the forage world coordinates loosely)
 CFG = TrialConfig(robots=N, selector="ei", duration_s=DURATION).validate()
 
 
@@ -353,7 +353,12 @@ def test_the_bag_gets_a_dead_robots_events_from_the_simulator(ros_domain, tmp_pa
     from ei_msgs_py.bag import open_bag
     from ei_sim.bags.summary import read_run, recompute_summary
 
-    cfg = TrialConfig(robots=5, selector="repel", duration_s=60.0).validate()
+    from dataclasses import replace
+
+    from ei_coordination.config import world_config
+
+    # the direct world: robot 1 meets a conflict within seconds (plumbing, not the world)
+    cfg = replace(world_config("direct"), robots=5, selector="repel", duration_s=60.0).validate()
     bag = tmp_path / "dead.mcap"
     with InProcessRun(cfg, 2, domain_id=ros_domain, dead_timeout_s=1.0, record=str(bag)) as run:
         assert spin_until(run.executor, lambda: any(e.robot == 1 for e in run.sim.events),
