@@ -44,69 +44,75 @@ def best_turn(start, finish):
 
 
 @njit(cache=True, inline="always")
-def rim(ox, oy, radius):
-    """The obstacle vector of a robot whose centre is at offset (ox, oy): its distance to
-    the rim (``getClosestPoint``: 0 inside the disc) and its unit direction."""
-    d = math.sqrt(ox * ox + oy * oy)
-    if d <= 0.0:
-        return 0.0, 1.0, 0.0  # Vec2's default direction, +x
-    r = d - radius if d >= radius else 0.0
-    return r, ox / d, oy / d
+def avoid_and_swirl(robot_offset, robot_mask, radius, a_sphere, a_safety, s_sphere, s_safety,
+                    ref):
+    """``v_Avoid_va(a_sphere, a_safety)`` and ``v_Swirl_vav(s_sphere, s_safety)`` round
+    the goal direction ``ref`` (rad), in one pass over the robots
+    in view; returns (avoid x, y, swirl x, y).  Each robot is an obstacle at the nearest
+    point of its rim (``SimpleN150Sim.getClosestPoint``: r = centre distance - R).
 
+    * avoid: each obstacle pushes directly away with magnitude 1 at the safety zone falling
+      linearly to 0 at the sphere, ``HUGE`` inside the safety zone; a sum longer than 1 is
+      cut to the largest single magnitude.
+    * swirl: each obstacle less than 90 deg off the goal adds a unit vector at right angles
+      to it, on the side that passes it (``Units.BestTurnRad``'s sign: one to the left of
+      the goal is passed on the right), of magnitude 1 inside the safety zone falling
+      linearly to 0 at the sphere; the sum is set to the largest single magnitude.
 
-@njit(cache=True, inline="always")
-def avoid(robot_offset, robot_mask, radius, sphere, safety):
-    """``v_Avoid_va(sphere, safety)``: each obstacle pushes away with magnitude 1 at the
-    safety zone falling linearly to 0 at the sphere, ``HUGE`` inside the safety zone;
-    a sum longer than 1 is cut to the largest single magnitude.  Returns (x, y)."""
-    sx, sy, max_mag = 0.0, 0.0, 0.0
+    An obstacle beyond both spheres, which adds nothing to either, is skipped before any
+    square root."""
+    ax, ay, a_max, sx, sy, s_max = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    reach = max(a_sphere, s_sphere)
+    far2 = (reach + radius) * (reach + radius)  # beyond both spheres: no sqrt needed
     for j in range(robot_offset.shape[0]):
-        if robot_mask[j]:
-            r, ux, uy = rim(robot_offset[j, 0], robot_offset[j, 1], radius)
-            if r < safety:
-                mag = HUGE
-            elif r < sphere:
-                mag = (sphere - r) / (sphere - safety)
-            else:
-                mag = 0.0
-            sx -= mag * ux
-            sy -= mag * uy
-            max_mag = max(max_mag, mag)
-    n = math.sqrt(sx * sx + sy * sy)
-    if n > 1.0:
-        sx, sy = sx * max_mag / n, sy * max_mag / n
-    return sx, sy
-
-
-@njit(cache=True, inline="always")
-def swirl(robot_offset, robot_mask, radius, sphere, safety, ref):
-    """``v_Swirl_vav(sphere, safety)`` round the goal direction ``ref`` (rad): every
-    obstacle less than 90 deg off the goal adds a vector at right angles to it, on the
-    side that passes it towards the goal, of magnitude 1 inside the safety zone falling
-    linearly to 0 at the sphere; the sum is set to the largest single magnitude.
-    Returns (x, y)."""
-    sx, sy, max_mag = 0.0, 0.0, 0.0
-    for j in range(robot_offset.shape[0]):
-        if robot_mask[j]:
-            ox, oy = robot_offset[j, 0], robot_offset[j, 1]
-            r, _, _ = rim(ox, oy, radius)
+        if not robot_mask[j]:
+            continue
+        ox, oy = robot_offset[j, 0], robot_offset[j, 1]
+        d2 = ox * ox + oy * oy
+        if d2 >= far2:
+            continue
+        d = math.sqrt(d2)
+        r = d - radius if d >= radius else 0.0
+        if r >= reach:
+            continue
+        ux, uy = (ox / d, oy / d) if d > 0.0 else (1.0, 0.0)  # Vec2's default direction
+        if r < a_sphere:
+            mag = HUGE if r < a_safety else (a_sphere - r) / (a_sphere - a_safety)
+            ax -= mag * ux
+            ay -= mag * uy
+            a_max = max(a_max, mag)
+        if r < s_sphere:
             t = math.atan2(oy, ox)
             turn = -best_turn(ref, t)
             if abs(turn) < math.pi / 2:
                 side = t - math.pi / 2 if turn < 0 else t + math.pi / 2
-                if r < safety:
-                    mag = 1.0
-                elif r < sphere:
-                    mag = (sphere - r) / (sphere - safety)
-                else:
-                    mag = 0.0
+                mag = 1.0 if r < s_safety else (s_sphere - r) / (s_sphere - s_safety)
                 sx += mag * math.cos(side)
                 sy += mag * math.sin(side)
-                max_mag = max(max_mag, mag)
+                s_max = max(s_max, mag)
+    n = math.sqrt(ax * ax + ay * ay)
+    if n > 1.0:
+        ax, ay = ax * a_max / n, ay * a_max / n
     n = math.sqrt(sx * sx + sy * sy)
     if n > 0.0:
-        return sx * max_mag / n, sy * max_mag / n
-    return 0.0, 0.0
+        sx, sy = sx * s_max / n, sy * s_max / n
+    return ax, ay, sx, sy
+
+
+@njit(cache=True)
+def avoid(robot_offset, robot_mask, radius, sphere, safety):
+    """``v_Avoid_va(sphere, safety)`` alone (x, y): :func:`avoid_and_swirl`'s first half."""
+    ax, ay, _, _ = avoid_and_swirl(robot_offset, robot_mask, radius, sphere, safety, 0.0, 0.0,
+                                   0.0)
+    return ax, ay
+
+
+@njit(cache=True)
+def swirl(robot_offset, robot_mask, radius, sphere, safety, ref):
+    """``v_Swirl_vav(sphere, safety)`` alone (x, y) round the goal direction ``ref`` (rad):
+    :func:`avoid_and_swirl`'s second half."""
+    _, _, sx, sy = avoid_and_swirl(robot_offset, robot_mask, radius, 0.0, 0.0, sphere, safety, ref)
+    return sx, sy
 
 
 @njit(cache=True, inline="always")
@@ -141,14 +147,15 @@ def forage_vector(wander, gx, gy, noise_heading, robot_offset, robot_mask, p):
     ``wander``, else ACQUIRE's or DELIVER's towards the goal at offset (gx, gy) (the
     nearest puck, or home); ``p``: ``fsm.TaskParams``."""
     R = p.grip_offset  # the robot's radius
-    ax, ay = avoid(robot_offset, robot_mask, R, p.avoid_sphere, R + p.avoid_safety)
     nx, ny = math.cos(noise_heading), math.sin(noise_heading)
     if wander:
-        wx, wy = swirl(robot_offset, robot_mask, R, p.swirl_sphere, R + p.swirl_noise_safety,
-                       noise_heading)
+        ax, ay, wx, wy = avoid_and_swirl(robot_offset, robot_mask, R, p.avoid_sphere,
+                                         R + p.avoid_safety, p.swirl_sphere,
+                                         R + p.swirl_noise_safety, noise_heading)
         return ax + nx + wx, ay + ny + wy
+    ax, ay, wx, wy = avoid_and_swirl(robot_offset, robot_mask, R, p.avoid_sphere,
+                                     R + p.avoid_safety, p.swirl_sphere, R + p.swirl_safety,
+                                     math.atan2(gy, gx))
     tx, ty = attraction(gx, gy, p.slow_radius, 0.0)
-    wx, wy = swirl(robot_offset, robot_mask, R, p.swirl_sphere, R + p.swirl_safety,
-                   math.atan2(gy, gx))
     k = p.task_noise_weight
     return ax + tx + wx + k * nx, ay + ty + wy + k * ny

@@ -111,7 +111,7 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     atomic reference count for an array whose last use is conditional.)"""
     x, y, th = pose[0], pose[1], pose[2]
     seen = 0.0  # the level the robot it is in conflict with displays, if in view
-    for j in range(robot_ids.shape[0]):
+    for j in range(robot_ids.shape[0] if r.method >= 0 else 0):  # only a method reads it
         if robot_mask[j] and robot_ids[j] == r.other:
             seen = max(seen, robot_signal[j])
     r.clear = 0 if pending else r.clear + 1
