@@ -32,6 +32,7 @@ class FoxgloveClient:
         self.messages: list[tuple[str, int, bytes]] = []
         self.counts: dict[str, int] = {}
         self.server_info: dict | None = None
+        self.playback_states: list[tuple[int, int, float]] = []  # (status: 0 playing 1 paused, time, speed)
         self.closed = threading.Event()
         self.error: BaseException | None = None
         opts = [(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)] if slow else []
@@ -91,6 +92,11 @@ class FoxgloveClient:
                 if new:
                     self.ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
             return
+        if frame and frame[0] == 5 and len(frame) >= 14:  # playback state: status, time, speed
+            status, now, speed = struct.unpack_from("<BQf", frame, 1)
+            with self._lock:
+                self.playback_states.append((status, now, speed))
+            return
         if not frame or frame[0] != 1:  # 1 = message data
             return
         sid, log_time = struct.unpack_from("<IQ", frame, 1)
@@ -103,6 +109,11 @@ class FoxgloveClient:
     def topic(self, name: str) -> list[tuple[int, bytes]]:
         with self._lock:
             return [(t, d) for topic, t, d in self.messages if topic == name]
+
+    def playback(self, paused: bool, speed: float = 1.0, request_id: str = "test") -> None:
+        """The protocol's playback control request (opcode 3): pause or play, at ``speed``."""
+        rid = request_id.encode()
+        self.ws.send_binary(struct.pack("<BBfBQI", 3, 1 if paused else 0, speed, 0, 0, len(rid)) + rid)
 
     def schema(self, topic: str) -> dict:
         return next(ch for ch in self.channels.values() if ch["topic"] == topic)

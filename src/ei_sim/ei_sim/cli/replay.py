@@ -28,6 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    metavar="TIMEOUT", dest="wait_subscribers",
                    help="before playing, wait (at most TIMEOUT s) until every replayed topic "
                         "has a subscriber")
+    p.add_argument("--wait-for-viewer", action="store_true", dest="wait_viewer",
+                   help="with --foxglove/--view: start playing only once a viewer is "
+                        "connected (Foxglove or the page)")
     p.add_argument("--strict", action="store_true", help="refuse a truncated bag (exit 2)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     live_options.add_arguments(p)

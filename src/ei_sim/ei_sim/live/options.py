@@ -12,7 +12,7 @@ from ei_coordination.config import ConfigError
 
 from ei_sim.live.address import (DEFAULT_HOST, FOXGLOVE_PORT, VIEW_PORT, parse_address)
 
-__all__ = ["Live", "add_arguments", "check", "open_live", "open_for_trial", "LAYOUT"]
+__all__ = ["Live", "add_arguments", "check", "open_live", "open_for_trial", "run_info", "LAYOUT"]
 
 LAYOUT = "docs/foxglove/layout.json"
 
@@ -68,7 +68,8 @@ def check(args: argparse.Namespace) -> tuple[tuple[str, int] | None, tuple[str, 
 
 
 def open_live(args: argparse.Namespace, specs, period_ns: int, *, ticks: int = 0,
-              quiet: bool = False) -> Live | None:
+              quiet: bool = False, run_info: dict | None = None, playback=None,
+              time_range: tuple[int, int] | None = None) -> Live | None:
     """Start the servers the flags ask for (None if none); ConfigError if one cannot
     listen.  Prints where they are on stderr."""
     fox_addr, view_addr = check(args)
@@ -77,7 +78,8 @@ def open_live(args: argparse.Namespace, specs, period_ns: int, *, ticks: int = 0
     from ei_sim.live.server import LiveServer
 
     server = LiveServer(*fox_addr, specs, period_ns, ticks=ticks,
-                        backlog=getattr(args, "foxglove_backlog", 1024))
+                        backlog=getattr(args, "foxglove_backlog", 1024), run_info=run_info,
+                        playback=playback, time_range=time_range)
     view = None
     if view_addr is not None:
         from ei_sim.live.view import ViewServer
@@ -101,4 +103,13 @@ def open_for_trial(args: argparse.Namespace, cfg) -> Live | None:
     from ei_msgs_py import codecs, topics
 
     return open_live(args, topics.run_topics(cfg.robots), codecs.dt_ns(cfg.world.dt),
-                     ticks=cfg.ticks)
+                     ticks=cfg.ticks, run_info=run_info(cfg, getattr(args, "seed", None), "launch"))
+
+
+def run_info(cfg, seed, source: str) -> dict:
+    """The ``/ei/run`` message: what the page shows beside the arena."""
+    from ei_coordination.selectors.acim import thresholds_world
+
+    return {"source": source, "selector": cfg.selector, "seed": seed, "robots": cfg.robots,
+            "cost": cfg.cost.scenario, "duration_s": cfg.duration_s, "world": thresholds_world(cfg),
+            "ticks": cfg.ticks}

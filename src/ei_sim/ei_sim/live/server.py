@@ -37,9 +37,13 @@ from ei_msgs_py.records import Method
 
 from ei_sim.live.address import url_host
 
-__all__ = ["PROGRESS_TOPIC", "LiveServer", "METHOD_NAMES"]
+__all__ = ["PROGRESS_TOPIC", "RUN_TOPIC", "LATCHED", "LiveServer", "METHOD_NAMES"]
 
 PROGRESS_TOPIC = "/ei/progress"
+RUN_TOPIC = "/ei/run"  # the run's selector, seed, robots, cost, world (JSON), for a joining viewer
+# the state topics whose latest message a viewer gets as soon as it subscribes (a page
+# joining mid-run draws the arena, the home and every robot at once)
+LATCHED = (topics.MARKERS, topics.ROBOT_POSES, topics.PUCK_POSES, PROGRESS_TOPIC, RUN_TOPIC)
 METHOD_NAMES = {-1: "foraging", **{int(m): m.label for m in Method}}  # the registered methods
 _PROGRESS_SCHEMA = {
     "type": "object",
@@ -56,6 +60,7 @@ _PROGRESS_SCHEMA = {
             "share": {"type": "number"}}}},
     },
 }
+_ALWAYS = (topics.PUCK_POSES, topics.SUMMARY, topics.MARKERS, topics.ROBOT_POSES)  # looked at, watched or not
 _SDK_LOGGER = "foxglove.websocket"
 LINGER_S = 0.5  # at the end, how long clients get to take what is queued for them
 STOP_WAIT_S = 1.0  # then how long the server's stop may wait for them
@@ -71,6 +76,10 @@ class _Listener:
         with self.owner._lock:
             self.owner.clients.add(client.id)
             self.owner.subscriptions += 1
+        self.owner._joined(channel.topic)
+
+    def on_playback_control_request(self, request):
+        return self.owner._playback_request(request)
 
     def on_unsubscribe(self, client, channel) -> None:
         with self.owner._lock:
@@ -106,7 +115,8 @@ class LiveServer:
 
     def __init__(self, host: str, port: int, specs: Iterable[topics.TopicSpec], period_ns: int, *,
                  ticks: int = 0, marker_every: int = 5, backlog: int | None = None,
-                 flag: str = "--foxglove", name: str = "ei-forage"):
+                 flag: str = "--foxglove", name: str = "ei-forage", run_info: dict | None = None,
+                 playback=None, time_range: tuple[int, int] | None = None):
         import foxglove
         from foxglove import Channel, Schema
 
@@ -129,11 +139,17 @@ class LiveServer:
         if sdk_log.level == logging.NOTSET or sdk_log.level > logging.INFO:
             sdk_log.setLevel(logging.INFO)
         sdk_log.propagate = False  # counted here, not printed in the middle of the run
+        self._latest: dict[str, tuple[bytes | dict, int]] = {}  # LATCHED topic -> (message, log time)
+        self.resent = 0  # latest messages logged again for a viewer that joined
+        self.playback = playback  # a PlaybackClock (replay): viewers may pause and set the speed
         self.context = foxglove.Context()
+        extra = {}
+        if playback is not None:  # Capability.PlaybackControl, with the bag's time range
+            extra["playback_time_range"] = time_range or (0, 1)
         try:
             self.server = foxglove.start_server(
                 name=name, host=host, port=port, context=self.context,
-                server_listener=_Listener(self), message_backlog_size=backlog)
+                server_listener=_Listener(self), message_backlog_size=backlog, **extra)
         except Exception as e:  # noqa: BLE001 - the SDK raises its own error types
             sdk_log.removeHandler(self._counter)
             why = (str(e).splitlines() or [type(e).__name__])[0].removeprefix("FoxgloveError: ")
@@ -151,6 +167,10 @@ class LiveServer:
                               context=self.context)
             self.channels[spec.name] = (channel, topics.log_time_function(spec, self.period_ns))
         self.progress = Channel(PROGRESS_TOPIC, schema=_PROGRESS_SCHEMA, context=self.context)
+        self.run_channel = Channel(RUN_TOPIC, schema={"type": "object", "title": "ei/Run"},
+                                   context=self.context)
+        if run_info is not None:
+            self._latest[RUN_TOPIC] = (dict(run_info), 0)
         self._command_robot = {}
         for spec in specs:
             if spec.type_name == topics.TWIST_TYPE and spec.name.startswith("/robot_"):
@@ -180,7 +200,7 @@ class LiveServer:
         if robot is not None:
             self._commands[robot] = data
         sinks = channel.has_sinks()
-        if not sinks and topic != topics.PUCK_POSES and topic != topics.SUMMARY:
+        if not sinks and topic not in _ALWAYS:
             return
         if log_ns is None:
             t = None
@@ -192,6 +212,8 @@ class LiveServer:
             log_ns = self.last_ns if t is None else t
         if log_ns > self.last_ns:
             self.last_ns = log_ns
+        if topic in LATCHED:
+            self._latest[topic] = (data, log_ns)
         if sinks:
             channel.log(data, log_time=log_ns)
             self.logged += 1
@@ -229,9 +251,61 @@ class LiveServer:
                            for k, v in counts.items()]}
 
     def _log_progress(self, log_ns: int, done: bool) -> None:
+        message = self.progress_message(log_ns, done)
+        self._latest[PROGRESS_TOPIC] = (message, log_ns)
         if self.progress.has_sinks():
-            self.progress.log(self.progress_message(log_ns, done), log_time=log_ns)
+            self.progress.log(message, log_time=log_ns)
             self.logged += 1
+
+    # ------------------------------------------------------------------ a viewer joins
+
+    def _joined(self, topic: str) -> None:
+        """A client subscribed to ``topic``: log its latest message again (a state: the
+        other subscribers of that topic get the same message twice, which changes
+        nothing drawn).  Before the run's first message there is nothing to send."""
+        if self.playback is not None:  # a joining viewer learns if the replay is paused
+            self._broadcast_playback()
+        latest = self._latest.get(topic)
+        if latest is None:
+            return
+        data, log_ns = latest
+        if topic == PROGRESS_TOPIC:
+            channel = self.progress
+        elif topic == RUN_TOPIC:
+            channel = self.run_channel
+        else:
+            channel = self.channels[topic][0]
+        try:
+            channel.log(data, log_time=log_ns)
+        except Exception:  # noqa: BLE001 - a viewer's join must never break the run
+            return
+        with self._lock:
+            self.resent += 1
+
+    def _playback_request(self, request):
+        """Foxglove's playback controls (and the built-in view's): pause, play, speed."""
+        from foxglove.websocket import PlaybackCommand
+
+        clock = self.playback
+        if clock is None:
+            return None
+        clock.set(paused=request.playback_command == PlaybackCommand.Pause,
+                  rate=request.playback_speed or None)
+        return self._playback_state(request.request_id)
+
+    def _playback_state(self, request_id: str | None = None):
+        from foxglove.websocket import PlaybackState, PlaybackStatus
+
+        clock = self.playback
+        return PlaybackState(status=PlaybackStatus.Paused if clock.paused else PlaybackStatus.Playing,
+                             current_time=int(clock.position_ns or 0), playback_speed=clock.rate,
+                             did_seek=False, request_id=request_id)
+
+    def _broadcast_playback(self) -> None:
+        try:
+            self.server.broadcast_playback_state(self._playback_state())
+        except Exception:  # noqa: BLE001 - never break the replay for a viewer
+            pass
 
     # ------------------------------------------------------------------ the tap
 
@@ -272,10 +346,10 @@ class LiveServer:
                 if has_sinks():
                     log(topic, padded(data))
                 return then(data)
-        elif robot is not None or topic in (topics.PUCK_POSES, topics.SUMMARY):
+        elif robot is not None or topic in _ALWAYS:
             def tee(data):
                 if isinstance(data, (bytes, bytearray, memoryview)):
-                    log(topic, padded(data))  # remembered for /ei/progress
+                    log(topic, padded(data))  # remembered: /ei/progress, a joining viewer
                 return then(data)
         else:
             def tee(data):

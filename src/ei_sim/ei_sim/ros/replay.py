@@ -85,20 +85,16 @@ def _sleep_until(deadline: float) -> None:
         time.sleep(min(left, 0.2))
 
 
-def _play(messages: Iterator, pubs: dict, clock_pub, rate: float,
+def _play(messages: Iterator, pubs: dict, clock_pub, clock,
           synth_clock: bool, stats: ReplayStats, live=None) -> None:
-    """Publish one pass of the bag, on time."""
+    """Publish one pass of the bag, on time (``clock``: a PlaybackClock, which a viewer
+    may pause or speed up)."""
     from ei_msgs_py import codecs
 
-    start_wall = None
-    start_log = 0
+    clock.restart()
     last_clock = None
     for topic, _type, log_ns, data in messages:
-        if start_wall is None:
-            start_wall, start_log = time.monotonic(), log_ns
-        due = start_wall + (log_ns - start_log) / 1e9 / rate
-        if due > time.monotonic():
-            _sleep_until(due)
+        clock.wait(log_ns)
         if synth_clock and log_ns != last_clock:
             clock_pub.publish(codecs.encode_clock(log_ns))
             last_clock = log_ns
@@ -175,14 +171,20 @@ def run(args: argparse.Namespace) -> int:
     span = reader.time_range_ns
     span_s = 0.0 if span is None else (span[1] - span[0]) / 1e9
 
+    if args.wait_viewer and not live_options.wanted(args):
+        return fail("--wait-for-viewer needs --foxglove or --view (a viewer to wait for)")
+    from ei_sim.live.playback import PlaybackClock
+
+    clock = PlaybackClock(args.rate)
     try:  # the live servers (--foxglove, --view): bound before anything plays
         live = live_options.open_live(args, _live_specs(info, wanted), _bag_period_ns(reader),
-                                      quiet=args.quiet)
+                                      quiet=args.quiet, run_info=_run_info(reader),
+                                      playback=clock, time_range=span)
     except ConfigError as e:
         return fail(str(e))
     try:
         return _replay(args, reader, info, wanted, types, synth_clock, total, span_s,
-                       live.server if live else None)
+                       live.server if live else None, clock)
     finally:
         if live is not None:
             live.close()
@@ -209,7 +211,36 @@ def _bag_period_ns(reader) -> int:
         return codecs.dt_ns(0.1)
 
 
-def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live) -> int:
+def _run_info(reader) -> dict:
+    """The recorded run's ``/ei/run`` (selector, seed, ...) from the bag's custom data."""
+    import json
+
+    from ei_coordination.config import ConfigError, from_mapping
+    from ei_sim.live.options import run_info
+
+    custom = {}
+    try:
+        custom = reader.metadata().get("custom_data", {}) or {}
+        cfg = from_mapping(json.loads(custom.get("ei.config", "{}")))
+        seed = int(custom["ei.seed"]) if "ei.seed" in custom else None
+        return run_info(cfg, seed, "replay")
+    except (ConfigError, ValueError, TypeError, AttributeError, KeyError, OSError):
+        return {"source": "replay", "seed": custom.get("ei.seed") if isinstance(custom, dict) else None}
+
+
+def _wait_for_viewer(live, quiet: bool) -> None:
+    """``--wait-for-viewer``: until a client subscribed to the live server (Ctrl-C ends it)."""
+    if not quiet:
+        print(f"replay: waiting for a viewer on {live.url} (--wait-for-viewer) ...",
+              file=sys.stderr, flush=True)
+    while not live.stats()["clients"]:
+        time.sleep(0.05)
+    time.sleep(0.2)  # its other subscriptions of the same request
+    if not quiet:
+        print("replay: a viewer is connected; playing", file=sys.stderr, flush=True)
+
+
+def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live, clock) -> int:
     """Play the bag (after :func:`run` checked everything); ``live``: --foxglove's server."""
     from ei_msgs_py import topics as topic_names
     from ei_coordination.ros.process import Interrupted, RosProcess
@@ -235,10 +266,12 @@ def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live)
             if args.wait_subscribers is not None:
                 _wait_for_subscribers(pubs, args.wait_subscribers, args.quiet)
             _sleep_until(time.monotonic() + args.delay)
+            if args.wait_viewer and live is not None:
+                _wait_for_viewer(live, args.quiet)
             t0 = time.monotonic()
             try:
                 while True:
-                    _play(reader.iter_messages(wanted), pubs, clock_pub, args.rate, synth_clock,
+                    _play(reader.iter_messages(wanted), pubs, clock_pub, clock, synth_clock,
                           stats, live)
                     stats.loops += 1
                     if not args.loop:

@@ -5,6 +5,8 @@
 "use strict";
 
 const TOPICS = ["/world/robots", "/world/pucks", "/world/markers", "/trial/summary"];
+const JSON_TOPICS = ["/ei/progress", "/ei/run"]; // the run's progress (method shares) and its settings
+const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
 
 // ---------------------------------------------------------------- CDR (XCDR1, LE)
 class Cdr {
@@ -73,7 +75,8 @@ function decodeString(bytes) { return new Cdr(bytes).string(); }
 const state = {
   connected: false, robots: [], pucks: [], markers: {}, delivered: 0, simTime: 0,
   summary: null, robotsDrawn: 0, frames: 0, missed: 0, lastStamp: null, period: null,
-  messages: 0, errors: 0, channels: 0,
+  messages: 0, errors: 0, channels: 0, run: null, progress: null, markersStamp: null,
+  playback: null, // {paused, speed} once the server offers playback control (replay)
 };
 window.eiView = state; // read by the browser test
 // the project's palette (ei_msgs_py.palette), from config.json; these stand in until it came
@@ -135,6 +138,20 @@ function draw() {
   document.getElementById("time").textContent = state.simTime.toFixed(1);
   document.getElementById("robots").textContent = String(drawn);
   document.getElementById("missed").textContent = String(state.missed);
+  const run = state.run;
+  if (run) {
+    document.getElementById("run").textContent =
+      `selector ${run.selector ?? "?"}, seed ${run.seed ?? "?"}, ${run.robots ?? "?"} robots, ` +
+      `cost ${run.cost ?? "?"}, world ${run.world ?? "?"}` + (run.source === "replay" ? " (replayed)" : "");
+  }
+  const pr = state.progress;
+  if (pr && pr.shares) {
+    document.getElementById("shares").innerHTML = pr.shares.map(r =>
+      `<tr><td><span class="dot" style="background:${r.method === "foraging" ? palette.foraging : (palette.methods[r.method] || "#999")}"></span>${r.method}</td>` +
+      `<td>${r.robots}</td><td>${Math.round(100 * r.share)}%</td></tr>`).join("");
+    document.getElementById("sharesTick").textContent = `at ${pr.sim_time_s.toFixed(1)} s`;
+  }
+  if (state.markersStamp !== null) document.getElementById("colours").textContent = state.markersStamp.toFixed(1);
   if (state.summary) {
     document.getElementById("summary").textContent =
       `trial over: ${state.summary.pucks_delivered} pucks delivered (the run's summary)`;
@@ -161,7 +178,11 @@ function onMessageData(topic, payload) {
       state.pucks = m.poses;
       state.delivered = m.poses.filter(p => p.z === 2).length;
     } else if (topic === "/world/markers") {
-      for (const mk of decodeMarkerArray(payload)) state.markers[mk.ns] = mk;
+      for (const mk of decodeMarkerArray(payload)) { state.markers[mk.ns] = mk; state.markersStamp = mk.stamp; }
+    } else if (topic === "/ei/progress") {
+      state.progress = JSON.parse(new TextDecoder().decode(payload));
+    } else if (topic === "/ei/run") {
+      state.run = JSON.parse(new TextDecoder().decode(payload));
     } else if (topic === "/trial/summary") {
       state.summary = JSON.parse(decodeString(payload));
     }
@@ -183,10 +204,13 @@ function connect(url) {
   ws.onmessage = ev => {
     if (typeof ev.data === "string") {
       const msg = JSON.parse(ev.data);
-      if (msg.op === "advertise") {
+      if (msg.op === "serverInfo" && (msg.capabilities || []).includes("playbackControl")) {
+        showControls(ws);
+      } else if (msg.op === "advertise") {
         const wanted = [];
         for (const ch of msg.channels) {
-          if (TOPICS.includes(ch.topic) && ch.encoding === "cdr") {
+          if ((TOPICS.includes(ch.topic) && ch.encoding === "cdr") ||
+              (JSON_TOPICS.includes(ch.topic) && ch.encoding === "json")) {
             const id = nextId++;
             subs.set(id, ch.topic);
             wanted.push({ id, channelId: ch.id });
@@ -198,6 +222,10 @@ function connect(url) {
       return;
     }
     const view = new DataView(ev.data);
+    if (view.getUint8(0) === 5 && view.byteLength >= 14) { // playback state: status, time, speed
+      onPlaybackState(view.getUint8(1) === 1, view.getFloat32(10, true));
+      return;
+    }
     if (view.getUint8(0) !== 1) return; // 1 = message data
     const topic = subs.get(view.getUint32(1, true));
     if (topic) onMessageData(topic, new Uint8Array(ev.data, 13));
@@ -208,6 +236,37 @@ function connect(url) {
     status.className = "wait";
     if (!state.summary) setTimeout(() => connect(url), 1000);
   };
+}
+
+// ---------------------------------------------------------------- playback (replay --foxglove)
+// the protocol's Playback Control Request: opcode 3, command (0 play, 1 pause), speed
+// (f32), had_seek (u8), seek time (u64), request id (u32 length + UTF-8)
+function playbackRequest(ws, paused, speed) {
+  const id = new TextEncoder().encode(`ei-view-${Date.now()}`);
+  const buf = new ArrayBuffer(1 + 1 + 4 + 1 + 8 + 4 + id.length);
+  const v = new DataView(buf);
+  v.setUint8(0, 3); v.setUint8(1, paused ? 1 : 0); v.setFloat32(2, speed, true);
+  v.setUint8(6, 0); v.setBigUint64(7, 0n, true); v.setUint32(15, id.length, true);
+  new Uint8Array(buf, 19).set(id);
+  ws.send(buf);
+  onPlaybackState(paused, speed);
+}
+
+function onPlaybackState(paused, speed) {
+  state.playback = { paused, speed };
+  document.getElementById("pause").textContent = paused ? "resume" : "pause";
+  const sel = document.getElementById("speed");
+  if (SPEEDS.includes(speed)) sel.value = String(speed);
+}
+
+function showControls(ws) {
+  const speed = document.getElementById("speed");
+  speed.innerHTML = SPEEDS.map(s => `<option value="${s}"${s === 1 ? " selected" : ""}>${s}x</option>`).join("");
+  if (!state.playback) state.playback = { paused: false, speed: 1 };
+  document.getElementById("pause").onclick = () =>
+    playbackRequest(ws, !state.playback.paused, state.playback.speed);
+  speed.onchange = () => playbackRequest(ws, state.playback.paused, Number(speed.value));
+  document.getElementById("controls").style.display = "block";
 }
 
 fetch("config.json").then(r => r.json()).then(cfg => {
