@@ -100,3 +100,84 @@ def test_view_draws_the_run_and_counts_its_deliveries(ros_domain, browser):
     assert abs(final["simTime"] - summary["duration_s"]) < 1e-6
     assert final["robotsDrawn"] == 5 and final["markers"]["robots"]["colors"]
     assert (ARTIFACTS / "view.png").stat().st_size > 5000
+
+
+def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, browser, tmp_path):
+    """A page that joins a replay paused mid-run (nothing more is sent while paused, so
+    what it draws came with its join) draws the arena, the home and every robot in the
+    colour of the method the bag says it uses at the markers' tick, shows the run's
+    selector, seed and method shares; its resume button and speed control play the rest.
+    The screenshot is docs/figures/live_view_joined.png's source."""
+    import numpy as np
+    from bagmaker import make_bag, small_config
+    from foxglove_client import FoxgloveClient
+
+    from ei_msgs_py import codecs, topics
+    from ei_sim.bags.summary import method_at, read_run
+
+    bag = tmp_path / "run.mcap"
+    n = 12
+    make_bag(bag, small_config(robots=n, duration_s=40.0, cost="none"), seed=3)
+    recorded = read_run(bag)
+    ticks = range(50, 300, 5)  # pause where the bag has robots in a method
+    target = max(ticks, key=lambda k: int((method_at(recorded, k) >= 0).sum()))
+    run = LiveRun(["replay", str(bag), "--rate", "1", "--delay", "0", "--foxglove", "0",
+                   "--view", "0"], secrets.token_hex(6))
+    control = None
+    try:
+        page = run.url(VIEW_LINE)
+        control = FoxgloveClient(run.url(), [topics.ROBOT_POSES])
+        period = codecs.dt_ns(0.1)
+        _wait(lambda: control.topic(topics.ROBOT_POSES) and codecs.header_stamp_ns(
+            control.topic(topics.ROBOT_POSES)[-1][1]) >= (target + 1) * period, 60, "the target tick")
+        control.playback(paused=True)
+        _wait(lambda: control.playback_states and control.playback_states[-1][0] == 1, 10, "paused")
+        browser.get(page)  # joins now: the replay is paused, so only the join's messages come
+        state = lambda: browser.execute_script("return window.eiView || null")  # noqa: E731
+        seen = {}
+
+        def complete():
+            s = seen["last"] = state() or {}
+            return (s.get("robotsDrawn") == n and s.get("run") and s["markers"].get("home")
+                    and s["markers"].get("robots") and s.get("progress")
+                    and (s.get("playback") or {}).get("paused") and s)
+
+        try:
+            joined = _wait(complete, 30, "the joined page's state")
+        except AssertionError:
+            last = seen.get("last", {})
+            raise AssertionError(f"the page joined with {sorted(k for k, v in last.items() if v)}, "
+                                 f"markers {sorted(last.get('markers', {}))}, "
+                                 f"playback {last.get('playback')}") from None
+        tick = round(joined["markersStamp"] / 0.1)
+        expected = method_at(recorded, tick)
+        colours = np.array(joined["markers"]["robots"]["colors"], dtype=float)
+        want = np.array([codecs.method_rgba(int(m)) for m in expected])
+        assert np.allclose(colours, want, atol=1e-6), (tick, expected)
+        assert (expected >= 0).sum() >= 2  # some robots in a method in the picture
+        home_d = 2 * recorded.config.world.home_radius
+        assert abs(joined["markers"]["home"]["scale"][0] - home_d) < 1e-9  # the home region drawn
+        run_text = browser.find_element("id", "run").text
+        assert "selector ei" in run_text and "seed 3" in run_text and f"{n} robots" in run_text
+        rows = browser.find_elements("css selector", "#shares tr")
+        assert len(rows) == 4 and sum(int(r.find_elements("tag name", "td")[1].text)
+                                      for r in rows) == n
+        assert browser.find_element("id", "pause").text == "resume"
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        browser.save_screenshot(str(ARTIFACTS / "view_joined.png"))
+        (ARTIFACTS / "view_joined.json").write_text(json.dumps(
+            {"tick": tick, "methods": expected.tolist(), "sim_time_s": joined["simTime"]}))
+        held = joined["simTime"]
+        from selenium.webdriver.support.ui import Select
+
+        Select(browser.find_element("id", "speed")).select_by_value("8")
+        browser.find_element("id", "pause").click()  # resume, at 8x
+        _wait(lambda: state()["simTime"] > held + 1.0, 20, "the replay to go on after resume")
+        _, err = run.finish(60)
+        assert run.p.returncode == 0, err
+    finally:
+        run.kill()
+        if control is not None:
+            control.close()
+    final = _wait(lambda: (state() or {}).get("summary") and state(), 20, "the summary")
+    assert final["errors"] == 0 and final["playback"] == {"paused": False, "speed": 8}

@@ -144,12 +144,12 @@ function draw() {
       `selector ${run.selector ?? "?"}, seed ${run.seed ?? "?"}, ${run.robots ?? "?"} robots, ` +
       `cost ${run.cost ?? "?"}, world ${run.world ?? "?"}` + (run.source === "replay" ? " (replayed)" : "");
   }
-  const pr = state.progress;
-  if (pr && pr.shares) {
-    document.getElementById("shares").innerHTML = pr.shares.map(r =>
+  const prog = state.progress;
+  if (prog && prog.shares) {
+    document.getElementById("shares").innerHTML = prog.shares.map(r =>
       `<tr><td><span class="dot" style="background:${r.method === "foraging" ? palette.foraging : (palette.methods[r.method] || "#999")}"></span>${r.method}</td>` +
       `<td>${r.robots}</td><td>${Math.round(100 * r.share)}%</td></tr>`).join("");
-    document.getElementById("sharesTick").textContent = `at ${pr.sim_time_s.toFixed(1)} s`;
+    document.getElementById("sharesTick").textContent = `at ${prog.sim_time_s.toFixed(1)} s`;
   }
   if (state.markersStamp !== null) document.getElementById("colours").textContent = state.markersStamp.toFixed(1);
   if (state.summary) {
