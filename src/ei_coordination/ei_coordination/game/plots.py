@@ -129,9 +129,11 @@ def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "")
     """Assumption 1, early vs late: per quantity, each method's mean in both halves with
     95% intervals."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(QUANTITIES), figsize=(3.2 * len(QUANTITIES), 3.6))
+    shown = _varying_quantities(drift)
+    fig, axes = plt.subplots(1, len(shown), figsize=(3.2 * len(shown), 3.6), squeeze=False)
+    axes = axes[0]
     methods = sorted({d.method for d in drift})
-    for ax, q in zip(axes, QUANTITIES):
+    for ax, q in zip(axes, shown):
         rows = {d.method: d for d in drift if d.quantity == q}
         xs = np.arange(len(methods))
         for k, (half, off) in enumerate((("early", -0.18), ("late", 0.18))):
@@ -144,8 +146,21 @@ def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "")
         ax.set_xticks(xs, [m.label for m in methods])
         ax.set_title(_LABEL[q], fontsize=9)
     axes[0].legend(fontsize=8)
-    fig.suptitle(title or "Assumption 1: early vs late half of the trial", fontsize=9)
+    left_out = [_LABEL[q] for q in QUANTITIES if q not in shown]
+    fig.suptitle((title or "Assumption 1: early vs late half of the trial")
+                 + (f" ({', '.join(left_out)}: 0 in every event, not drawn)" if left_out else ""),
+                 fontsize=9)
     return _save(plt, fig, path)
+
+
+def _varying_quantities(drift: Sequence[HalvesDrift]) -> list[str]:
+    """The quantities to draw: those not 0 in both halves for every method (with no
+    costs, C is 0 everywhere and its panel would be empty)."""
+    def nonzero(q: str) -> bool:
+        return any(abs(getattr(d, half).mean) > 0 for d in drift if d.quantity == q
+                   for half in ("early", "late") if np.isfinite(getattr(d, half).mean))
+
+    return [q for q in QUANTITIES if nonzero(q)] or list(QUANTITIES)
 
 
 def plot_group_size(drift: Sequence[GroupSizeDrift], path: str | Path, title: str = "") -> Path:

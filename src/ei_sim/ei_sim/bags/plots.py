@@ -98,7 +98,13 @@ def _method_legend(ax, extra: Sequence[tuple[str, str]] = ()) -> None:
 
     handles = [Patch(color=m.color, label=m.label) for m in Method]
     handles += [Patch(color=c, label=name) for name, c in extra]
-    ax.legend(handles=handles, fontsize=8, loc="upper right", framealpha=0.9)
+    _outside(ax, handles=handles)
+
+
+def _outside(ax, **kwargs) -> None:
+    """The axes' legend to the right of them, where it covers no data."""
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              **kwargs)
 
 
 def plot_methods(run: BagRun, path: Path) -> Path:
@@ -106,7 +112,7 @@ def plot_methods(run: BagRun, path: Path) -> Path:
     its active interval, coloured by the method the robot chose."""
     plt = _pyplot()
     n = run.n_robots
-    fig, ax = plt.subplots(figsize=(8, max(3.0, 0.6 + 0.16 * n)))
+    fig, ax = plt.subplots(figsize=(9, max(3.0, 0.6 + 0.16 * n)))
     timeline = method_timeline(run)
     min_w = _end_s(run) / 600  # keep one-tick events visible
     for robot, evs in timeline.items():
@@ -134,7 +140,7 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
     Bottom: the population mean of each Q-value (EI selectors only), held between
     updates."""
     plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for m in Method:
         evs = [e for e in run.events if e.method == m and math.isfinite(e.ei)]
         if not evs:
@@ -148,7 +154,7 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
     ax1.set_ylim(bottom=0)
     ax1.grid(alpha=0.3)
     if ax1.get_legend_handles_labels()[0]:
-        ax1.legend(fontsize=8, loc="upper right")
+        _outside(ax1)
     ax1.set_title(_title(run, "Effectiveness Index and Q-values"), fontsize=10)
     q = q_timeline(run)
     if q:
@@ -159,7 +165,7 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
                 color = "0.3"
             ax2.step(np.concatenate([[0.0], t]), np.concatenate([[np.nan], v]), where="post",
                      color=color, lw=2, label=f"Q({name})")
-        ax2.legend(fontsize=8, loc="lower right")
+        _outside(ax2)
     else:
         ax2.text(0.5, 0.5, f"selector {run.config.selector!r} keeps no Q-values",
                  ha="center", va="center", transform=ax2.transAxes, color="0.4")
@@ -175,13 +181,13 @@ def plot_method_share(run: BagRun, path: Path) -> Path:
     """Stacked shares of the methods in the population: at each time, the fraction of
     robots (among those that have chosen at all) whose latest choice is each method."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     t, shares = method_share(run, bins=min(400, max(20, run.last_tick // 10)))
     ys = [np.nan_to_num(shares[m]) for m in Method]
     if any(y.any() for y in ys):
         ax.stackplot(t, *ys, colors=[m.color for m in Method],
                      labels=[m.label for m in Method], alpha=0.85, step="post")
-        ax.legend(fontsize=8, loc="upper right")
+        _outside(ax)
     else:
         ax.text(0.5, 0.5, "no conflict events in the bag", ha="center", va="center",
                 transform=ax.transAxes, color="0.4")
@@ -311,17 +317,62 @@ def snapshot_ticks(run: BagRun, times_s: Sequence[float] | None) -> list[int]:
     return sorted({min(max(int(round(t / run.dt)), 0), last) for t in times_s})
 
 
+def has_costs(run: BagRun) -> bool:
+    """Whether the run's fuel gauge can move (a cost scenario other than none, or a gauge
+    that did move): without, ``fuel.png`` would be a flat line."""
+    if run.cost not in (None, "none"):
+        return True
+    return any(f.size and np.ptp(f) > 0 for f in run.fuel)
+
+
 def write_all(run: BagRun, out: Path, snapshot_s: Sequence[float] | None = None) -> list[Path]:
-    """Every picture of the report into ``out``; returns the files written."""
+    """Every picture of the report into ``out``, and ``index.html`` listing them;
+    returns the pictures written.  No ``fuel.png`` for a run without costs (the index
+    says so)."""
     out.mkdir(parents=True, exist_ok=True)
     paths = [plot_deliveries(run, out / "deliveries.png"),
              plot_methods(run, out / "methods.png"),
              plot_ei_q(run, out / "ei_q.png"),
-             plot_method_share(run, out / "method_share.png"),
-             plot_fuel(run, out / "fuel.png")]
+             plot_method_share(run, out / "method_share.png")]
+    notes = []
+    if has_costs(run):
+        paths.append(plot_fuel(run, out / "fuel.png"))
+    else:
+        (out / "fuel.png").unlink(missing_ok=True)  # a flat line from an earlier report
+        notes.append("No fuel.png: the run has no costs (cost scenario none), its fuel gauge never moves.")
     for tick in snapshot_ticks(run, snapshot_s):
         paths.append(plot_arena(run, tick, out / f"arena_{tick * run.dt:g}s.png"))
+    write_index(run, out, paths, notes)
     return paths
+
+
+_CAPTIONS = {"deliveries": "pucks delivered over sim time",
+             "methods": "each robot's coordination events, by method",
+             "ei_q": "each event's Effectiveness Index; the Q-values",
+             "method_share": "the population's method mix over time",
+             "fuel": "each robot's fuel gauge"}
+
+
+def write_index(run: BagRun, out: Path, pictures: Sequence[Path], notes: Sequence[str] = ()) -> Path:
+    """``index.html`` in the report folder: every picture with a caption, and the notes."""
+    import html
+
+    rows = []
+    for p in pictures:
+        stem = Path(p).stem
+        caption = (f"the arena at {stem.removeprefix('arena_')}" if stem.startswith("arena_")
+                   else _CAPTIONS.get(stem, stem))
+        rows.append(f'<figure><img src="{html.escape(Path(p).name)}" alt="{html.escape(caption)}">'
+                    f"<figcaption>{html.escape(Path(p).name)}: {html.escape(caption)}</figcaption></figure>")
+    title = html.escape(_title(run, "report"))
+    body = "\n".join([f"<h1>{title}</h1>", '<p><a href="summary.json">summary.json</a></p>',
+                      *[f"<p>{html.escape(n)}</p>" for n in notes], *rows])
+    page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>{title}</title><style>img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}"
+            f"</style></head>\n<body>\n{body}\n</body></html>\n")
+    path = out / "index.html"
+    path.write_text(page, encoding="utf-8")
+    return path
 
 
 # ------------------------------------------------------------------ animation

@@ -337,8 +337,13 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
     selectors = sorted({s for (c, s, _) in groups if c == cost}, key=_sel_rank)
     sizes = sorted({r for (c, _, r) in groups if c == cost})
     letter, title = PANELS.get(cost, ("?", cost))
-    fig, axes = plt.subplots(1, len(checkpoints), figsize=(5.2 * len(checkpoints), 4.0),
+    ncols = min(2, len(checkpoints))  # a 2 x 2 grid for four checkpoints: readable at README width
+    nrows = math.ceil(len(checkpoints) / ncols)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.0 * nrows),
                              sharey=True, squeeze=False)
+    for ax in grid.flat[len(checkpoints):]:
+        ax.set_visible(False)
+    axes = [list(grid.flat[:len(checkpoints)])]
     span = (max(sizes) - min(sizes)) if len(sizes) > 1 else 1.0
     for ax, cp in zip(axes[0], checkpoints):
         for i, sel in enumerate(selectors):
@@ -367,7 +372,8 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
         if total:
             ax.axhline(total, color="0.5", linestyle="--", linewidth=0.8)
         ax.set_ylim(bottom=0)
-    axes[0][0].set_ylabel("pucks delivered (mean, 95% CI)" + (f"; dashed: all {total}" if total else ""))
+    for row in grid:
+        row[0].set_ylabel("pucks delivered (mean, 95% CI)" + (f"; dashed: all {total}" if total else ""))
     axes[0][-1].legend(fontsize=8, loc="best")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
