@@ -111,7 +111,9 @@ def test_q_plot_without_q_values(headless, tmp_path, capsys):
     code, _, err = report(capsys, bag, "--out", tmp_path)
     assert code == 0, err
     for name in PICTURES:
-        assert_png(tmp_path / name)
+        if name != "fuel.png":
+            assert_png(tmp_path / name)
+    assert not (tmp_path / "fuel.png").exists()  # no costs: no flat fuel line (index.html says so)
 
 
 # ------------------------------------------------------------ damaged input

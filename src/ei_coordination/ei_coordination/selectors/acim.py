@@ -299,7 +299,27 @@ class AcimSelector:
 
 
 def _load(cfg) -> AcimTable:
-    return load_thresholds(cfg.acim.thresholds_file, thresholds_world(cfg))
+    table = load_thresholds(cfg.acim.thresholds_file, thresholds_world(cfg))
+    _warn_other_world(table, thresholds_world(cfg))
+    return table
+
+
+_WARNED: set[tuple[str, str, str]] = set()
+
+
+def _warn_other_world(table: AcimTable, world: str) -> None:
+    """One stderr line (once a process) when a thresholds file records that it was
+    trained in another world than the trial's (files before the record say nothing)."""
+    import sys
+
+    trained = table.provenance.get("world")
+    key = (table.source, str(trained), world)
+    if not isinstance(trained, str) or trained == world or key in _WARNED:
+        return
+    _WARNED.add(key)
+    print(f"ei-forage: warning: ACIM thresholds {table.source!r} were trained in the {trained!r} "
+          f"world, this trial runs in {world!r}: its CCC bounds may not fit "
+          f"(ei-forage acim-train --world ... makes a file for this world)", file=sys.stderr)
 
 
 def _digest(table: AcimTable) -> str:

@@ -10,7 +10,7 @@ import shlex
 from pathlib import Path
 
 from ei_coordination.config import ConfigError, TrialConfig
-from ei_coordination.selectors.acim import table_to_json
+from ei_coordination.selectors.acim import table_to_json, thresholds_world
 from ei_msgs_py.records import Method
 
 from ei_sim.cli.common import number, positive_int
@@ -126,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"cannot write {args.out!r}: directory {str(out.parent)!r} does not exist")
     workers = args.workers or os.cpu_count() or 1
     tables, provenance = train(base, args.sizes, seeds, args.duration, workers, args.progress)
-    provenance = {"command": canonical_command(args, seeds, workers), **provenance}
+    provenance = {"command": canonical_command(args, seeds, workers),
+                  "world": thresholds_world(base), **provenance}  # a trial of another world warns
     doc = table_to_json(tables["fuel_aware"], tables["fuel_unaware"], provenance)
     tmp = out.with_name(out.name + ".tmp")
     try:
@@ -134,9 +135,31 @@ def run(args: argparse.Namespace) -> int:
         tmp.replace(out)
     except OSError as e:
         return fail(f"cannot write {args.out!r}: {e.strerror}")
-    for key, t in tables.items():
-        print(f"{key}: {format_table(t)}")
-    print(f"wrote {args.out}")
+    print("\n".join(report_lines(tables, provenance, args.out)))
     return 0
+
+
+def report_lines(tables: dict, provenance: dict, out: str) -> list[str]:
+    """What training found: per variant, each group size's best method and its operating
+    CCC (the mean deliveries of every method beside it), the thresholds, how to use them."""
+    lines = []
+    for key, t in tables.items():
+        variant = provenance["variants"][key]
+        methods = list(provenance["methods"])
+        lines.append(f"{key} (cost {variant['cost_scenario']}, fuel weight {variant['fuel_weight']:g}):")
+        lines.append(f"  {'robots':>6}  {'chosen':>10}  {'CCC':>8}  "
+                     + "  ".join(f"{m + ' pucks':>16}" for m in methods))
+        delivered = {(r["robots"], r["method"]): r["deliveries_mean"] for r in variant["results"]}
+        for b in variant["best"]:
+            lines.append(f"  {b['robots']:>6}  {b['method']:>10}  {b['operating_ccc']:>8.3f}  "
+                         + "  ".join(f"{delivered.get((b['robots'], m), float('nan')):>16.2f}"
+                                     for m in methods))
+        lines.append(f"  thresholds (CCC bands): {format_table(t)}")
+        for skip in variant.get("skipped", []):
+            lines.append(f"  no bound: {skip}")
+    lines.append(f"wrote {out} (trained in the {provenance['world']!r} world)")
+    lines.append(f"use it: ei-forage sim --selector acim --set acim.thresholds_file={out}"
+                 " (also in a config file's [acim] thresholds_file, or sweep's --set)")
+    return lines
 
 
