@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -379,7 +379,8 @@ def write_index(run: BagRun, out: Path, pictures: Sequence[Path], notes: Sequenc
 
 
 def animate(run: BagRun, path: Path, *, fps: int = 10, every: int | None = None,
-            max_frames: int = 200, dpi: int = 80) -> tuple[Path, int]:
+            max_frames: int = 200, dpi: int = 80,
+            on_frame: Callable[[], None] | None = None) -> tuple[Path, int]:
     """Render the arena from the recorded poses as a GIF (Pillow) or MP4 (ffmpeg).
 
     One frame every ``every`` ticks (default: as many ticks as keep the frame count at
@@ -414,6 +415,8 @@ def animate(run: BagRun, path: Path, *, fps: int = 10, every: int | None = None,
             for tick in ticks:
                 arena.draw(tick)
                 writer.grab_frame()
+                if on_frame is not None:  # report --animate's progress bar
+                    on_frame()
     finally:
         plt.close(fig)
     return path, len(ticks)

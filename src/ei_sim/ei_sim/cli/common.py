@@ -80,8 +80,21 @@ def config_from_args(args: argparse.Namespace) -> TrialConfig:
         if sized:
             raise ConfigError(f"--density sizes the world itself; it cannot be combined with "
                               f"--set {sized[0]}")
-        return at_density(cfg, parse_density(density))
+        sized_cfg = at_density(cfg, parse_density(density))
+        print(f"ei-forage: --density {density}: {describe_world(sized_cfg)}", file=sys.stderr)
+        return sized_cfg
     return cfg.validate()
+
+
+def describe_world(cfg) -> str:
+    """One line on the world a trial runs in: arena, pucks, homes."""
+    w = cfg.world
+    homes = w.homes()
+    where = ", ".join(f"({x:.2f}, {y:.2f})" for x, y in homes[:4]) + (", ..." if len(homes) > 4 else "")
+    return (f"{cfg.robots} robots in a {w.arena_size:.3g} m x {w.arena_size:.3g} m arena, "
+            f"{w.stationary_pucks + w.moving_pucks} pucks ({w.stationary_pucks} stationary, "
+            f"{w.moving_pucks} moving), {len(homes)} home{'s' if len(homes) != 1 else ''} "
+            f"(radius {w.home_radius:g} m) at {where} m")
 
 
 
@@ -122,10 +135,10 @@ def number(what: str, *, allow_zero: bool = False):
     return parse
 
 
-def progress_bar(total: int, desc: str, enabled: bool | None = None):
+def progress_bar(total: int, desc: str, enabled: bool | None = None, unit: str = "tick"):
     """A tqdm bar on stderr (shown when stderr is a terminal, unless forced)."""
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if enabled is None else enabled
-    return tqdm(total=total, desc=desc, unit="tick", disable=not show, file=sys.stderr,
+    return tqdm(total=total, desc=desc, unit=unit, disable=not show, file=sys.stderr,
                 mininterval=0.5, leave=False)

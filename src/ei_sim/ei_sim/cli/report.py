@@ -53,6 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="one animation frame every N ticks (default: at most --max-frames)")
     p.add_argument("--max-frames", type=positive_int, default=200, metavar="N",
                    help="frame budget when --every is not given (default 200)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="--animate's progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--strict", action="store_true",
                    help="a truncated bag is an error (exit 2) instead of a warning")
     p.add_argument("--check", action="store_true",
@@ -147,9 +149,7 @@ def run(args: argparse.Namespace) -> int:
             written = report_plots.write_all(rec, out, args.snapshots)
         if args.animate:
             try:
-                path, frames = report_plots.animate(rec, Path(args.animate), fps=args.fps,
-                                                    every=args.every,
-                                                    max_frames=args.max_frames)
+                path, frames = _animate(report_plots, rec, args)
             except RuntimeError as e:
                 return fail(str(e))
             except OSError as e:
@@ -158,3 +158,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"report: {out / 'summary.json'}"
               + (f" and {len(written)} pictures in {out}" if written else ""), file=sys.stderr)
     return status
+
+
+def _animate(report_plots, rec, args) -> tuple[Path, int]:
+    """``--animate`` with a tqdm bar of the frames written (``--progress``)."""
+    import math
+
+    from ei_sim.cli.common import progress_bar
+
+    last = max(rec.last_tick, 0)
+    every = args.every or max(1, math.ceil((last + 1) / args.max_frames))
+    frames = len(range(0, last + 1, every)) + (last % every != 0)  # animate() adds the last tick
+    with progress_bar(frames, "animation", args.progress, unit="frame") as bar:
+        return report_plots.animate(rec, Path(args.animate), fps=args.fps, every=args.every,
+                                    max_frames=args.max_frames, on_frame=lambda: bar.update(1))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         except ConfigError as e:
             return fail(str(e))
         print(describe_plan(spec, out, len(todo), done_before))
+        print(estimate_line(todo, args.workers or os.cpu_count() or 1))
         return 0
     try:
         result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
@@ -103,6 +105,47 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(e))
         print(f"ei-forage sweep: analysis in {res.report}", file=sys.stderr)
     return 1 if result.failed else 0
+
+
+ESTIMATE_S = 10.0  # simulated seconds of the trial measured per group size
+
+
+def estimate_line(todo: list, workers: int) -> str:
+    """``--dry-run``'s time estimate: one short headless trial (``ESTIMATE_S`` simulated
+    seconds, after a warm-up) per group size to run, scaled to each trial's length,
+    summed and shared among the workers."""
+    import time
+    from dataclasses import replace
+
+    from ei_sim.world.runner import run_trial
+
+    if not todo:
+        return "  time estimate: nothing to run"
+    by_size: dict[int, object] = {}
+    for t in todo:
+        by_size.setdefault(t.cfg.robots, t)
+    per_s: dict[int, float] = {}  # wall seconds per simulated second, per group size
+    for k, (n, t) in enumerate(sorted(by_size.items())):
+        short = replace(t.cfg, duration_s=min(ESTIMATE_S, t.cfg.duration_s), checkpoints_s=())
+        if k == 0:
+            run_trial(short, t.seed)  # warm-up: imports, the kernels' cache
+        t0 = time.perf_counter()
+        run_trial(short, t.seed)
+        per_s[n] = (time.perf_counter() - t0) / short.duration_s
+    serial = sum(per_s[t.cfg.robots] * t.cfg.duration_s for t in todo)
+    wall = serial / max(1, min(workers, len(todo)))
+    measured = ", ".join(f"{n} robots {1 / v:.0f}x real time" for n, v in sorted(per_s.items()))
+    return (f"  time estimate: about {_duration(wall)} on {min(workers, len(todo))} worker(s) "
+            f"({_duration(serial)} of trials; measured now on this machine, a {ESTIMATE_S:g} s "
+            f"trial per group size: {measured})")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 def describe_plan(spec: SweepSpec, out: Path, todo: int, done_before: int) -> str:
