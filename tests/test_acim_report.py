@@ -37,7 +37,7 @@ def test_the_report_has_a_row_per_size_and_says_how_to_use_the_file(trained):
     doc = json.loads(out.read_text())
     assert doc["provenance"]["world"] == "teambots"
     for key in ("fuel_aware", "fuel_unaware"):
-        block = text.split(f"{key} (")[1]
+        block = text.split(f"{key}: cost ")[1]
         for best in doc["provenance"]["variants"][key]["best"]:
             row = re.search(rf"^\s+{best['robots']}\s+{best['method']}\s+([\d.]+)\s", block, re.M)
             assert row, (key, best, block)

@@ -146,7 +146,7 @@ def report_lines(tables: dict, provenance: dict, out: str) -> list[str]:
     for key, t in tables.items():
         variant = provenance["variants"][key]
         methods = list(provenance["methods"])
-        lines.append(f"{key} (cost {variant['cost_scenario']}, fuel weight {variant['fuel_weight']:g}):")
+        lines.append(f"{key}: cost {variant['cost_scenario']}, fuel weight {variant['fuel_weight']:g}")
         lines.append(f"  {'robots':>6}  {'chosen':>10}  {'CCC':>8}  "
                      + "  ".join(f"{m + ' pucks':>16}" for m in methods))
         delivered = {(r["robots"], r["method"]): r["deliveries_mean"] for r in variant["results"]}
