@@ -29,7 +29,7 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-from ei_coordination.config import TrialConfig, to_mapping
+from ei_coordination.config import TrialConfig, world_config, to_mapping
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import BagWriter
 from ei_msgs_py.qos import to_bag_yaml
@@ -39,8 +39,10 @@ __all__ = ["make_bag", "small_config", "cut_bag", "recorded_bag", "free_domain"]
 
 def small_config(robots: int = 3, duration_s: float = 20.0, selector: str = "ei",
                  cost: str = "known") -> TrialConfig:
-    """A short trial whose bag has deliveries, conflicts and fuel use in a few seconds."""
-    cfg = TrialConfig()
+    """A short trial whose bag has deliveries, conflicts and fuel use in a few seconds: in
+    the direct world, whose robots meet conflicts at once (the forage world's few robots
+    steer round each other for minutes without one)."""
+    cfg = world_config("direct")
     cfg = replace(cfg, robots=robots, duration_s=duration_s, selector=selector,
                   checkpoints_s=(duration_s / 2, duration_s),
                   cost=replace(cfg.cost, scenario=cost))

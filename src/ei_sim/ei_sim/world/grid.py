@@ -71,7 +71,7 @@ def unpack(packed):
 #: ``scripts/bench_scale.py``-sized worlds: at 300 robots, 10 cells of the camera's range
 #: a side, the scan still took 0.31 ms of sensing a tick against the grid's 0.38; at
 #: 1,000, 18 cells, the grid took half the scan's time; docs/scale.md)
-GRID_MIN_CELLS = 12
+GRID_MIN_CELLS = 6  # cells a side; the robots' cells are 3.25 m since the forage world senses that far
 
 
 def worthwhile(arena: float, cell: float) -> bool:
