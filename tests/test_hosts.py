@@ -16,10 +16,19 @@ import time
 import pytest
 
 from ei_coordination.config import ConfigError
-from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, format_ids, parse_ids,
-                          parse_peers)
+from ei_sim.auth import ENV_KEY_FILE, write_key_file
+from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, TrialState, format_ids,
+                          parse_ids, parse_peers)
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
+
+
+@pytest.fixture
+def shared_key(tmp_path, monkeypatch):
+    """A key for the run, given to every command through EI_FORAGING_KEY_FILE."""
+    path = write_key_file(tmp_path / "run.key")
+    monkeypatch.setenv(ENV_KEY_FILE, str(path))
+    return path
 
 
 # ------------------------------------------------------------------ pure
@@ -76,6 +85,26 @@ def test_join_book_accepts_each_remote_robot_once():
     assert book.request(_req("f", [5])) == (True, "")
     assert book.complete and book.owner == {3: "a", 4: "a", 5: "f"}
     assert set(book.accepted_hosts()) == {"a", "f"}
+
+
+@pytest.mark.parametrize("state", list(TrialState))
+def test_every_state_of_the_protocol_round_trips(state):
+    """One table of states for both sides: each one, "over" among them, survives the
+    announcement's JSON (today's main refused "over" on the robot hosts' side)."""
+    a = TrialAnnouncement(version="v", config="{}", seed=1, run_token=2, remote=[1], state=state)
+    b = TrialAnnouncement.from_json(a.to_json())
+    assert b.state is state and json.loads(a.to_json())["state"] == state.value
+    assert TrialAnnouncement.from_json(json.dumps(dict(json.loads(a.to_json()),
+                                                       state=state.value))).state is state
+
+
+def test_a_closed_book_refuses_every_request_with_its_reason():
+    for state, words in ((TrialState.RUNNING, "has started already"),
+                         (TrialState.OVER, "the trial is over"),
+                         (TrialState.ABORTED, "gave up")):
+        book = JoinBook(robots=4, remote=[2, 3], state=state)
+        ok, why = book.request(_req("late", [2]))
+        assert not ok and words in why and book.owner == {}
 
 
 def test_messages_round_trip_and_refuse_garbage():
@@ -168,7 +197,7 @@ def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return p.returncode, err
 
 
-def test_refusals_on_both_sides_and_the_join_timeout(ros_domain):
+def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
     """Robots 1-2 are expected from other hosts.  A host of another version, one asking
     for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one
     asking for robot 1 after another host got it are each refused: one line on the robot
@@ -208,7 +237,7 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain):
     assert "4 robot host(s) refused" in lines[-1]
 
 
-def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain):
+def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain, shared_key):
     pytest.importorskip("rclpy")
     t0 = time.monotonic()
     code, err = _done(_robots(ros_domain, "1", "--sim-timeout", "2"))

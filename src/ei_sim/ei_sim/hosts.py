@@ -23,11 +23,12 @@ import json
 import re
 import socket
 from dataclasses import dataclass, field
+from enum import Enum
 
 from ei_coordination.config import ConfigError
 
-__all__ = ["JoinBook", "MAX_MESSAGE", "PROJECT_VERSION", "TrialAnnouncement", "JoinRequest",
-           "check_peers_reachable", "format_ids", "parse_ids", "parse_peers"]
+__all__ = ["JoinBook", "MAX_MESSAGE", "PROJECT_VERSION", "TrialAnnouncement", "TrialState",
+           "JoinRequest", "check_peers_reachable", "format_ids", "parse_ids", "parse_peers"]
 
 MAX_MESSAGE = 1 << 20  # bytes: the largest protocol message taken
 MAX_PEERS = 64
@@ -45,7 +46,32 @@ def _project_version() -> str:
 
 
 #: what a robot host must share with the simulator's host ("project version / protocol")
-PROJECT_VERSION = f"{_project_version()}/hosts-1"
+PROJECT_VERSION = f"{_project_version()}/hosts-2"
+
+
+class TrialState(str, Enum):
+    """The states of a multi-host run, as the announcement carries them: the one table
+    both sides use (the simulator's host sets them, a robot host reads them)."""
+
+    JOINING = "joining"  # waiting for the robot hosts; requests are answered
+    RUNNING = "running"  # every remote robot has its host; the trial runs
+    OVER = "over"  # the trial ended (the summary is out); the robot hosts exit 0
+    ABORTED = "aborted"  # the simulator gave up before the trial started (a host missing)
+
+    @classmethod
+    def parse(cls, text) -> "TrialState":
+        """ValueError, naming the states, for anything not in the table."""
+        try:
+            return cls(text)
+        except ValueError:
+            raise ValueError(f"state: unknown {str(text)[:20]!r} (expected one of "
+                             f"{', '.join(s.value for s in cls)})") from None
+
+
+#: why a request is refused in each state but joining
+_CLOSED = {TrialState.RUNNING: "the trial has started already (every remote robot has its host)",
+           TrialState.OVER: "the trial is over; start a new run",
+           TrialState.ABORTED: "the simulator gave up waiting for the robot hosts"}
 
 
 # ------------------------------------------------------------------ input
@@ -208,12 +234,13 @@ class TrialAnnouncement:
     run_token: int
     remote: list[int]  # ids the simulator expects from other hosts
     replies: dict[str, dict] = field(default_factory=dict)  # nonce -> {"ids"} | {"refused"}
-    state: str = "joining"  # joining | running | aborted
+    state: TrialState = TrialState.JOINING
 
     def to_json(self) -> str:
         return json.dumps({"version": self.version, "config": self.config, "seed": self.seed,
                            "run_token": self.run_token, "remote": self.remote,
-                           "replies": self.replies, "state": self.state}, sort_keys=True)
+                           "replies": self.replies, "state": TrialState(self.state).value},
+                          sort_keys=True)
 
     @classmethod
     def from_json(cls, text: str) -> "TrialAnnouncement":
@@ -226,9 +253,7 @@ class TrialAnnouncement:
         if not isinstance(replies, dict) or not all(
                 isinstance(k, str) and isinstance(r, dict) for k, r in replies.items()):
             raise ValueError("replies: not an object of objects")
-        state = d.get("state", "joining")
-        if state not in ("joining", "running", "aborted"):
-            raise ValueError(f"state: unknown {str(state)[:20]!r}")
+        state = TrialState.parse(d.get("state", "joining"))
         return cls(version=_str(d.get("version"), "version"),
                    config=_str(d.get("config"), "config", MAX_MESSAGE), seed=seed, run_token=token,
                    remote=_int_list(d.get("remote"), "remote"), replies=replies, state=state)
@@ -259,6 +284,7 @@ class JoinBook:
     owner: dict[int, str] = field(default_factory=dict)  # robot id -> nonce of its host
     replies: dict[str, dict] = field(default_factory=dict)
     hosts: dict[str, str] = field(default_factory=dict)  # nonce -> host label
+    state: TrialState = TrialState.JOINING
 
     def request(self, req: JoinRequest) -> tuple[bool, str]:
         """Decide on a request: (True, "") when accepted, else (False, reason).  A
@@ -280,6 +306,8 @@ class JoinBook:
         return True, ""
 
     def _refusal(self, req: JoinRequest) -> str:
+        if self.state != TrialState.JOINING:
+            return _CLOSED[TrialState(self.state)]
         if req.version != self.version:
             return (f"version {req.version!r} differs from the simulator's {self.version!r}; "
                     "run the same version of the project on every host")

@@ -66,6 +66,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--join-timeout", type=float, default=120.0, metavar="SECONDS",
                    help="with --remote-robots: how long to wait for the other hosts' robots "
                         "(then exit 2; default 120)")
+    p.add_argument("--key-file", default=None, metavar="PATH",
+                   help="with --remote-robots: the run's shared key, the same file on every "
+                        "host (`ei-forage keygen PATH`; default: $EI_FORAGING_KEY_FILE); "
+                        "required unless --insecure")
+    p.add_argument("--insecure", action="store_true",
+                   help="with --remote-robots: run without a key (nothing authenticated; a "
+                        "warning says so)")
     live_options.add_arguments(p)
 
 
@@ -111,6 +118,10 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))
+    if remote:  # last: every other mistake is named first
+        from ei_sim.auth import key_for_run
+
+        args._key = key_for_run(args.key_file, args.insecure, "--remote-robots")
     return cfg, p, k, record
 
 
@@ -118,10 +129,15 @@ def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[
     """--remote-robots, --peers, --join-timeout checked (ConfigError)."""
     from ei_sim.hosts import check_peers_reachable, parse_ids, parse_peers
 
+    args._key = None
     if args.remote_robots is None:
         if args.peers is not None:
             raise ConfigError("--peers needs --remote-robots (a single-host run discovers "
                               "only this host)")
+        for flag, given in (("--key-file", args.key_file is not None), ("--insecure", args.insecure)):
+            if given:
+                raise ConfigError(f"{flag} needs --remote-robots (a single-host run has no "
+                                  "other hosts to authenticate)")
         return [], None
     if args.domain_id is None:
         raise ConfigError("--remote-robots needs --domain-id (the robot hosts are given the same one)")
@@ -145,6 +161,10 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as e:
         return fail(str(e))
     mode = "realtime" if args.realtime else "lockstep"
+    if args._remote and args._key is None:
+        from ei_sim.cli.robots import INSECURE_WARNING
+
+        print(INSECURE_WARNING, file=sys.stderr, flush=True)
     try:  # bound before any process starts: a port in use is bad input (exit 2)
         live = live_options.open_for_trial(args, cfg)
     except ConfigError as e:
@@ -165,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
                                   live=live.server if live else None, recorder=args.recorder,
                                   sim_robots=sim_robots,
                                   **({"remote_robots": args._remote, "peers": args._peers,
-                                      "join_timeout_s": args.join_timeout} if args._remote else {}))
+                                      "join_timeout_s": args.join_timeout, "key": args._key}
+                                    if args._remote else {}))
     except LaunchInterrupted:
         print("ei-forage: interrupted; the run was stopped" +
               (f" and {record} closed" if record else ""), file=sys.stderr)

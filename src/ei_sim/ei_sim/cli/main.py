@@ -17,6 +17,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("ei_sim.cli.sim", "run one headless trial in one process"),
     "launch": ("ei_sim.cli.launch", "run one trial as a ROS 2 node graph (simulator, recorder, N robot nodes)"),
     "robots": ("ei_sim.cli.robots", "run some of a trial's robots on this host, for a simulator on another"),
+    "keygen": ("ei_sim.cli.keygen", "write a fresh shared key for the hosts of a multi-host run"),
     "demo": ("ei_sim.cli.demo", "the quick-start demo: a short ROS 2 trial with a recorded bag"),
     "replay": ("ei_sim.cli.replay", "republish a recorded bag on its topics, with /clock"),
     "view": ("ei_sim.cli.view", "serve the built-in live view of a run's Foxglove WebSocket"),

@@ -5,9 +5,11 @@ seed come from the simulator; every input is checked before anything starts."""
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ei_coordination.config import ConfigError
 
+from ei_sim.auth import key_for_run
 from ei_sim.cli.common import number
 from ei_sim.hosts import check_peers_reachable, parse_ids, parse_peers
 
@@ -33,11 +35,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="rclpy executor (default events)")
     p.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True,
                    help="robot nodes follow /clock (use_sim_time; default true)")
+    p.add_argument("--key-file", default=None, metavar="PATH",
+                   help="the run's shared key (`ei-forage keygen PATH`, the simulator's "
+                        "--key-file; default: $EI_FORAGING_KEY_FILE); required unless --insecure")
+    p.add_argument("--insecure", action="store_true",
+                   help="run without a key: nothing is authenticated, anyone on the network "
+                        "can take part (a warning says so)")
     p.add_argument("--verbose", "-v", action="store_true",
                    help="say on stderr when the request went out, was accepted, the trial ended")
 
 
-def validate(args: argparse.Namespace) -> tuple[list[int], list[str] | None]:
+def validate(args: argparse.Namespace) -> tuple[list[int], list[str] | None, bytes | None]:
     ids = parse_ids(args.ids, "--ids")
     if not 0 <= args.domain_id <= 232:
         raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
@@ -47,18 +55,25 @@ def validate(args: argparse.Namespace) -> tuple[list[int], list[str] | None]:
     if args.peers is not None:
         peers = parse_peers(args.peers)
         check_peers_reachable(peers, args.domain_id)
-    return ids, peers
+    key = key_for_run(args.key_file, args.insecure, "ei-forage robots")
+    return ids, peers, key
 
 
 def run(args: argparse.Namespace) -> int:
     from ei_sim.cli.main import fail
 
     try:
-        ids, peers = validate(args)
+        ids, peers, key = validate(args)
     except ConfigError as e:
         return fail(str(e))
+    if key is None:
+        print(INSECURE_WARNING, file=sys.stderr, flush=True)
     from ei_sim.ros.hosts import run_robot_host
 
-    return run_robot_host(ids, args.domain_id, peers=peers, sim_timeout_s=args.sim_timeout,
+    return run_robot_host(ids, args.domain_id, key=key, peers=peers, sim_timeout_s=args.sim_timeout,
                           executor=args.executor, sim_time=args.robot_clock,
                           verbose=args.verbose)
+
+
+INSECURE_WARNING = ("ei-forage: warning: --insecure: the hosts' messages are not "
+                    "authenticated; anyone on the network can join, forge or end this run")

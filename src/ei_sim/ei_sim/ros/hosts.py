@@ -29,6 +29,7 @@ from ei_msgs_py.qos import HEARTBEAT, HOSTS, LATCHED, to_rclpy
 
 from ei_coordination.ros.parameters import NODE_OPTIONS, config_json
 from ei_coordination.ros.process import steady_clock
+from ei_sim import auth
 from ei_sim import hosts as proto
 
 __all__ = ["RobotHostNode", "TrialHostNode", "linger_for_hosts", "run_robot_host",
@@ -50,18 +51,24 @@ def _say(text: str) -> None:
 
 
 class TrialHostNode(Node):
-    """The simulator's host: the trial announced, join requests answered."""
+    """The simulator's host: the trial announced, join requests answered.  With a key
+    (:mod:`ei_sim.auth`) every message it sends is sealed and every request it takes
+    verified; ``key=None`` is ``--insecure``."""
 
     def __init__(self, cfg, seed: int, run_token: int, remote: list[int], *, context=None,
-                 verbose: bool = False):
+                 verbose: bool = False, key: bytes | None = None):
         super().__init__(topics.TRIAL_HOST_NODE, context=context, **NODE_OPTIONS)
         self.book = proto.JoinBook(cfg.robots, list(remote), version=proto.PROJECT_VERSION)
         self.announcement = proto.TrialAnnouncement(
             version=proto.PROJECT_VERSION, config=config_json(cfg), seed=int(seed),
             run_token=int(run_token), remote=list(remote))
         self.verbose = verbose
-        self.dropped = 0
+        self.opener = auth.Opener(key, kinds=("join",))
+        self._trial = auth.Sealer(key, "trial", "sim")
+        self._beat_seal = auth.Sealer(key, "beat", "sim")
+        self.malformed = 0  # sealed requests whose body is not a join request
         self.refused: list[str] = []  # the one-line reasons, as printed
+        self.unauthenticated_hosts: list[str] = []  # what failed requests claimed to be
         string_t = topics.message_class(topics.STRING_TYPE)
         self.config_pub = self.create_publisher(string_t, topics.TRIAL_CONFIG, to_rclpy(LATCHED))
         self.heartbeat_pub = self.create_publisher(string_t, topics.TRIAL_HEARTBEAT,
@@ -72,27 +79,54 @@ class TrialHostNode(Node):
         self._timer = self.create_timer(HEARTBEAT_S, self._beat, clock=steady_clock())
         self._publish()
 
+    @property
+    def dropped(self) -> int:
+        return self.opener.total_dropped + self.malformed
+
+    def dropped_by_reason(self) -> dict[str, int]:
+        out = dict(self.opener.dropped)
+        if self.malformed:
+            out["malformed"] = out.get("malformed", 0) + self.malformed
+        return out
+
     def _publish(self) -> None:
         a = self.announcement
         self.announcement = proto.TrialAnnouncement(
             version=a.version, config=a.config, seed=a.seed, run_token=a.run_token,
-            remote=a.remote, replies=dict(self.book.replies), state=a.state)
-        self.config_pub.publish(codecs.encode_string(self.announcement.to_json()))
+            remote=a.remote, replies=dict(self.book.replies), state=self.book.state)
+        text = self._trial.seal(self.announcement.to_json(), a.run_token)
+        self.config_pub.publish(codecs.encode_string(text))
 
     def _beat(self) -> None:
         self._beats += 1
-        self.heartbeat_pub.publish(codecs.encode_string(str(self._beats)))
+        text = self._beat_seal.seal(str(self._beats), self.announcement.run_token)
+        self.heartbeat_pub.publish(codecs.encode_string(text))
 
     def _on_join(self, data: bytes) -> None:
         try:
-            req = proto.JoinRequest.from_json(codecs.decode_string(data))
-        except (codecs.CodecError, ValueError) as e:
-            self.dropped += 1
-            if self.dropped == 1:
-                self.get_logger().warning(f"dropped a join request: {e}")
+            text = codecs.decode_string(data)
+        except codecs.CodecError as e:
+            self._drop(f"dropped a join request: {e}")
+            return
+        before = self.opener.dropped["unauthenticated"]
+        env = self.opener.open(text, tokens={self.announcement.run_token})
+        if env is None:
+            if self.opener.dropped["unauthenticated"] > before:
+                self._unauthenticated(text)
+            elif self.opener.total_dropped == 1:
+                self.get_logger().warning("dropped a join request (not a sealed request of "
+                                          "this run; further ones are counted)")
+            return
+        try:
+            req = proto.JoinRequest.from_json(env.body)
+            if req.nonce != env.sender:
+                raise ValueError("sealed by another sender than it names")
+        except ValueError as e:
+            self.malformed += 1
+            self._drop(f"dropped a join request: {e}")
             return
         if req.nonce in self.book.replies:
-            return  # answered already (the same request delivered again)
+            return  # answered already (this host asked again, for this run)
         ok, reason = self.book.request(req)
         if ok:
             if self.verbose:
@@ -104,11 +138,27 @@ class TrialHostNode(Node):
             _say(f"warning: {line}")
         self._publish()
 
-    def set_state(self, state: str) -> None:
-        a = self.announcement
-        self.announcement = proto.TrialAnnouncement(
-            version=a.version, config=a.config, seed=a.seed, run_token=a.run_token,
-            remote=a.remote, replies=a.replies, state=state)
+    def _drop(self, line: str) -> None:
+        if self.dropped <= 1:
+            self.get_logger().warning(line + " (further ones are counted)")
+
+    def _unauthenticated(self, text: str) -> None:
+        """A join request of this run whose MAC fails: a host with another key (said on
+        one line, once per claimed host) or a stranger."""
+        try:
+            host = proto.JoinRequest.from_json(auth.Envelope.from_json(text).body).host
+        except ValueError:
+            host = "?"
+        host = host[:60] or "?"
+        if host in self.unauthenticated_hosts or len(self.unauthenticated_hosts) >= 16:
+            return
+        self.unauthenticated_hosts.append(host)
+        _say(f"warning: a join request (claiming to be robot host {host}) failed "
+             "authentication: that host has another key than this one (--key-file), or it "
+             "is a stranger; ignored")
+
+    def set_state(self, state: proto.TrialState | str) -> None:
+        self.book.state = proto.TrialState(state)
         self._publish()
 
     def hosts_present(self) -> int:
@@ -119,17 +169,21 @@ class TrialHostNode(Node):
 def wait_for_hosts(proc, host: TrialHostNode, timeout_s: float,
                    failed: Callable[[], bool] = lambda: False) -> list[int]:
     """Spin until every remote robot has a host, a signal, ``failed()`` or the timeout;
-    the ids still missing (empty: all joined)."""
+    the ids still missing (empty: all joined, and the trial announced as running)."""
     from ei_coordination.ros.process import spin_until
 
     spin_until(proc.executor, lambda: host.book.complete or bool(proc.stop) or failed(),
                timeout=timeout_s, context=proc.context, step=0.1)
+    if host.book.complete:
+        host.set_state(proto.TrialState.RUNNING)
     return host.book.missing
 
 
-def linger_for_hosts(proc, host: TrialHostNode, state: str, timeout_s: float = LINGER_S) -> None:
+def linger_for_hosts(proc, host: TrialHostNode, state: proto.TrialState | str,
+                     timeout_s: float = LINGER_S) -> None:
     """The run is over (``state``: over or aborted): say so and spin until the robot hosts
-    left (they see the end and exit) or ``timeout_s``."""
+    left (they see the end and exit) or ``timeout_s``; a host that asks to join meanwhile
+    is refused (the book is closed)."""
     from ei_coordination.ros.process import spin_until
 
     host.set_state(state)
@@ -139,20 +193,32 @@ def linger_for_hosts(proc, host: TrialHostNode, state: str, timeout_s: float = L
 
 # ------------------------------------------------------------ a robot host
 
+MAX_RUNS_HEARD = 16  # run tokens a robot host keeps announcements of before it joins
+WRONG_KEY_S = 5.0  # announcements that all fail authentication this long: another key
+
 
 class RobotHostNode(Node):
-    """A robot host's own node: asks to join, hears the trial, its heartbeat and its end."""
+    """A robot host's own node: hears the trial, asks to join it, hears its heartbeat and
+    its end.  It asks once for each run it hears announced (a stranger's replay of an
+    earlier run's announcement cannot hold it: only the run that answers its nonce, which
+    is fresh, is the one it joins)."""
 
-    def __init__(self, ids: list[int], *, context=None):
+    def __init__(self, ids: list[int], *, context=None, key: bytes | None = None):
         self.nonce = secrets.token_hex(8)
         super().__init__(f"robot_host_{self.nonce}", context=context, **NODE_OPTIONS)
         self.ids = list(ids)
+        self.key = key
         self.request = proto.JoinRequest(nonce=self.nonce, version=proto.PROJECT_VERSION,
                                          ids=self.ids, host=_host_label())
-        self.announcement: proto.TrialAnnouncement | None = None
+        self.runs: dict[int, proto.TrialAnnouncement] = {}  # run token -> its announcement
+        self.asked: set[int] = set()  # run tokens asked to join
+        self.joined: int | None = None  # the run token that answered this host
         self.summary_seen = False
         self.heard = time.monotonic()  # the last time the simulator's host was heard
-        self.dropped = 0
+        self.unauthenticated_since: float | None = None  # first announcement failing its MAC
+        self.opener = auth.Opener(key, kinds=("trial", "beat"))
+        self.malformed = 0
+        self._join_seal = auth.Sealer(key, "join", self.nonce)
         string_t = topics.message_class(topics.STRING_TYPE)
         self.join_pub = self.create_publisher(string_t, topics.TRIAL_JOIN, to_rclpy(HOSTS))
         self.config_sub = self.create_subscription(string_t, topics.TRIAL_CONFIG, self._on_config,
@@ -162,39 +228,110 @@ class RobotHostNode(Node):
                                                       raw=True)
         self.summary_sub = self.create_subscription(string_t, topics.SUMMARY, self._on_summary,
                                                     to_rclpy(LATCHED), raw=True)
-        self.join_pub.publish(codecs.encode_string(self.request.to_json()))
-
-    def _on_config(self, data: bytes) -> None:
-        try:
-            self.announcement = proto.TrialAnnouncement.from_json(codecs.decode_string(data))
-        except (codecs.CodecError, ValueError) as e:
-            self.dropped += 1
-            if self.dropped == 1:
-                self.get_logger().warning(f"dropped a trial announcement: {e}")
-            return
-        self.heard = time.monotonic()
-
-    def _on_heartbeat(self, data: bytes) -> None:
-        self.heard = time.monotonic()
-
-    def _on_summary(self, data: bytes) -> None:
-        self.summary_seen = True
-        self.heard = time.monotonic()
-
-    def reply(self) -> tuple[list[int] | None, str | None]:
-        if self.announcement is None:
-            return None, None
-        return self.announcement.reply_to(self.nonce)
 
     @property
-    def state(self) -> str | None:
-        return None if self.announcement is None else self.announcement.state
+    def dropped(self) -> int:
+        return self.opener.total_dropped + self.malformed
+
+    @property
+    def announcement(self) -> proto.TrialAnnouncement | None:
+        """The joined run's announcement (before that, the last one heard)."""
+        if self.joined is not None:
+            return self.runs[self.joined]
+        return next(reversed(self.runs.values()), None)
+
+    def _text(self, data: bytes) -> str | None:
+        try:
+            return codecs.decode_string(data)
+        except codecs.CodecError:
+            self.malformed += 1
+            return None
+
+    def _on_config(self, data: bytes) -> None:
+        text = self._text(data)
+        if text is None:
+            return
+        before = self.opener.dropped["unauthenticated"]
+        tokens = {self.joined} if self.joined is not None else None
+        env = self.opener.open(text, tokens=tokens)
+        if env is None:
+            if self.opener.dropped["unauthenticated"] > before:
+                self._failed_announcement(text)
+            self._warn_once("dropped a trial announcement (not authentic, of another run or "
+                            "a replay)")
+            return
+        try:
+            a = proto.TrialAnnouncement.from_json(env.body)
+            if a.run_token != env.token:
+                raise ValueError("run_token: differs from the envelope's")
+        except ValueError as e:
+            self.malformed += 1
+            self._warn_once(f"dropped a trial announcement: {e}")
+            return
+        if a.run_token not in self.runs and len(self.runs) >= MAX_RUNS_HEARD:
+            del self.runs[next(iter(self.runs))]
+        self.runs[a.run_token] = a
+        self.heard = time.monotonic()
+        if self.joined is None and a.reply_to(self.nonce) != (None, None):
+            self.joined = a.run_token
+        self._ask(a.run_token)
+
+    def _failed_announcement(self, text: str) -> None:
+        """An announcement whose MAC fails: asked anyway (sealed with this host's key, so
+        that a simulator with another key can say so); remembered for the wrong-key line."""
+        if self.unauthenticated_since is None:
+            self.unauthenticated_since = time.monotonic()
+        if self.joined is None:
+            try:
+                self._ask(auth.Envelope.from_json(text).token)
+            except ValueError:
+                pass
+
+    def _ask(self, token: int) -> None:
+        if token in self.asked or len(self.asked) >= MAX_RUNS_HEARD:
+            return
+        self.asked.add(token)
+        text = self._join_seal.seal(self.request.to_json(), token)
+        self.join_pub.publish(codecs.encode_string(text))
+
+    def _warn_once(self, line: str) -> None:
+        if self.dropped == 1:
+            self.get_logger().warning(line + "; further ones are counted")
+
+    def _on_heartbeat(self, data: bytes) -> None:
+        text = self._text(data)
+        if text is None:
+            return
+        tokens = {self.joined} if self.joined is not None else set(self.runs)
+        if self.opener.open(text, tokens=tokens) is not None:
+            self.heard = time.monotonic()
+
+    def _on_summary(self, data: bytes) -> None:
+        if self.key is None:  # --insecure: the summary ends the run too (it is not sealed)
+            self.summary_seen = True
+            self.heard = time.monotonic()
+
+    def reply(self) -> tuple[list[int] | None, str | None]:
+        if self.joined is None:
+            return None, None
+        return self.runs[self.joined].reply_to(self.nonce)
+
+    @property
+    def state(self) -> proto.TrialState | None:
+        """The joined run's state (None before an answer)."""
+        return None if self.joined is None else self.runs[self.joined].state
+
+    def wrong_key(self) -> bool:
+        """Only announcements failing authentication, for :data:`WRONG_KEY_S`."""
+        return (not self.runs and self.unauthenticated_since is not None
+                and time.monotonic() - self.unauthenticated_since > WRONG_KEY_S)
 
 
-def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = None,
+def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: list[str] | None = None,
                    sim_timeout_s: float = 30.0, executor: str = "events",
                    sim_time: bool = True, verbose: bool = False) -> int:
-    """``ei-forage robots``: the exit status (0 over, 1 simulator lost, 2 refused, 130 signal)."""
+    """``ei-forage robots``: the exit status (0 over, 1 simulator lost, 2 refused or another
+    key, 130 signal).  ``key``: the run's shared key (None: ``--insecure``)."""
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
@@ -203,20 +340,20 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
 
     from ei_sim.ros.dds import DISCOVERY_VARIABLES, adopt_profile, network_env, shm_cleanup
 
+    State = proto.TrialState
     env = network_env(domain_id, peers)
     adopt_profile(env)
     say = _say if verbose else (lambda text: None)
     where = f"domain {domain_id}" + (f", peers {','.join(peers)}" if peers else ", subnet")
     with shm_cleanup(), RosProcess("ei-forage robots", domain_id=domain_id, executor=executor,
                                    init_env={k: env.get(k) for k in DISCOVERY_VARIABLES}) as proc:
-        me = proc.add(RobotHostNode(ids, context=proc.context))
-        say(f"{where}: asking the simulator for robots {proto.format_ids(ids)}")
+        me = proc.add(RobotHostNode(ids, context=proc.context, key=key))
+        say(f"{where}: waiting for the simulator's trial, to ask for robots {proto.format_ids(ids)}")
 
         def silent() -> bool:
             return time.monotonic() - me.heard > sim_timeout_s
 
-        proc.spin(lambda: me.reply() != (None, None) or me.state == "aborted" or silent(),
-                  step=0.1)
+        proc.spin(lambda: me.reply() != (None, None) or me.wrong_key() or silent(), step=0.1)
         if proc.stop:
             return 130
         accepted, refused = me.reply()
@@ -224,16 +361,8 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
             _say(f"error: the simulator refused robots {proto.format_ids(ids)}: {refused}")
             return 2
         if accepted is None:
-            if me.state == "aborted":
-                _say("error: the simulator gave up before every robot host joined")
-            elif me.announcement is None:
-                _say(f"error: no simulator heard within {sim_timeout_s:g} s ({where}); is "
-                     "`ei-forage launch --remote-robots` running there, reachable, with the "
-                     "same domain id?")
-            else:
-                _say(f"error: the simulator went silent for {sim_timeout_s:g} s before it answered")
-            return 1
-        a = me.announcement
+            return _not_answered(me, sim_timeout_s, where)
+        a = me.runs[me.joined]
         params = [Parameter("config", value=a.config), Parameter("seed", value=a.seed),
                   Parameter("run_token", value=a.run_token),
                   Parameter("use_sim_time", value=bool(sim_time))]
@@ -247,14 +376,15 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
         say(f"joined: running robots {proto.format_ids(accepted)}")
         me.heard = time.monotonic()
         ended = lambda: all(r.finished for r in robots)  # noqa: E731
-        proc.spin(lambda: me.summary_seen or me.state in ("over", "aborted") or silent()
+        proc.spin(lambda: me.summary_seen or me.state in (State.OVER, State.ABORTED) or silent()
                   or (ended() and time.monotonic() - me.heard > 2.0), step=0.1)
         if proc.stop:
             return 130
-        if me.state == "aborted":
+        _report_drops(me, robots)
+        if me.state == State.ABORTED:
             _say("error: the simulator gave up before every robot host joined")
             return 1
-        if me.summary_seen or me.state == "over" or ended():
+        if me.summary_seen or me.state == State.OVER or ended():
             if not ended():
                 dead = [r.robot_id for r in robots if not r.finished]
                 _say(f"warning: the trial ended without robots {proto.format_ids(dead)} "
@@ -264,3 +394,36 @@ def run_robot_host(ids: list[int], domain_id: int, *, peers: list[str] | None = 
         _say(f"error: lost the simulator: nothing heard for {sim_timeout_s:g} s ({where}); "
              "giving up")
         return 1
+
+
+def _not_answered(me: RobotHostNode, sim_timeout_s: float, where: str) -> int:
+    """The one line (and exit status) of a robot host the simulator never answered."""
+    if me.wrong_key():
+        _say("error: the simulator's trial announcements fail authentication: this host's "
+             "key (--key-file) is not the simulator's; use the same key file on every host "
+             "of the run")
+        return 2
+    a = me.announcement
+    if a is not None and a.state == proto.TrialState.OVER:
+        _say("error: the trial is over: it ended before this host could join; start a new run")
+        return 2
+    if a is None:
+        _say(f"error: no simulator heard within {sim_timeout_s:g} s ({where}); is "
+             "`ei-forage launch --remote-robots` running there, reachable, with the "
+             "same domain id and key?")
+    else:
+        _say(f"error: the simulator went silent for {sim_timeout_s:g} s before it answered")
+    return 1
+
+
+def _report_drops(me: RobotHostNode, robots) -> None:
+    """One warning line for what this host dropped: protocol messages (not authentic, of
+    another run, replayed) and its robots' observations (malformed, of another run)."""
+    parts = [f"{why} {n}" for why, n in sorted(me.opener.dropped.items())]
+    if me.malformed:
+        parts.append(f"malformed {me.malformed}")
+    obs = sum(getattr(r, "dropped", 0) for r in robots)
+    if obs:
+        parts.append(f"observations {obs}")
+    if parts:
+        _say("warning: dropped (not applied): " + ", ".join(parts))

@@ -290,7 +290,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                  verbose: bool = False, remote_robots: list[int] | None = None,
                  peers: list[str] | None = None, join_timeout_s: float = 120.0,
                  live=None, recorder: str = "composed",
-                 sim_robots: int | None = None) -> LaunchResult:
+                 sim_robots: int | None = None, key: bytes | None = None) -> LaunchResult:
     """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
     started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
     (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
@@ -300,7 +300,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     made from the simulator node's messages, by a writer process they are piped to
     (``composed``, :mod:`ei_sim.ros.composed_recorder`).  ``sim_robots``: how many of this host's robots
     (the last ones) run as nodes in this process (None: :func:`default_sim_robots`);
-    ``processes`` robot containers run the others."""
+    ``processes`` robot containers run the others.  ``key``: with ``remote_robots``, the
+    hosts' shared key (None: unauthenticated, ``--insecure``; :mod:`ei_sim.auth`)."""
     from ei_coordination.ros.process import RosProcess, share_sim_clock, spin_until
 
     from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
@@ -357,8 +358,8 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 params = robot_parameters(cfg, seed, sim_time, run_token)
                 share_sim_clock([proc.add(RobotNode(i, parameter_overrides=params,
                                                     context=proc.context)) for i in mine])
-            host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose)
-                    if remote else None)
+            host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose,
+                          key) if remote else None)
             sim = SimNode(parameter_overrides=sim_parameters(
                 cfg, seed, mode=mode, record=record is not None and composed is None,
                 dead_timeout_s=dead_timeout_s,
@@ -444,7 +445,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
                 sim_robots=len(mine),
-                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped=dict(sim.dropped),
+                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped={**sim.dropped, **_host_drops(host)},
                 missing_final=sorted(sim.missing_final), record=record,
                 child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
                 recording_incomplete=recording_lost[0] is not None)
@@ -460,15 +461,24 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     return result
 
 
+def _host_drops(host) -> dict[str, int]:
+    """The join requests the simulator's host dropped, by why, as ``dropped`` entries."""
+    if host is None:
+        return {}
+    from ei_msgs_py import topics
+
+    return {f"{topics.TRIAL_JOIN} ({why})": n for why, n in host.dropped_by_reason().items() if n}
+
+
 def _join(proc, domain: int, cfg: TrialConfig, seed: int, run_token: int, remote: list[int],
-          timeout_s: float, verbose: bool):
+          timeout_s: float, verbose: bool, key: bytes | None = None):
     """The join phase of a run with robots on other hosts: announce the trial, wait for
     every remote robot's host; JoinTimeout (one line) when some did not come."""
     from ei_sim.hosts import format_ids
     from ei_sim.ros.hosts import TrialHostNode, linger_for_hosts, wait_for_hosts
 
     host = proc.add(TrialHostNode(cfg, seed, run_token, remote, context=proc.context,
-                                  verbose=verbose))
+                                  verbose=verbose, key=key))
     if verbose:
         print(f"ei-forage: waiting up to {timeout_s:g} s for robots {format_ids(remote)} "
               "to join from other hosts", file=sys.stderr, flush=True)
@@ -480,7 +490,10 @@ def _join(proc, domain: int, cfg: TrialConfig, seed: int, run_token: int, remote
         raise JoinTimeout(f"robots {format_ids(missing)} did not join within {timeout_s:g} s "
                           f"(run `ei-forage robots --ids ... --domain-id {domain}` on "
                           "their hosts)" + (f"; {len(host.refused)} robot host(s) refused"
-                                            if host.refused else ""))
+                                            if host.refused else "")
+                          + (f"; join requests from {', '.join(host.unauthenticated_hosts)} "
+                             "failed authentication (another key than this host's --key-file)"
+                             if host.unauthenticated_hosts else ""))
     return host
 
 
