@@ -105,25 +105,21 @@ class TrialHostNode(Node):
     def _on_join(self, data: bytes) -> None:
         try:
             text = codecs.decode_string(data)
-        except codecs.CodecError as e:
-            self._drop(f"dropped a join request: {e}")
+        except codecs.CodecError:
+            self.malformed += 1
             return
         before = self.opener.dropped["unauthenticated"]
         env = self.opener.open(text, tokens={self.announcement.run_token})
         if env is None:
             if self.opener.dropped["unauthenticated"] > before:
                 self._unauthenticated(text)
-            elif self.opener.total_dropped == 1:
-                self.get_logger().warning("dropped a join request (not a sealed request of "
-                                          "this run; further ones are counted)")
             return
         try:
             req = proto.JoinRequest.from_json(env.body)
             if req.nonce != env.sender:
                 raise ValueError("sealed by another sender than it names")
-        except ValueError as e:
+        except ValueError:
             self.malformed += 1
-            self._drop(f"dropped a join request: {e}")
             return
         if req.nonce in self.book.replies:
             return  # answered already (this host asked again, for this run)
@@ -138,13 +134,10 @@ class TrialHostNode(Node):
             _say(f"warning: {line}")
         self._publish()
 
-    def _drop(self, line: str) -> None:
-        if self.dropped <= 1:
-            self.get_logger().warning(line + " (further ones are counted)")
-
     def _unauthenticated(self, text: str) -> None:
-        """A join request of this run whose MAC fails: a host with another key (said on
-        one line, once per claimed host) or a stranger."""
+        """A join request of this run whose MAC fails: a host with another key or a
+        stranger; what it claims to be is kept for the join timeout's line (and said at
+        once with ``verbose``)."""
         try:
             host = proto.JoinRequest.from_json(auth.Envelope.from_json(text).body).host
         except ValueError:
@@ -153,9 +146,10 @@ class TrialHostNode(Node):
         if host in self.unauthenticated_hosts or len(self.unauthenticated_hosts) >= 16:
             return
         self.unauthenticated_hosts.append(host)
-        _say(f"warning: a join request (claiming to be robot host {host}) failed "
-             "authentication: that host has another key than this one (--key-file), or it "
-             "is a stranger; ignored")
+        if self.verbose:
+            _say(f"warning: a join request (claiming to be robot host {host}) failed "
+                 "authentication: that host has another key than this one (--key-file), or "
+                 "it is a stranger; ignored")
 
     def set_state(self, state: proto.TrialState | str) -> None:
         self.book.state = proto.TrialState(state)
@@ -257,16 +251,13 @@ class RobotHostNode(Node):
         if env is None:
             if self.opener.dropped["unauthenticated"] > before:
                 self._failed_announcement(text)
-            self._warn_once("dropped a trial announcement (not authentic, of another run or "
-                            "a replay)")
             return
         try:
             a = proto.TrialAnnouncement.from_json(env.body)
             if a.run_token != env.token:
                 raise ValueError("run_token: differs from the envelope's")
-        except ValueError as e:
+        except ValueError:
             self.malformed += 1
-            self._warn_once(f"dropped a trial announcement: {e}")
             return
         if a.run_token not in self.runs and len(self.runs) >= MAX_RUNS_HEARD:
             del self.runs[next(iter(self.runs))]
@@ -293,10 +284,6 @@ class RobotHostNode(Node):
         self.asked.add(token)
         text = self._join_seal.seal(self.request.to_json(), token)
         self.join_pub.publish(codecs.encode_string(text))
-
-    def _warn_once(self, line: str) -> None:
-        if self.dropped == 1:
-            self.get_logger().warning(line + "; further ones are counted")
 
     def _on_heartbeat(self, data: bytes) -> None:
         text = self._text(data)

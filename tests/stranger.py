@@ -1,0 +1,92 @@
+"""A hostile neighbour on a run's DDS domain, for the authentication tests: for SECONDS it
+publishes junk and forged heartbeats (``String("junk N")``, envelopes with a MAC under
+another key), forged join requests for IDS (a bare request with no MAC, as today's main
+took, and a sealed one under another key), forged announcements, and it replays every
+message it hears on ``/trial/join``, ``/trial/heartbeat`` and ``/trial/config`` a second
+later, again and again.  It prints, at the end, how many messages it sent of each kind.
+Discovery comes from the environment.  ``stranger.py SECONDS IDS``."""
+
+from __future__ import annotations
+
+import json
+import secrets
+import sys
+import time
+
+
+def main() -> int:
+    import rclpy
+    from std_msgs.msg import String
+
+    from ei_msgs_py import topics
+    from ei_msgs_py.qos import HEARTBEAT, HOSTS, LATCHED, to_rclpy
+    from ei_sim import auth
+    from ei_sim.hosts import PROJECT_VERSION, JoinRequest, TrialAnnouncement
+
+    seconds, ids = float(sys.argv[1]), [int(i) for i in sys.argv[2].split(",")]
+    other_key = secrets.token_bytes(auth.KEY_BYTES)
+    rclpy.init()
+    node = rclpy.create_node(f"stranger_{secrets.token_hex(4)}")
+    pubs = {topics.TRIAL_JOIN: node.create_publisher(String, topics.TRIAL_JOIN, to_rclpy(HOSTS)),
+            topics.TRIAL_HEARTBEAT: node.create_publisher(String, topics.TRIAL_HEARTBEAT,
+                                                          to_rclpy(HEARTBEAT)),
+            topics.TRIAL_CONFIG: node.create_publisher(String, topics.TRIAL_CONFIG,
+                                                       to_rclpy(LATCHED)),
+            topics.SUMMARY: node.create_publisher(String, topics.SUMMARY, to_rclpy(LATCHED))}
+    heard: list[tuple[str, str]] = []
+    sent = {"junk": 0, "forged": 0, "replayed": 0}
+    tokens: set[int] = set()
+
+    def keep(topic: str):
+        def cb(m) -> None:
+            if len(heard) < 2000 and m.data not in {d for _, d in heard}:
+                heard.append((topic, m.data))
+                try:
+                    tokens.add(auth.Envelope.from_json(m.data).token)
+                except ValueError:
+                    pass
+        return cb
+
+    subs = [node.create_subscription(String, t, keep(t), to_rclpy(q))  # noqa: F841
+            for t, q in ((topics.TRIAL_JOIN, HOSTS), (topics.TRIAL_HEARTBEAT, HEARTBEAT),
+                         (topics.TRIAL_CONFIG, LATCHED))]
+
+    def forge() -> None:
+        n = sent["junk"]
+        pubs[topics.TRIAL_HEARTBEAT].publish(String(data=f"junk {n}"))
+        sent["junk"] += 1
+        nonce = secrets.token_hex(8)
+        bare = JoinRequest(nonce=nonce, version=PROJECT_VERSION, ids=ids, host="evil:1")
+        pubs[topics.TRIAL_JOIN].publish(String(data=bare.to_json()))
+        pubs[topics.SUMMARY].publish(String(data="{}"))  # a fake end of the trial
+        for token in sorted(tokens)[:4] or [0]:
+            join = auth.Sealer(other_key, "join", nonce).seal(bare.to_json(), token)
+            beat = auth.Sealer(other_key, "beat", "sim", counter=10**9 + n).seal(str(n), token)
+            fake = TrialAnnouncement(version=PROJECT_VERSION, config="{}", seed=1,
+                                     run_token=token, remote=ids, state="aborted")
+            trial = auth.Sealer(other_key, "trial", "sim", counter=10**9 + n).seal(
+                fake.to_json(), token)
+            pubs[topics.TRIAL_JOIN].publish(String(data=join))
+            pubs[topics.TRIAL_HEARTBEAT].publish(String(data=beat))
+            pubs[topics.TRIAL_CONFIG].publish(String(data=trial))
+            sent["forged"] += 3
+        sent["forged"] += 1
+
+    def replay() -> None:
+        for topic, data in list(heard):
+            pubs[topic].publish(String(data=data))
+            sent["replayed"] += 1
+
+    node.create_timer(0.2, forge)
+    node.create_timer(1.0, replay)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(json.dumps(sent), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
