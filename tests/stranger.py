@@ -34,12 +34,13 @@ def main() -> int:
                                                        to_rclpy(LATCHED)),
             topics.SUMMARY: node.create_publisher(String, topics.SUMMARY, to_rclpy(LATCHED))}
     heard: list[tuple[str, str]] = []
+    mine: set[str] = set()  # what it published itself (heard back, never replayed)
     sent = {"junk": 0, "forged": 0, "replayed": 0}
     tokens: set[int] = set()
 
     def keep(topic: str):
         def cb(m) -> None:
-            if len(heard) < 2000 and m.data not in {d for _, d in heard}:
+            if len(heard) < 500 and m.data not in mine and m.data not in {d for _, d in heard}:
                 heard.append((topic, m.data))
                 try:
                     tokens.add(auth.Envelope.from_json(m.data).token)
@@ -51,14 +52,18 @@ def main() -> int:
             for t, q in ((topics.TRIAL_JOIN, HOSTS), (topics.TRIAL_HEARTBEAT, HEARTBEAT),
                          (topics.TRIAL_CONFIG, LATCHED))]
 
+    def publish(topic: str, data: str) -> None:
+        mine.add(data)
+        pubs[topic].publish(String(data=data))
+
     def forge() -> None:
         n = sent["junk"]
-        pubs[topics.TRIAL_HEARTBEAT].publish(String(data=f"junk {n}"))
+        publish(topics.TRIAL_HEARTBEAT, f"junk {n}")
         sent["junk"] += 1
         nonce = secrets.token_hex(8)
         bare = JoinRequest(nonce=nonce, version=PROJECT_VERSION, ids=ids, host="evil:1")
-        pubs[topics.TRIAL_JOIN].publish(String(data=bare.to_json()))
-        pubs[topics.SUMMARY].publish(String(data="{}"))  # a fake end of the trial
+        publish(topics.TRIAL_JOIN, bare.to_json())
+        publish(topics.SUMMARY, "{}")  # a fake end of the trial
         for token in sorted(tokens)[:4] or [0]:
             join = auth.Sealer(other_key, "join", nonce).seal(bare.to_json(), token)
             beat = auth.Sealer(other_key, "beat", "sim", counter=10**9 + n).seal(str(n), token)
@@ -66,15 +71,15 @@ def main() -> int:
                                      run_token=token, remote=ids, state="aborted")
             trial = auth.Sealer(other_key, "trial", "sim", counter=10**9 + n).seal(
                 fake.to_json(), token)
-            pubs[topics.TRIAL_JOIN].publish(String(data=join))
-            pubs[topics.TRIAL_HEARTBEAT].publish(String(data=beat))
-            pubs[topics.TRIAL_CONFIG].publish(String(data=trial))
+            publish(topics.TRIAL_JOIN, join)
+            publish(topics.TRIAL_HEARTBEAT, beat)
+            publish(topics.TRIAL_CONFIG, trial)
             sent["forged"] += 3
         sent["forged"] += 1
 
     def replay() -> None:
         for topic, data in list(heard):
-            pubs[topic].publish(String(data=data))
+            pubs[topic].publish(String(data=data))  # not in ``mine``: it is someone else's
             sent["replayed"] += 1
 
     node.create_timer(0.2, forge)

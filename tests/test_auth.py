@@ -228,7 +228,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
         assert rc == 0, herr
         assert "the trial is over" in herr
         drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
-        assert "unauthenticated" in drops and "malformed" in drops, drops
+        assert all(w in drops for w in ("unauthenticated", "malformed", "replayed")), drops
 
 
 def test_a_wrong_key_is_one_line_and_exit_2_on_both_sides(ros_domain, key_env, tmp_path):

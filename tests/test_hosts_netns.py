@@ -10,6 +10,7 @@ made (not root, no ``ip netns`` or ``nft``)."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import secrets
@@ -26,11 +27,15 @@ pytest.importorskip("rclpy")
 import netns  # noqa: E402
 from netns import Net, finish, wait_line  # noqa: E402
 
+from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 PROBE = [sys.executable, str(ROOT / "tests" / "netns_probe.py")]
+STRANGER = [sys.executable, str(ROOT / "tests" / "stranger.py")]
 TRIAL = ["--robots", "4", "--selector", "ei", "--seed", "5"]
 HOSTS = ["sim", "r1", "r2"]
+WITH_STRANGER = HOSTS + ["evil"]
 SPLIT = {"r1": "2", "r2": "3"}  # robots 0-1 stay on the simulator's host
 
 _why = netns.unavailable()
@@ -38,14 +43,22 @@ pytestmark = pytest.mark.skipif(bool(_why), reason=_why or "")
 
 
 @pytest.fixture
-def net():
+def net(request):
     netns.remove_stale()
-    n = Net(HOSTS)
+    n = Net(getattr(request, "param", HOSTS))
     try:
         yield n
     finally:
         n.close()
         assert n.left() == [], f"namespaces left behind: {n.left()}"
+
+
+@pytest.fixture(autouse=True)
+def shared_key(tmp_path, monkeypatch):
+    """Every host of the run gets the same key (EI_FORAGING_KEY_FILE, through _env)."""
+    path = write_key_file(tmp_path / "run.key")
+    monkeypatch.setenv(ENV_KEY_FILE, str(path))
+    return path
 
 
 def _env() -> dict[str, str]:
@@ -198,3 +211,77 @@ def test_an_unreachable_peer_is_refused_before_anything_starts(net):
                        env=_env(), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "unreachable" in r.stderr, r.stderr
+
+
+# ------------------------------------------------------------ a stranger on the bridge
+
+
+def _stranger(net: Net, domain: int, seconds: str, ids: str = "2,3") -> subprocess.Popen:
+    """The hostile neighbour (tests/stranger.py) on host "evil", same domain, subnet
+    discovery: it finds every participant on the bridge, as a neighbour would."""
+    env = dict(_env(), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    return net.popen("evil", STRANGER + [seconds, ids], env)
+
+
+@pytest.mark.parametrize("net", [WITH_STRANGER], indirect=True)
+def test_a_strangers_junk_heartbeats_do_not_keep_a_robot_host_alive(net):
+    """Today's main: the robot host never exits while the stranger publishes."""
+    domain = secrets.randbelow(233)
+    evil = _stranger(net, domain, "40", "1")
+    time.sleep(2.0)
+    t0 = time.monotonic()
+    host = net.popen("r1", CLI + ["robots", "--ids", "1", "--domain-id", str(domain),
+                                  "--sim-timeout", "4"], _env())
+    rc, _, err = finish(host, 40)
+    assert rc == 1 and "no simulator heard within 4 s" in err, err
+    assert time.monotonic() - t0 < 30
+    os.killpg(evil.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("net", [WITH_STRANGER], indirect=True)
+def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
+    """Forged join requests for the remote robots (bare and sealed under another key),
+    forged announcements and heartbeats, and replays of everything it hears: no ids
+    taken, all of it dropped and counted on both sides, ``--json`` the headless one."""
+    domain = secrets.randbelow(233)
+    evil = _stranger(net, domain, "60")
+    time.sleep(2.0)
+    env = _env()
+    sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
+        "--duration", "20", "--remote-robots", "2-3", "--domain-id", str(domain),
+        "--join-timeout", "60", "--json", "-v"], env)
+    time.sleep(4.0)  # the stranger hears the announcement and replays it meanwhile
+    hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "-v"], env)
+             for h, ids in SPLIT.items()}
+    code, out, err = finish(sim, 120)
+    sent = finish(evil, 60)[1]
+    assert code == 0, err
+    assert out == _headless("20")
+    assert "joined with robots 2" in err and "joined with robots 3" in err
+    assert "robot host evil:1 joined" not in err
+    warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)
+    assert "/trial/join (unauthenticated)" in warning and "/trial/join (malformed)" in warning
+    assert json.loads(sent)["replayed"] > 0 and json.loads(sent)["forged"] > 0
+    for h, p in hosts.items():
+        rc, _, herr = finish(p, 30)
+        assert rc == 0, herr
+        assert f"running robots {SPLIT[h]}" in herr and "the trial is over" in herr
+        drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
+        assert "unauthenticated" in drops and "replayed" in drops, drops
+
+
+def test_a_wrong_key_is_one_line_and_exit_2_on_both_sides(net, tmp_path):
+    other = write_key_file(tmp_path / "other.key")
+    domain = secrets.randbelow(233)
+    env = _env()
+    a = net.addr
+    sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
+        "--duration", "10", "--remote-robots", "2-3", "--domain-id", str(domain),
+        "--peers", f"{a['r1']},{a['r2']}", "--join-timeout", "15"], env)
+    host = net.popen("r1", CLI + ["robots", "--ids", "2-3", "--domain-id", str(domain),
+                                  "--peers", a["sim"], "--key-file", str(other)], env)
+    rc, _, herr = finish(host, 60)
+    assert rc == 2 and herr.count("\n") == 1 and "fail authentication" in herr, herr
+    code, _, err = finish(sim, 60)
+    assert code == 2 and err.count("\n") == 1, err
+    assert "did not join" in err and "failed authentication" in err
