@@ -13,6 +13,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -484,9 +486,31 @@ def _check_ranges(obj: Any, prefix: str) -> None:
             raise ConfigError(f"{key} must be a number in [{lo:g}, {hi:g}], got {excerpt(v)}")
 
 
+def check_regular_file(path: str | Path, what: str) -> os.stat_result:
+    """Its ``stat`` when ``path`` names a regular file (through symlinks); else a one-line
+    :class:`ConfigError`, before anything opens it: a FIFO would block the open for ever,
+    a device or a socket never ends or fails, a directory is a mistake."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"cannot read {what} {excerpt(str(path))}: "
+                          f"{getattr(e, 'strerror', None) or e}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((name for test, name in ((stat.S_ISDIR, "a directory"),
+                                             (stat.S_ISFIFO, "a FIFO"),
+                                             (stat.S_ISSOCK, "a socket"),
+                                             (stat.S_ISCHR, "a device"),
+                                             (stat.S_ISBLK, "a device"))
+                     if test(st.st_mode)), "not a file")
+        raise ConfigError(f"{what} {excerpt(str(path))} is {kind}, not a regular file")
+    return st
+
+
 def read_bounded_text(path: str | Path, what: str, limit: int = MAX_CONFIG_BYTES) -> str:
-    """A small UTF-8 text file, read at most ``limit`` bytes deep: a device, a huge or a
-    binary file is a one-line :class:`ConfigError`, never a memory blow-up or a traceback."""
+    """A small UTF-8 text file, read at most ``limit`` bytes deep: a FIFO, a device, a huge
+    or a binary file is a one-line :class:`ConfigError`, never a hang, a memory blow-up or
+    a traceback."""
+    check_regular_file(path, what)
     try:
         with open(path, "rb") as f:
             raw = f.read(limit + 1)

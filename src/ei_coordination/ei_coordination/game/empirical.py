@@ -42,6 +42,7 @@ from typing import Iterable, Sequence
 import numpy as np
 from ei_msgs_py.records import ConflictEvent, Method
 
+from ei_coordination.config import ConfigError, check_regular_file
 from ei_coordination.game import matrix as gm
 
 #: The per-side quantities estimated for each cell, in the order they are reported.
@@ -120,7 +121,11 @@ def load_events(path: str | Path, dt: float = 0.1, group_size: int | None = None
     size since a robot without any conflict leaves no trace."""
     p = Path(path)
     try:
-        if p.stat().st_size > MAX_EVENTS_BYTES:
+        size = check_regular_file(p, "events file").st_size
+    except ConfigError as exc:
+        raise EmpiricalError(str(exc)) from None
+    try:
+        if size > MAX_EVENTS_BYTES:
             raise EmpiricalError(f"events file {p} is larger than {MAX_EVENTS_BYTES >> 20} MiB")
         with p.open(encoding="utf-8", errors="strict") as fh:
             return parse_events(_bounded_lines(fh, str(p)), str(p), dt, group_size)

@@ -503,6 +503,8 @@ def _resolve_bag_path(path: Path) -> Path:
         return found[0]
     if not path.exists():
         raise BagNotFoundError(path)
+    if not path.is_file():  # a FIFO, a device, a socket: refused before it is opened
+        raise BagNotFoundError(path, "not a regular file")
     return path
 
 

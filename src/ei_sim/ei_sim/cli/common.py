@@ -52,6 +52,9 @@ def _parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text  # a bare string
+    except ValueError as e:  # a number beyond the parser's limits (4300 digits)
+        raise ConfigError(f"--set: {text[:40]!r}... is not a number this parser takes: "
+                          f"{str(e).splitlines()[0][:80]}") from None
 
 
 def config_from_args(args: argparse.Namespace) -> TrialConfig:

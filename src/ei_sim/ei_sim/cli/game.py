@@ -452,8 +452,18 @@ def _jsonable(x):
     return x
 
 
+def _plot(final: Path, draw) -> str:
+    """``draw(path)`` into a temporary file renamed onto ``final`` once it is complete."""
+    from ei_sim.output import atomic_path
+
+    with atomic_path(final, "plot") as tmp:
+        draw(tmp)
+    return str(final)
+
+
 def write_plots(out_dir: Path, data: dict) -> list[str]:
-    """Population shares, exploration sweep, and Assumption 1 plots into ``out_dir``."""
+    """Population shares, exploration sweep, and Assumption 1 plots into ``out_dir``; each
+    file appears whole or not at all (:class:`ei_sim.output.OutputError`)."""
     from ei_coordination.game import plots as gp
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -461,21 +471,26 @@ def write_plots(out_dir: Path, data: dict) -> list[str]:
     result: mt.MatchingResult = data["result"]
     idx = data["comp"]["comparison"]["equilibrium_index"]
     eq = data["es"][idx] if idx >= 0 else None
-    paths = [gp.plot_population(result, eq, game.row_labels, game.col_labels,
-                                out_dir / "population_shares.png")]
+    paths = [_plot(out_dir / "population_shares.png", lambda p: gp.plot_population(
+        result, eq, game.row_labels, game.col_labels, p))]
     if data["sweep"]:
-        paths.append(gp.plot_sweep(data["sweep"], out_dir / "exploration_sweep.png"))
+        paths.append(_plot(out_dir / "exploration_sweep.png",
+                           lambda p: gp.plot_sweep(data["sweep"], p)))
     for k, (src, rows) in enumerate(data.get("halves", {}).items()):
         name = "assumption1_halves.png" if k == 0 else f"assumption1_halves_{k}.png"
-        paths.append(gp.plot_halves(rows, out_dir / name,
-                                    f"Assumption 1, early vs late: {Path(src).name}"))
+        paths.append(_plot(out_dir / name, lambda p, rows=rows, src=src: gp.plot_halves(
+            rows, p, f"Assumption 1, early vs late: {Path(src).name}")))
     if data.get("by_size"):
-        paths.append(gp.plot_group_size(data["by_size"], out_dir / "assumption1_group_size.png"))
-    return [str(p) for p in paths]
+        paths.append(_plot(out_dir / "assumption1_group_size.png",
+                           lambda p: gp.plot_group_size(data["by_size"], p)))
+    return paths
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the analysis the flags ask for; 0 on success, 2 on bad input."""
+    """Run the analysis the flags ask for; 0 on success, 2 on bad input, 1 when a plot
+    cannot be written."""
+    from ei_sim.output import OutputError
+
     try:
         if args.matrix and args.events:
             raise _BadInput("give either events files or --matrix FILE, not both")
@@ -492,6 +507,9 @@ def run(args: argparse.Namespace) -> int:
     except (gm.GameError, emp.EmpiricalError, _BadInput) as exc:
         print(f"ei-forage game: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OutputError as exc:
+        print(f"ei-forage game: error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:
         print(f"ei-forage game: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
               file=sys.stderr)

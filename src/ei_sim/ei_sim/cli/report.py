@@ -16,10 +16,12 @@ recording of a foraging run gets one error line and exit 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 from ei_sim.cli.common import positive_int
+from ei_sim.output import OutputError, write_text
 
 __all__ = ["add_arguments", "run", "default_out_dir"]
 
@@ -67,6 +69,31 @@ def _warn(kind: str, message: str) -> None:
     print(f"ei-forage: {kind}: {message}", file=sys.stderr)
 
 
+def _staged(out: Path, write) -> list[Path]:
+    """``write(folder)`` into a temporary folder inside ``out``, whose files are then
+    renamed into ``out``: a picture appears whole or not at all (OutputError)."""
+    import shutil
+    import tempfile
+
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=".report-", dir=out))
+    except OSError as e:
+        raise OutputError(f"cannot write the report's pictures in {str(out)!r}: "
+                          f"{e.strerror or e}") from None
+    try:
+        written = write(stage)
+        final = []
+        for p in written:
+            os.replace(p, out / Path(p).name)
+            final.append(out / Path(p).name)
+        return final
+    except OSError as e:
+        raise OutputError(f"cannot write the report's pictures in {str(out)!r}: "
+                          f"{e.strerror or e}") from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
 def run(args: argparse.Namespace) -> int:
     from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
 
@@ -104,9 +131,12 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out_dir(bag)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(to_json(summary) + "\n")
+        write_text(out / "summary.json", to_json(summary) + "\n", "the report's summary")
     except OSError as e:
         return fail(f"cannot write to {out}: {e.strerror or e}")
+    except OutputError as e:
+        print(f"ei-forage: error: {e}", file=sys.stderr)
+        return 1
     print(to_json(summary) if args.json else format_summary(summary, unknown="?"))
 
     said = describe_diagnostics(rec.diagnostics)
@@ -130,7 +160,11 @@ def run(args: argparse.Namespace) -> int:
 
         written = []
         if args.plots:
-            written = report_plots.write_all(rec, out, args.snapshots)
+            try:
+                written = _staged(out, lambda d: report_plots.write_all(rec, d, args.snapshots))
+            except OutputError as e:
+                print(f"ei-forage: error: {e}", file=sys.stderr)
+                return 1
         if args.animate:
             try:
                 path, frames = report_plots.animate(rec, Path(args.animate), fps=args.fps,

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
+from contextlib import ExitStack
 
 from ei_coordination.config import ConfigError
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
+from ei_sim.output import OutputError, open_output
 from ei_sim.world.summary import format_summary, to_json
 
 
@@ -29,18 +33,23 @@ def run(args: argparse.Namespace) -> int:
     try:
         cfg = config_from_args(args)
         thresholds = load_needs(cfg)  # what the selector reads first (ACIM's thresholds)
-        events_out = open(args.events, "w") if args.events else None
     except ConfigError as e:
         return fail(str(e))
-    except OSError as e:
-        return fail(f"cannot write events file {args.events!r}: {e.strerror}")
-
-    with progress_bar(cfg.ticks, f"sim {cfg.robots} robots", args.progress) as bar:
-        result = run_trial(cfg, args.seed, thresholds=thresholds, progress=bar.update)
-    if events_out is not None:
-        with events_out:
-            for ev in sorted(result.events, key=lambda e: (e.start_tick, e.robot)):
-                events_out.write(json.dumps(ev.to_json(), sort_keys=True) + "\n")
+    try:  # opened (under a temporary name) before the trial: a bad path costs no trial
+        with ExitStack() as stack:
+            try:
+                events_out = stack.enter_context(open_output(args.events or os.devnull,
+                                                             "events file"))
+            except OutputError as e:
+                return fail(str(e))  # bad input: exit 2
+            with progress_bar(cfg.ticks, f"sim {cfg.robots} robots", args.progress) as bar:
+                result = run_trial(cfg, args.seed, thresholds=thresholds, progress=bar.update)
+            if args.events:
+                for ev in sorted(result.events, key=lambda e: (e.start_tick, e.robot)):
+                    events_out.write(json.dumps(ev.to_json(), sort_keys=True) + "\n")
+    except OutputError as e:  # a full disk, found while writing: exit 1
+        print(f"ei-forage: error: {e}", file=sys.stderr)
+        return 1
     if args.json:
         print(to_json(result.summary))
     else:
