@@ -162,3 +162,25 @@ def test_open_output_refuses_a_directory_and_writes_a_device_in_place(tmp_path):
     assert Path("/dev/null").is_char_device()
     with pytest.raises(OutputError, match="No space left"):
         write_text("/dev/full", "x" * 100000, "x")
+
+
+# ------------------------------------------------------------------ game's bound
+
+
+def test_an_events_file_over_the_bound_is_refused_at_once(tmp_path):
+    """32 MiB, what ``game`` finishes in under 10 s (docs/game.md; 1 GiB on today's main,
+    which read this file and analysed it); also several files together."""
+    from ei_coordination.game.empirical import MAX_EVENTS_BYTES
+
+    assert MAX_EVENTS_BYTES == 32 << 20
+    big = tmp_path / "big.jsonl"
+    with open(big, "wb") as f:
+        f.truncate(MAX_EVENTS_BYTES + 1)  # sparse: costs no disk
+    r = _run("game", str(big), timeout=20)
+    _one_line(r, 2, "larger than 32 MiB")
+    halves = []
+    for k in range(2):
+        halves.append(tmp_path / f"half{k}.jsonl")
+        with open(halves[-1], "wb") as f:
+            f.truncate(MAX_EVENTS_BYTES // 2 + 1)
+    _one_line(_run("game", *map(str, halves), timeout=20), 2, "together")

@@ -97,7 +97,10 @@ def parse_events(lines: Iterable[str], source: str = "<events>", dt: float = 0.1
         if not line:
             continue
         n_lines += 1
-        d = gm.parse_json(line, f"{source}:{lineno}", EmpiricalError, "not valid JSON")
+        try:
+            d = json.loads(line)
+        except (ValueError, RecursionError):  # said again, as one line naming the line
+            d = gm.parse_json(line, f"{source}:{lineno}", EmpiricalError, "not valid JSON")
         if not isinstance(d, dict):
             raise EmpiricalError(f"{source}:{lineno}: expected a JSON object per line")
         try:
@@ -135,8 +138,10 @@ def load_events(path: str | Path, dt: float = 0.1, group_size: int | None = None
         raise EmpiricalError(f"events file {p} is not UTF-8 text (byte {exc.start})") from None
 
 
-#: an events file of a 20-minute, 39-robot trial is a few MB; a swarm's, tens
-MAX_EVENTS_BYTES = 1 << 30
+#: an events file of a 20-minute, 39-robot trial is under 2 MiB; a swarm's, tens.  The
+#: bound is what ``game`` reads and analyses in under 10 s (scripts/bench_game.py,
+#: docs/game.md "Limits"); 1 GiB took over 30 s and 1.6 GB of memory
+MAX_EVENTS_BYTES = 32 << 20
 MAX_EVENT_LINE = 1 << 16
 
 
@@ -519,12 +524,12 @@ def halves_drift(trial: TrialEvents, split: float = 0.5) -> list[HalvesDrift]:
     out: list[HalvesDrift] = []
     for m in sorted({e.method for e in trial.events}):
         evs = [e for e in trial.events if e.method == m]
-        early = [e for e in evs if e.start_tick < cut]
-        late = [e for e in evs if e.start_tick >= cut]
+        is_early = np.array([e.start_tick < cut for e in evs], dtype=bool)
         for q in QUANTITIES:
-            a, b = _event_values(early, q), _event_values(late, q)
+            values = _event_values(evs, q)  # one pass over the events per quantity
+            a, b = values[is_early], values[~is_early]
             diff, lo, hi, p = _welch(a, b)
-            overall = float(np.mean(_event_values(evs, q)))
+            overall = float(np.mean(values))
             rel = diff / abs(overall) if overall != 0 and math.isfinite(diff) else float("nan")
             out.append(HalvesDrift(m, q, estimate(a), estimate(b), diff, lo, hi, rel, p))
     return out

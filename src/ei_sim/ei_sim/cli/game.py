@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -246,8 +247,24 @@ def _load_trials(args: argparse.Namespace) -> list[emp.TrialEvents]:
                         f"got {len(sizes)}")
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise _BadInput(f"--dt must be a positive number of seconds, got {args.dt}")
+    _check_total_size(args.events)
     return [emp.load_events(p, args.dt, None if sizes is None else sizes[k])
             for k, p in enumerate(args.events)]
+
+
+def _check_total_size(paths: Sequence[str]) -> None:
+    """The events files together within the one file's bound (each is checked again,
+    regular and within the bound, as it is read): one command finishes in seconds."""
+    total = 0
+    for p in paths:
+        try:
+            total += os.stat(p).st_size
+        except OSError:
+            continue  # said, with its reason, when it is read
+    if len(paths) > 1 and total > emp.MAX_EVENTS_BYTES:
+        raise _BadInput(f"the {len(paths)} events files hold {total / 2**20:.1f} MiB together, "
+                        f"more than the {emp.MAX_EVENTS_BYTES >> 20} MiB one command reads "
+                        "(docs/game.md, \"Bounds on the input\"); analyse fewer at a time")
 
 
 def analyse_events(args: argparse.Namespace) -> tuple[dict, dict]:
