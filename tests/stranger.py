@@ -4,7 +4,8 @@ another key), forged join requests for IDS (a bare request with no MAC, as today
 took, and a sealed one under another key), forged announcements, and it replays every
 message it hears on ``/trial/join``, ``/trial/heartbeat`` and ``/trial/config`` a second
 later, again and again.  It prints, at the end, how many messages it sent of each kind.
-Discovery comes from the environment.  ``stranger.py SECONDS IDS``."""
+Discovery comes from the environment.  ``stranger.py SECONDS IDS``; ``stranger.py SECONDS
+IDS observations`` publishes instead malformed observations to robots IDS, 20 a second."""
 
 from __future__ import annotations
 
@@ -14,7 +15,37 @@ import sys
 import time
 
 
+def junk_observations(seconds: float, ids: list[int]) -> int:
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+
+    from ei_msgs_py import topics
+    from ei_msgs_py.qos import STREAM, to_rclpy
+
+    rclpy.init()
+    node = rclpy.create_node(f"stranger_obs_{secrets.token_hex(4)}")
+    pubs = [node.create_publisher(Float64MultiArray, topics.observation(i), to_rclpy(STREAM))
+            for i in ids]
+    sent = [0]
+
+    def junk() -> None:
+        for p in pubs:
+            p.publish(Float64MultiArray(data=[1.0, 2.0, 3.0]))
+            sent[0] += 1
+
+    node.create_timer(0.05, junk)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(json.dumps({"observations": sent[0]}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
 def main() -> int:
+    if len(sys.argv) > 3 and sys.argv[3] == "observations":
+        return junk_observations(float(sys.argv[1]), [int(i) for i in sys.argv[2].split(",")])
     import rclpy
     from std_msgs.msg import String
 

@@ -123,17 +123,21 @@ def test_telemetry_round_trip():
     evs = [_event(2, 0, Method.REPEL, {"noise": -0.1, "aggression": 0.0, "repel": -0.4}),
            _event(2, 1, Method.NOISE, {}),
            _event(2, 2, Method.AGGRESSION, {"ccc": 1.5})]
-    data = codecs.encode_telemetry(2, 77, evs, total=9, selector="ei", final=True)
+    data = codecs.encode_telemetry(2, 77, evs, total=9, selector="ei", final=True, dropped=4)
     t = codecs.decode_telemetry(data)
     assert (t.robot, t.tick, t.final, t.total, t.selector) == (2, 77, True, 9, "ei")
+    assert t.dropped == 4  # the robot's dropped observations ride in its final telemetry
     assert [e.to_json() for e in t.events] == [e.to_json() for e in evs]
     assert codecs.telemetry_tick(data) == 77
     msg = deserialize_message(data, Float64MultiArray)
-    assert msg.layout.data_offset == codecs.TELEMETRY_PREAMBLE
+    assert msg.layout.data_offset == codecs.FINAL_TELEMETRY_PREAMBLE
     assert msg.layout.dim[1].label.split(",")[:3] == ["robot", "index", "method"]
     empty = codecs.decode_telemetry(codecs.encode_telemetry(4, 5, [], total=0, selector="rnd"))
     assert empty.events == [] and not empty.final and empty.selector == "rnd"
-    assert _mcap_decode("std_msgs/msg/Float64MultiArray", data).layout.data_offset == 5
+    assert empty.dropped == 0
+    assert _mcap_decode("std_msgs/msg/Float64MultiArray", data).layout.data_offset == 6
+    plain = codecs.encode_telemetry(2, 77, evs, total=9, selector="ei")
+    assert deserialize_message(plain, Float64MultiArray).layout.data_offset == 5
 
 
 def test_pose_array_clock_string():

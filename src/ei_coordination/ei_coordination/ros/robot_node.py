@@ -125,7 +125,7 @@ class RobotNode(Node):
         self.events_sent += len(events)
         self.telemetry_pub.publish(codecs.encode_telemetry(
             self.robot_id, tick, events, total=self.events_sent, selector=self.cfg.selector,
-            final=final, token=self.run_token))
+            final=final, token=self.run_token, dropped=self.dropped))
 
 
 #: the selectors whose code a process has warmed up already (:func:`_warm_up`)

@@ -35,7 +35,10 @@ conflict events the robot closed at one tick.  ``layout.dim[0]``: label
 ``ei_telemetry.v1/<selector>``, size = number of events E, stride = E x C;
 ``layout.dim[1]``: label = the C column names joined by commas, size = stride = C;
 ``layout.data_offset`` = 5, the preamble ``[tick, flags (bit 0: final; above it the run token), robot id, E,
-events published so far including these]``; then E rows of C values.  The columns are
+events published so far including these]``; then E rows of C values.  A robot's
+**final** telemetry has ``data_offset`` = 6: its preamble adds the number of
+observations the robot dropped during the trial (malformed, or not this run's), so that
+the simulator counts them with its own (``/trial/diagnostics``); a decoder takes either.  The columns are
 ``robot, index, method, other, start_tick, active_end_tick, next_start_tick, fuel, c,
 dt, ei, reward`` and one ``q.<name>`` per Q-value (NaN where an event has none).
 
@@ -77,6 +80,8 @@ OBS_HEAD = 15  # fixed fields before the variable blocks
 OBS_TICK, OBS_FLAGS, OBS_ROBOT_ID, OBS_K, OBS_L = 0, 1, 2, 3, 4
 OBS_POSE, OBS_VELOCITY, OBS_FUEL, OBS_CARRYING, OBS_HOME = 5, 8, 11, 12, 13
 TELEMETRY_PREAMBLE = 5
+#: a robot's final telemetry has one more preamble value: the observations it dropped
+FINAL_TELEMETRY_PREAMBLE = 6
 EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
                  "next_start_tick", "fuel", "c", "dt", "ei", "reward")
 GRASP_BIT, DROP_BIT = 1, 2
@@ -341,10 +346,14 @@ class Telemetry:
     selector: str
     events: list[ConflictEvent]
     token: int = 0  # the run token (the flags above bit 0)
+    dropped: int = 0  # final telemetry: the observations the robot dropped
 
 
 def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, total: int,
-                     selector: str, final: bool = False, token: int = 0) -> bytes:
+                     selector: str, final: bool = False, token: int = 0,
+                     dropped: int = 0) -> bytes:
+    """One telemetry message; a ``final`` one also carries ``dropped`` (the robot's
+    count of observations it dropped)."""
     qkeys: list[str] = []
     for e in events:
         for k in e.q:
@@ -360,22 +369,24 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for m, k in enumerate(qkeys):
             if k in e.q:
                 rows[j, 12 + m] = e.q[k]
-    pre = np.array([tick, _flags(final, token), robot, len(events), total], dtype=float)
+    pre = [tick, _flags(final, token), robot, len(events), total] + ([dropped] if final else [])
     dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
             (",".join(columns), c, c)]
-    return encode_float64_array(np.concatenate([pre, rows.ravel()]), dims,
-                                data_offset=TELEMETRY_PREAMBLE)
+    return encode_float64_array(np.concatenate([np.array(pre, dtype=float), rows.ravel()]), dims,
+                                data_offset=len(pre))
 
 
 def _telemetry_parts(data: bytes):
     dims, offset, values = decode_float64_array(data)
     if len(dims) != 2 or not dims[0][0].startswith(TELEMETRY_LABEL + "/"):
         raise CodecError(f"not an {TELEMETRY_LABEL} message (dims {dims!r})")
-    if offset != TELEMETRY_PREAMBLE or values.size < offset:
+    if offset not in (TELEMETRY_PREAMBLE, FINAL_TELEMETRY_PREAMBLE) or values.size < offset:
         raise CodecError("telemetry preamble missing")
-    if not _whole_numbers(values[[0, 2, 3, 4]]):
-        raise CodecError("telemetry preamble: tick, robot, count or total is not a whole number")
-    return dims, values
+    whole = [0, 2, 3, 4] + ([5] if offset == FINAL_TELEMETRY_PREAMBLE else [])
+    if not _whole_numbers(values[whole]) or (offset == FINAL_TELEMETRY_PREAMBLE and values[5] < 0):
+        raise CodecError("telemetry preamble: tick, robot, count, total or dropped is not a "
+                         "whole number")
+    return dims, offset, values
 
 
 _MAX_WHOLE = float(2 ** 53)  # whole numbers a float64 holds exactly
@@ -388,18 +399,18 @@ def _whole_numbers(x: np.ndarray) -> bool:
 
 
 def telemetry_tick(data: bytes) -> int:
-    return int(_telemetry_parts(data)[1][0])
+    return int(_telemetry_parts(data)[2][0])
 
 
 def decode_telemetry(data: bytes) -> Telemetry:
-    dims, values = _telemetry_parts(data)
+    dims, offset, values = _telemetry_parts(data)
     selector = dims[0][0][len(TELEMETRY_LABEL) + 1:]
     columns = dims[1][0].split(",")
     c = len(columns)
     n = int(values[3])
-    if values.size != TELEMETRY_PREAMBLE + n * c or columns[:12] != list(EVENT_COLUMNS):
+    if values.size != offset + n * c or columns[:12] != list(EVENT_COLUMNS):
         raise CodecError("telemetry table does not match its layout")
-    rows = values[TELEMETRY_PREAMBLE:].reshape(n, c)
+    rows = values[offset:].reshape(n, c)
     if not _whole_numbers(rows[:, :7]) or np.any((rows[:, 2] < 0) | (rows[:, 2] >= len(Method))):
         raise CodecError("telemetry event: an id, tick or method is not one")
     qcols = [(j, name[2:]) for j, name in enumerate(columns) if name.startswith("q.")]
@@ -414,8 +425,12 @@ def decode_telemetry(data: bytes) -> Telemetry:
     flags = float(values[1])
     if not (0.0 <= flags < 2.0 * MAX_RUN_TOKEN and flags == math.floor(flags)):
         raise CodecError("telemetry flags are not flags")
-    return Telemetry(robot=int(values[2]), tick=int(values[0]),
-                     final=bool(int(flags) & FINAL_FLAG), total=int(values[4]),
-                     selector=selector, events=events, token=int(flags) >> 1)
+    final = bool(int(flags) & FINAL_FLAG)
+    if offset == FINAL_TELEMETRY_PREAMBLE and not final:
+        raise CodecError("telemetry: a drop count in a message that is not final")
+    return Telemetry(robot=int(values[2]), tick=int(values[0]), final=final,
+                     total=int(values[4]), selector=selector, events=events,
+                     token=int(flags) >> 1,
+                     dropped=int(values[5]) if offset == FINAL_TELEMETRY_PREAMBLE else 0)
 
 

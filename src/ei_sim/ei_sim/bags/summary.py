@@ -189,6 +189,13 @@ def describe_diagnostics(diagnostics: dict | None) -> str | None:
     if parts:
         out.append(f"messages dropped by the simulator: {', '.join(parts)}"
                    + (f" and {more} more topics" if more > 0 else ""))
+    robots = diagnostics.get("robots_dropped", {})  # the robots' own counts (final telemetry)
+    if isinstance(robots, dict) and robots and all(
+            isinstance(k, str) and type(v) is int and v >= 0 for k, v in robots.items()):
+        shown = [f"{k} {v}" for k, v in sorted(robots.items())[:20]]
+        out.append(f"messages dropped by the robots: {', '.join(shown)}"
+                   + (f" and {len(robots) - len(shown)} more topics"
+                      if len(robots) > len(shown) else ""))
     for key, what in (("dead", "robots declared dead"), ("missing_final", "no final telemetry from")):
         v = diagnostics.get(key)
         if isinstance(v, list) and v and all(type(x) is int for x in v):

@@ -59,6 +59,7 @@ _PROGRESS_SCHEMA = {
 _SDK_LOGGER = "foxglove.websocket"
 LINGER_S = 0.5  # at the end, how long clients get to take what is queued for them
 STOP_WAIT_S = 1.0  # then how long the server's stop may wait for them
+WATCH_S = 0.2  # how often the server's connections are counted
 
 
 class _Listener:
@@ -93,6 +94,41 @@ class _OverflowCounter(logging.Handler):
             who = text.split("client", 1)[1].split()[0] if "client " in text else "?"
             with self.owner._lock:
                 self.owner.overflowed[who] = self.owner.overflowed.get(who, 0) + 1
+
+
+class _ConnectionWatch:
+    """The clients connected to the server, as the kernel sees them: the server side of
+    every established TCP connection on its port, polled from ``/proc/net/tcp*`` every
+    :data:`WATCH_S` (the SDK reports subscriptions, not connections, so a client that
+    connects and subscribes to nothing, or to what another already has, was not counted:
+    "1 client(s)" with more than 200 connected).  Each remote address and port is one
+    client; a connection shorter than a poll may be missed."""
+
+    def __init__(self, port: int):
+        self.port = port
+        self.peers: set[str] = set()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="live-clients", daemon=True)
+        self._thread.start()
+
+    def poll(self) -> None:
+        from ei_sim.ros.dds import local_port, socket_rows
+
+        try:
+            rows = socket_rows("tcp")
+        except Exception:  # noqa: BLE001 - counting must never break the run
+            return
+        self.peers.update(f[2] for f in rows
+                          if len(f) > 3 and f[3] == "01" and local_port(f) == self.port)
+
+    def _run(self) -> None:
+        while not self._stop.wait(WATCH_S):
+            self.poll()
+
+    def stop(self) -> None:
+        self.poll()
+        self._stop.set()
+        self._thread.join(2 * WATCH_S + 1.0)
 
 
 class LiveServer:
@@ -140,6 +176,7 @@ class LiveServer:
             raise ConfigError(f"{flag}: cannot listen on {url_host(host)}:{port}: {why}") from None
         self.host = host
         self.port = int(self.server.port)
+        self._watch = _ConnectionWatch(self.port)
         self.channels: dict[str, tuple[object, Callable[[bytes], int | None] | None]] = {}
         schemas: dict[str, object] = {}
         for spec in specs:
@@ -288,13 +325,15 @@ class LiveServer:
 
     def stats(self) -> dict:
         with self._lock:
-            return {"clients": len(self.clients), "logged": self.logged,
-                    "overflowed": dict(self.overflowed), "cut": self.cut}
+            subscribed = len(self.clients)
+            return {"clients": max(subscribed, len(self._watch.peers)), "subscribed": subscribed,
+                    "logged": self.logged, "overflowed": dict(self.overflowed), "cut": self.cut}
 
     def describe(self) -> str:
         """One line for the end of the run."""
         s = self.stats()
-        text = f"{s['clients']} client(s), {s['logged']} messages sent"
+        text = (f"{s['clients']} client(s) ({s['subscribed']} subscribed), {s['logged']} "
+                "messages sent")
         if s["overflowed"]:
             text += ("; outbox overflowed (oldest messages dropped for that client) for "
                      + ", ".join(f"{k} ({v}x)" for k, v in sorted(s["overflowed"].items())))
@@ -309,6 +348,7 @@ class LiveServer:
         if self._closed:
             return
         self._closed = True
+        self._watch.poll()  # the clients still connected count too
         if self.subscriptions and linger_s > 0:
             time.sleep(linger_s)
         try:
@@ -322,6 +362,7 @@ class LiveServer:
                 self.cut = _cut_connections(self.port)
                 stopper.join(STOP_WAIT_S)
         finally:
+            self._watch.stop()
             logging.getLogger(_SDK_LOGGER).removeHandler(self._counter)
 
     def __enter__(self) -> "LiveServer":

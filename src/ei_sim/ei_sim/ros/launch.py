@@ -445,7 +445,7 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                 summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
                 ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
                 sim_robots=len(mine),
-                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped={**sim.dropped, **_host_drops(host)},
+                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped={**sim.dropped, **_robot_drops(sim), **_host_drops(host)},
                 missing_final=sorted(sim.missing_final), record=record,
                 child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
                 recording_incomplete=recording_lost[0] is not None)
@@ -459,6 +459,15 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
                           f"the bag {record} may be incomplete")
     result.total_wall_s = time.monotonic() - t_start
     return result
+
+
+def _robot_drops(sim) -> dict[str, int]:
+    """The observations the robots dropped (their final telemetry says), as ``dropped``
+    entries beside the simulator's own."""
+    from ei_msgs_py import topics
+
+    return {f"{topics.observation(i)} (at the robot)": n
+            for i, n in sorted(getattr(sim, "robots_dropped", {}).items())}
 
 
 def _host_drops(host) -> dict[str, int]:

@@ -122,6 +122,7 @@ class SimNode(Node):
         self.events: list[ConflictEvent] = []
         self.late_commands = 0
         self.dropped: dict[str, int] = {}  # malformed messages dropped, per topic
+        self.robots_dropped: dict[int, int] = {}  # robot -> observations it dropped (final telemetry)
         self.telemetry_lost: dict[int, int] = {}
         self.recorder_ready = False
         self.wall_s = 0.0
@@ -342,6 +343,8 @@ class SimNode(Node):
         self._received[i] += len(t.events)
         if t.final:
             self._final_total[i] = t.total
+            if t.dropped:  # what the robot dropped, counted with what this node dropped
+                self.robots_dropped[i] = t.dropped
             self.schedule.final_received(i)
 
     def complete(self) -> None:
@@ -371,7 +374,9 @@ class SimNode(Node):
         summary itself stays the headless run's)."""
         return {"dropped": dict(sorted(self.dropped.items())), "late_commands": self.late_commands,
                 "dead": sorted(self.dead), "missing_final": sorted(self.missing_final),
-                "telemetry_lost": {str(k): v for k, v in sorted(self.telemetry_lost.items())}}
+                "telemetry_lost": {str(k): v for k, v in sorted(self.telemetry_lost.items())},
+                "robots_dropped": {topics.observation(i): n
+                                   for i, n in sorted(self.robots_dropped.items())}}
 
     @property
     def ticks_per_s(self) -> float:
