@@ -243,3 +243,34 @@ def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain, shared_key)
     code, err = _done(_robots(ros_domain, "1", "--sim-timeout", "2"))
     assert code == 1 and err.count("\n") == 1 and "no simulator heard within 2 s" in err, err
     assert time.monotonic() - t0 < 20
+
+
+def test_a_late_robot_host_is_refused_with_one_line(ros_domain, shared_key):
+    """Robot 2 joins and the trial runs; a host that asks for robot 2 once the trial is
+    running is refused at once (the book is closed), one line, exit 2 (today's main
+    waited and exited 1; after the end it took the "over" announcement for garbage)."""
+    pytest.importorskip("rclpy")
+    sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "300", "--remote-robots",
+                                  "2", "--domain-id", str(ros_domain), "--peers", "127.0.0.1",
+                                  "--join-timeout", "60", "-v"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = _robots(ros_domain, "2")
+        end = time.monotonic() + 60
+        while time.monotonic() < end:  # until the launcher's join phase is over
+            line = sim.stderr.readline()
+            if "graph up" in line or not line:
+                break
+        t0 = time.monotonic()
+        code, err = _done(_robots(ros_domain, "2", "--sim-timeout", "20"))
+        assert code == 2 and err.count("\n") == 1, err
+        assert "refused" in err and ("has started already" in err or "is over" in err), err
+        assert time.monotonic() - t0 < 15
+        assert _done(first)[0] == 0
+        code, _ = _done(sim)
+        assert code == 0
+    finally:
+        for p in (sim,):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
