@@ -6,6 +6,15 @@ sim --json``, and the bytes that crossed the robot hosts' links per robot per se
 Needs root (``ip netns``, ``nft``).  Usage::
 
     sudo .venv/bin/python scripts/bench_hosts.py [--robots 39] [--duration 300] [--seed 1]
+        [--modes key] [--repeat 1]
+
+``--modes`` (comma-separated; default ``key``), the authentication of the multi-host
+runs (issue 25): ``insecure``, the hosts' protocol without a MAC (``--insecure``);
+``key``, the protocol as shipped, every join request, announcement and heartbeat sealed
+(``--key-file``, a fresh key); ``tick``, that and a MAC computed and checked on every
+per-tick message of the robots as well (observations, commands, telemetry;
+``scripts/tick_mac.py``).  ``--repeat R`` runs the modes R times in alternating rounds,
+so that each mode sees the same machine, and prints every run.
 
 The simulator's host runs no robot; robots 0..N/2-1 run on host r1, the rest on r2.
 Fast DDS over UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``), static peers.  Bytes are
@@ -22,6 +31,7 @@ import re
 import secrets
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,8 +50,17 @@ def _wall(err: str) -> float:
     return float(m.group(1))
 
 
-def multi_host(trial: list[str], robots: int, loss: int) -> dict:
+TICK_MAC = [sys.executable, str(ROOT / "scripts" / "tick_mac.py")]
+MODES = ("insecure", "key", "tick")
+
+
+def multi_host(trial: list[str], robots: int, loss: int, mode: str = "key",
+               key_file: str | None = None) -> dict:
     env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS="UDPv4", PYTHONUNBUFFERED="1")
+    if mode == "insecure":
+        auth, cli = ["--insecure"], CLI
+    else:
+        auth, cli = ["--key-file", str(key_file)], (TICK_MAC if mode == "tick" else CLI)
     half = robots // 2
     split = {"r1": f"0-{half - 1}", "r2": f"{half}-{robots - 1}"}
     domain = secrets.randbelow(233)
@@ -50,12 +69,13 @@ def multi_host(trial: list[str], robots: int, loss: int) -> dict:
             for h in net.hosts:
                 net.loss(h, loss)
         a = net.addr
-        sim = net.popen("sim", CLI + ["launch", *trial, "--remote-robots", f"0-{robots - 1}",
+        sim = net.popen("sim", cli + ["launch", *trial, "--remote-robots", f"0-{robots - 1}",
                                       "--domain-id", str(domain), "--peers",
                                       f"{a['r1']},{a['r2']}", "--join-timeout", "120",
-                                      "--json", "-v"], env)
-        hosts = [net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain),
-                                     "--peers", a["sim"]], env) for h, ids in split.items()]
+                                      "--json", "-v", *auth], env)
+        hosts = [net.popen(h, cli + ["robots", "--ids", ids, "--domain-id", str(domain),
+                                     "--peers", a["sim"], *auth], env)
+                 for h, ids in split.items()]
         netns.wait_line(sim, "graph up", 180)
         b0 = net.link_bytes("r1") + net.link_bytes("r2")
         netns.wait_line(sim, "trial done", 3600)
@@ -84,7 +104,15 @@ def main() -> int:
     ap.add_argument("--selector", default="ei")
     ap.add_argument("--losses", default="0,5", help="packet loss percentages to run (default 0,5)")
     ap.add_argument("--no-single", action="store_true", help="skip the one-host run")
+    ap.add_argument("--modes", default="key",
+                    help="authentication of the 3-host runs: insecure, key, tick (default key)")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of the modes (default 1)")
     args = ap.parse_args()
+    modes = [m.strip() for m in args.modes.split(",")]
+    if not modes or any(m not in MODES for m in modes) or args.repeat < 1:
+        print(f"bench_hosts: --modes takes {', '.join(MODES)}; --repeat at least 1",
+              file=sys.stderr)
+        return 2
     why = netns.unavailable()
     if why:
         print(f"bench_hosts: cannot run: {why}", file=sys.stderr)
@@ -101,14 +129,28 @@ def main() -> int:
         one = single_host(trial)
         print(f"  one host (2 robot processes):       {one['wall']:7.2f} s wall, "
               f"{args.duration / one['wall']:5.1f}x real time, exact: {one['json'] == headless}")
-    for loss in [int(x) for x in args.losses.split(",")]:
-        r = multi_host(trial, args.robots, loss)
-        per = r["bytes"] / args.robots / args.duration
-        extra = f", {r['dropped']} packets dropped" if loss else ""
-        print(f"  3 hosts, {loss}% loss on every host: {r['wall']:7.2f} s wall, "
-              f"{args.duration / r['wall']:5.1f}x real time, exact: {r['json'] == headless}; "
-              f"{per / 1000:.1f} kB per robot per simulated second over the links "
-              f"({per * args.duration / (args.duration * 10):.0f} B per robot per tick){extra}")
+    with tempfile.TemporaryDirectory(prefix="bench_hosts_") as tmp:
+        from ei_sim.auth import write_key_file
+
+        key_file = write_key_file(Path(tmp) / "run.key")
+        rtf: dict[tuple[int, str], list[float]] = {}
+        for _ in range(args.repeat):
+            for loss in [int(x) for x in args.losses.split(",")]:
+                for mode in modes:
+                    r = multi_host(trial, args.robots, loss, mode, key_file)
+                    per = r["bytes"] / args.robots / args.duration
+                    extra = f", {r['dropped']} packets dropped" if loss else ""
+                    rtf.setdefault((loss, mode), []).append(args.duration / r["wall"])
+                    print(f"  3 hosts, {loss}% loss on every host, {mode + ':':9} "
+                          f"{r['wall']:7.2f} s wall, {args.duration / r['wall']:5.1f}x real time, "
+                          f"exact: {r['json'] == headless}; "
+                          f"{per / 1000:.1f} kB per robot per simulated second over the links "
+                          f"({per * args.duration / (args.duration * 10):.0f} B per robot per "
+                          f"tick){extra}", flush=True)
+    if args.repeat > 1 or len(modes) > 1:
+        for (loss, mode), values in sorted(rtf.items()):
+            print(f"  {loss}% loss, {mode}: best {max(values):.1f}x, median "
+                  f"{sorted(values)[len(values) // 2]:.1f}x real time over {len(values)} run(s)")
     print(f"  (bench wall time {time.monotonic() - t0:.0f} s)")
     return 0
 

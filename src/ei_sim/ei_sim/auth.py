@@ -21,7 +21,6 @@ and fresh (counters still refuse a replay; nothing refuses a forgery).
 
 from __future__ import annotations
 
-import hashlib
 import hmac
 import json
 import os
@@ -135,7 +134,7 @@ def mac(key: bytes, kind: str, sender: str, token: int, counter: int, body: str)
     parts = [kind.encode(), sender.encode(), str(int(token)).encode(), str(int(counter)).encode(),
              body.encode()]
     msg = _DOMAIN + b"".join(len(x).to_bytes(4, "big") + x for x in parts)
-    return hmac.new(key, msg, hashlib.sha256).hexdigest()
+    return hmac.digest(key, msg, "sha256").hex()
 
 
 @dataclass(frozen=True)
