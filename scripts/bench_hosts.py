@@ -81,11 +81,20 @@ def multi_host(trial: list[str], robots: int, loss: int, mode: str = "key",
         netns.wait_line(sim, "trial done", 3600)
         b1 = net.link_bytes("r1") + net.link_bytes("r2")
         code, out, err = netns.finish(sim, 120)
-        codes = [netns.finish(p, 60)[0] for p in hosts]
+        ends = [netns.finish(p, 60) for p in hosts]
+        codes = [e[0] for e in ends]
         dropped = sum(net.dropped(h) for h in net.hosts) if loss else 0
     if code != 0 or any(codes):
         raise SystemExit(f"run failed: launcher {code}, robot hosts {codes}\n{err[-2000:]}")
-    return {"wall": _wall(err), "json": out, "bytes": b1 - b0, "dropped": dropped}
+    macs = [_mac_spent(e) for e in [err] + [e[2] for e in ends]]
+    return {"wall": _wall(err), "json": out, "bytes": b1 - b0, "dropped": dropped,
+            "macs": macs if all(m is not None for m in macs) else None}
+
+
+def _mac_spent(err: str) -> tuple[int, float] | None:
+    """``scripts/tick_mac.py``'s count of one process: (MACs, seconds)."""
+    m = re.search(r"tick_mac: (\d+) MACs in ([\d.]+) s", err)
+    return (int(m.group(1)), float(m.group(2))) if m else None
 
 
 def single_host(trial: list[str]) -> dict:
@@ -147,6 +156,12 @@ def main() -> int:
                           f"{per / 1000:.1f} kB per robot per simulated second over the links "
                           f"({per * args.duration / (args.duration * 10):.0f} B per robot per "
                           f"tick){extra}", flush=True)
+                    if r["macs"]:
+                        (n0, s0), *rest = r["macs"]
+                        print(f"      per-tick MACs: simulator's host {n0} in {s0:.3f} s "
+                              f"({100 * s0 / r['wall']:.1f}% of the wall), robot hosts "
+                              + ", ".join(f"{n} in {t:.3f} s ({100 * t / r['wall']:.1f}%)"
+                                          for n, t in rest), flush=True)
     if args.repeat > 1 or len(modes) > 1:
         for (loss, mode), values in sorted(rtf.items()):
             print(f"  {loss}% loss, {mode}: best {max(values):.1f}x, median "

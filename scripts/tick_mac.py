@@ -9,14 +9,18 @@ is not put on the wire (the messages' layouts stay the project's); that is 64 by
 robot per tick, about 5 % of what crosses a robot host's link (docs/hosts.md).  Not part
 of the project's run path: a benchmark's wrapper.
 
-Usage: ``python scripts/tick_mac.py SUBCOMMAND ...`` (the arguments of ``ei-forage``).
+Usage: ``python scripts/tick_mac.py SUBCOMMAND ...`` (the arguments of ``ei-forage``); at
+exit it says on stderr how many MACs the process computed and the time they took
+(``tick_mac: N MACs in S s``), which ``bench_hosts.py`` reports beside the run's wall.
 """
 
 from __future__ import annotations
 
+import atexit
 import hmac
 import os
 import sys
+import time
 
 
 def _key() -> bytes:
@@ -28,13 +32,25 @@ def _key() -> bytes:
     return bytes(32)
 
 
+#: MACs computed in this process and the time they took (said at exit, on stderr)
+SPENT = {"macs": 0, "s": 0.0}
+
+
+def _say_spent() -> None:
+    print(f"tick_mac: {SPENT['macs']} MACs in {SPENT['s']:.3f} s", file=sys.stderr, flush=True)
+
+
 def install(key: bytes) -> None:
     """Wrap the codecs the simulator and robot nodes call (by module attribute)."""
     from ei_msgs_py import codecs
 
     def tag(data: bytes, token: int, n: int) -> bytes:
+        t0 = time.perf_counter()
         head = int(token).to_bytes(8, "big") + int(n).to_bytes(8, "big", signed=True)
-        return hmac.digest(key, head + bytes(data), "sha256")
+        out = hmac.digest(key, head + bytes(data), "sha256")
+        SPENT["s"] += time.perf_counter() - t0
+        SPENT["macs"] += 1
+        return out
 
     def check(data: bytes, token: int, n: int) -> None:
         got = tag(data, token, n)
@@ -84,6 +100,7 @@ def install(key: bytes) -> None:
 
 def main() -> int:
     install(_key())
+    atexit.register(_say_spent)
     from ei_sim.cli.main import main as cli
 
     return cli(sys.argv[1:])

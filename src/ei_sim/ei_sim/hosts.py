@@ -2,18 +2,22 @@
 protocol's messages and the simulator's book of which host runs which robots.
 
 No rclpy here (:mod:`ei_sim.ros.hosts` is the shell).  The protocol, in two latched
-topics (docs/hosts.md):
+topics (docs/hosts.md), each message sealed in an :class:`ei_sim.auth.Envelope` (HMAC
+under the run's shared key, the run token, a counter):
 
-* a robot host publishes a **join request** on ``/trial/join``: ``{"nonce", "version",
-  "ids", "host"}`` (the nonce names this process; ``version`` the project's);
 * the simulator's host publishes the **trial** on ``/trial/config``: the trial config,
-  seed, run token, its version, the robot ids it expects from other hosts, and its
-  answer to every request so far (``replies``: nonce -> accepted ids or the reason of
-  a refusal).  A robot host takes its config and seed from there, never from a file.
+  seed, run token, its version, the robot ids it expects from other hosts, its state
+  (:class:`TrialState`) and its answer to every request so far (``replies``: nonce ->
+  accepted ids or the reason of a refusal).  A robot host takes its config and seed
+  from there, never from a file;
+* a robot host that heard a trial publishes a **join request** for it on ``/trial/join``:
+  ``{"nonce", "version", "ids", "host"}`` (the nonce names this process; ``version`` the
+  project's), sealed with that trial's run token.
 
-A request is refused when its version differs, when it asks for ids the trial does not
-have or runs on the simulator's host, or for ids another host already runs.  Every
-message is checked (JSON object, types, sizes) before it is used.
+A request is refused when the trial is no longer joining, when its version differs, when
+it asks for ids the trial does not have or runs on the simulator's host, or for ids
+another host already runs.  Every message is checked (JSON object, types, sizes) before
+it is used.
 """
 
 from __future__ import annotations
