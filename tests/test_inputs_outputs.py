@@ -184,3 +184,13 @@ def test_an_events_file_over_the_bound_is_refused_at_once(tmp_path):
         with open(halves[-1], "wb") as f:
             f.truncate(MAX_EVENTS_BYTES // 2 + 1)
     _one_line(_run("game", *map(str, halves), timeout=20), 2, "together")
+
+
+def test_a_plugin_that_is_not_a_regular_file_is_one_line(tmp_path):
+    """EI_FORAGING_PLUGINS naming a FIFO hung every command at import (the kernel
+    cache's digest read it)."""
+    fifo = tmp_path / "plugin.py"
+    os.mkfifo(fifo)
+    r = subprocess.run(CLI + ["sim", "--duration", "1"], capture_output=True, text=True,
+                       timeout=30, env=dict(os.environ, EI_FORAGING_PLUGINS=str(fifo)))
+    _one_line(r, 2, "not a regular file")

@@ -77,7 +77,8 @@ def source_digest(dirs: list[Path], plugins: list[tuple[str, Path]] = ()) -> str
         for f in files:
             h.update(f"plugin:{name}/{f.name}".encode())
             try:
-                h.update(f.read_bytes())
+                # not a regular file (a FIFO would block here): loading it will say so
+                h.update(f.read_bytes() if f.is_file() else b"?")
             except OSError:  # unreadable: loading it will say so
                 h.update(b"?")
             h.update(b"\0")

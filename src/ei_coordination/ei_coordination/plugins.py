@@ -23,6 +23,7 @@ import hashlib
 import importlib
 import importlib.util
 import os
+import stat
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -54,6 +55,8 @@ def module_name(entry: str) -> str:
     if not _is_file(entry):
         return entry
     try:
+        if not stat.S_ISREG(os.stat(entry).st_mode):  # a FIFO would block the read for ever
+            raise PluginError(f"{ENV}: {entry} is not a regular file")
         digest = hashlib.sha256(Path(entry).read_bytes()).hexdigest()[:12]
     except OSError as e:
         raise PluginError(f"{ENV}: cannot read {entry}: {e.strerror}") from None
