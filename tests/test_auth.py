@@ -223,7 +223,8 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     assert "evil:1" not in err.replace("claiming to be robot host evil:1", "")
     assert "joined with robots 2" in err and "joined with robots 3" in err
     warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)
-    assert "/trial/join (unauthenticated)" in warning and "/trial/join (malformed)" in warning
+    for why in ("unauthenticated", "malformed", "replayed"):
+        assert f"/trial/join ({why})" in warning, warning
     for rc, _, herr in results:
         assert rc == 0, herr
         assert "the trial is over" in herr

@@ -260,7 +260,8 @@ def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
     assert "joined with robots 2" in err and "joined with robots 3" in err
     assert "robot host evil:1 joined" not in err
     warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)
-    assert "/trial/join (unauthenticated)" in warning and "/trial/join (malformed)" in warning
+    for why in ("unauthenticated", "malformed", "replayed"):
+        assert f"/trial/join ({why})" in warning, warning
     assert json.loads(sent)["replayed"] > 0 and json.loads(sent)["forged"] > 0
     for h, p in hosts.items():
         rc, _, herr = finish(p, 30)
