@@ -94,9 +94,11 @@ def test_yaml_alias_bombs_are_refused_at_once(tmp_path, capsys):
     assert status == 2 and "YAML anchors and aliases are not accepted" in err
 
 
-def test_an_endless_device_is_read_only_a_megabyte_deep(capsys):
+def test_an_endless_device_is_refused_before_it_is_read(capsys):
+    """Once read a megabyte deep; since issue 25 a device is refused before it is opened
+    (a FIFO would have blocked the open)."""
     status, err = run_main(SIM + ["--config", "/dev/zero"], capsys)
-    assert status == 2 and "is larger than 1024 KiB" in err
+    assert status == 2 and "is a device, not a regular file" in err
 
 
 def test_error_lines_quote_only_an_excerpt(capsys):

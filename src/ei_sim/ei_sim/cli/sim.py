@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from contextlib import ExitStack
 
@@ -38,13 +37,13 @@ def run(args: argparse.Namespace) -> int:
     try:  # opened (under a temporary name) before the trial: a bad path costs no trial
         with ExitStack() as stack:
             try:
-                events_out = stack.enter_context(open_output(args.events or os.devnull,
-                                                             "events file"))
+                events_out = (stack.enter_context(open_output(args.events, "events file"))
+                              if args.events else None)
             except OutputError as e:
                 return fail(str(e))  # bad input: exit 2
             with progress_bar(cfg.ticks, f"sim {cfg.robots} robots", args.progress) as bar:
                 result = run_trial(cfg, args.seed, thresholds=thresholds, progress=bar.update)
-            if args.events:
+            if events_out is not None:
                 for ev in sorted(result.events, key=lambda e: (e.start_tick, e.robot)):
                     events_out.write(json.dumps(ev.to_json(), sort_keys=True) + "\n")
     except OutputError as e:  # a full disk, found while writing: exit 1
