@@ -194,3 +194,14 @@ def test_a_plugin_that_is_not_a_regular_file_is_one_line(tmp_path):
     r = subprocess.run(CLI + ["sim", "--duration", "1"], capture_output=True, text=True,
                        timeout=30, env=dict(os.environ, EI_FORAGING_PLUGINS=str(fifo)))
     _one_line(r, 2, "not a regular file")
+
+
+def test_a_full_device_for_the_bag_is_one_line(ros_domain):
+    """``--record`` writes the bag under its own name by design (docs/reliability.md); an
+    OS error is one line and a non-zero exit (it ended in ``...: None``)."""
+    pytest.importorskip("rclpy")
+    r = _run("launch", "--robots", "3", "--duration", "20", "--record", "/dev/full", timeout=120)
+    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
+    errors = [line for line in r.stderr.splitlines() if "error" in line]
+    assert errors == ["ei-forage: error: composed recorder: cannot write bag: No space left "
+                      "on device"], r.stderr

@@ -40,7 +40,8 @@ def open_run_bag(path: str, config_text: str, seed: int, robots: int, marker_eve
     try:
         bag = BagWriter(path, custom_data={"ei.config": config_text, "ei.seed": str(seed)})
     except OSError as e:
-        raise ConfigError(f"cannot write bag: {e.strerror}: {e.filename}") from None
+        where = f": {e.filename}" if e.filename else ""  # a write has none (a full disk)
+        raise ConfigError(f"cannot write bag: {e.strerror or e}{where}") from None
     stamps = {}
     for spec in topics.run_topics(robots, marker_every):
         bag.add_topic(spec.name, spec.type_name, to_bag_yaml(spec.qos))
