@@ -145,6 +145,16 @@ def test_remote_robots_without_a_key_are_refused_with_how_to_make_one(argv, tmp_
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
 
 
+def test_insecure_runs_without_a_key_and_says_so(ros_domain, monkeypatch):
+    pytest.importorskip("rclpy")
+    monkeypatch.delenv(ENV_KEY_FILE, raising=False)
+    code, _, err = _done(_robots(ros_domain, "1", "--insecure", "--sim-timeout", "1"), 40)
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 2, err  # no simulator: the warning, then the error
+    assert "--insecure" in lines[0] and "not authenticated" in lines[0]
+    assert "no simulator heard within 1 s" in lines[1]
+
+
 def test_key_flags_without_remote_robots_are_refused():
     r = subprocess.run(CLI + ["launch", "--insecure"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--insecure needs --remote-robots" in r.stderr

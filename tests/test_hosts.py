@@ -169,7 +169,7 @@ def test_bad_input_one_line_exit_2(args, words):
 def test_robots_help_names_the_flags():
     r = subprocess.run(CLI + ["robots", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
-    for flag in ("--ids", "--domain-id", "--peers", "--sim-timeout"):
+    for flag in ("--ids", "--domain-id", "--peers", "--sim-timeout", "--key-file", "--insecure"):
         assert flag in r.stdout
 
 
