@@ -16,10 +16,19 @@ import time
 import pytest
 
 from ei_coordination.config import ConfigError
-from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, format_ids, parse_ids,
-                          parse_peers)
+from ei_sim.auth import ENV_KEY_FILE, write_key_file
+from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, TrialState, format_ids,
+                          parse_ids, parse_peers)
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
+
+
+@pytest.fixture
+def shared_key(tmp_path, monkeypatch):
+    """A key for the run, given to every command through EI_FORAGING_KEY_FILE."""
+    path = write_key_file(tmp_path / "run.key")
+    monkeypatch.setenv(ENV_KEY_FILE, str(path))
+    return path
 
 
 # ------------------------------------------------------------------ pure
@@ -76,6 +85,26 @@ def test_join_book_accepts_each_remote_robot_once():
     assert book.request(_req("f", [5])) == (True, "")
     assert book.complete and book.owner == {3: "a", 4: "a", 5: "f"}
     assert set(book.accepted_hosts()) == {"a", "f"}
+
+
+@pytest.mark.parametrize("state", list(TrialState))
+def test_every_state_of_the_protocol_round_trips(state):
+    """One table of states for both sides: each one, "over" among them, survives the
+    announcement's JSON (today's main refused "over" on the robot hosts' side)."""
+    a = TrialAnnouncement(version="v", config="{}", seed=1, run_token=2, remote=[1], state=state)
+    b = TrialAnnouncement.from_json(a.to_json())
+    assert b.state is state and json.loads(a.to_json())["state"] == state.value
+    assert TrialAnnouncement.from_json(json.dumps(dict(json.loads(a.to_json()),
+                                                       state=state.value))).state is state
+
+
+def test_a_closed_book_refuses_every_request_with_its_reason():
+    for state, words in ((TrialState.RUNNING, "has started already"),
+                         (TrialState.OVER, "the trial is over"),
+                         (TrialState.ABORTED, "gave up")):
+        book = JoinBook(robots=4, remote=[2, 3], state=state)
+        ok, why = book.request(_req("late", [2]))
+        assert not ok and words in why and book.owner == {}
 
 
 def test_messages_round_trip_and_refuse_garbage():
@@ -140,7 +169,7 @@ def test_bad_input_one_line_exit_2(args, words):
 def test_robots_help_names_the_flags():
     r = subprocess.run(CLI + ["robots", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
-    for flag in ("--ids", "--domain-id", "--peers", "--sim-timeout"):
+    for flag in ("--ids", "--domain-id", "--peers", "--sim-timeout", "--key-file", "--insecure"):
         assert flag in r.stdout
 
 
@@ -168,7 +197,7 @@ def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return p.returncode, err
 
 
-def test_refusals_on_both_sides_and_the_join_timeout(ros_domain):
+def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
     """Robots 1-2 are expected from other hosts.  A host of another version, one asking
     for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one
     asking for robot 1 after another host got it are each refused: one line on the robot
@@ -208,9 +237,40 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain):
     assert "4 robot host(s) refused" in lines[-1]
 
 
-def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain):
+def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain, shared_key):
     pytest.importorskip("rclpy")
     t0 = time.monotonic()
     code, err = _done(_robots(ros_domain, "1", "--sim-timeout", "2"))
     assert code == 1 and err.count("\n") == 1 and "no simulator heard within 2 s" in err, err
     assert time.monotonic() - t0 < 20
+
+
+def test_a_late_robot_host_is_refused_with_one_line(ros_domain, shared_key):
+    """Robot 2 joins and the trial runs; a host that asks for robot 2 once the trial is
+    running is refused at once (the book is closed), one line, exit 2 (today's main
+    waited and exited 1; after the end it took the "over" announcement for garbage)."""
+    pytest.importorskip("rclpy")
+    sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "300", "--remote-robots",
+                                  "2", "--domain-id", str(ros_domain), "--peers", "127.0.0.1",
+                                  "--join-timeout", "60", "-v"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = _robots(ros_domain, "2")
+        end = time.monotonic() + 60
+        while time.monotonic() < end:  # until the launcher's join phase is over
+            line = sim.stderr.readline()
+            if "graph up" in line or not line:
+                break
+        t0 = time.monotonic()
+        code, err = _done(_robots(ros_domain, "2", "--sim-timeout", "20"))
+        assert code == 2 and err.count("\n") == 1, err
+        assert "refused" in err and ("has started already" in err or "is over" in err), err
+        assert time.monotonic() - t0 < 15
+        assert _done(first)[0] == 0
+        code, _ = _done(sim)
+        assert code == 0
+    finally:
+        for p in (sim,):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
