@@ -101,7 +101,7 @@ def test_numbers_beyond_the_parsers_limits_in_a_config_file_are_one_line(tmp_pat
 
 
 def test_a_full_device_for_the_events_is_one_line_exit_1():
-    _one_line(_run("sim", "--duration", "5", "--events", "/dev/full"), 1,
+    _one_line(_run("sim", "--world", "direct", "--robots", "8", "--duration", "10", "--events", "/dev/full"), 1,
               "No space left on device")
 
 

@@ -41,7 +41,11 @@ class RunBagWriter(BagWriter):
     def __init__(self, path: str | os.PathLike[str], **kwargs):
         self.final_path = Path(path)
         self.finished = False
-        super().__init__(partial_path(path), **kwargs)
+        # a name that is not a regular file (a device such as /dev/full, a FIFO) is written
+        # in place: a rename onto it would replace the device with a file, and the partial
+        # name would be a new file beside it (in /dev)
+        self.in_place = os.path.lexists(self.final_path) and not self.final_path.is_file()
+        super().__init__(self.final_path if self.in_place else partial_path(path), **kwargs)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, *args, **kwargs) -> None:
         super().write(topic, data, log_time_ns, *args, **kwargs)
@@ -49,7 +53,7 @@ class RunBagWriter(BagWriter):
             self.finished = True
 
     def close(self) -> None:
-        if self.closed or not self.finished:
+        if self.closed or not self.finished or self.in_place:
             super().close()  # a run cut short: the bag keeps its partial name
             return
         written = self.path
