@@ -205,3 +205,8 @@ def test_a_full_device_for_the_bag_is_one_line(ros_domain):
     errors = [line for line in r.stderr.splitlines() if "error" in line]
     assert errors == ["ei-forage: error: composed recorder: cannot write bag: No space left "
                       "on device"], r.stderr
+    # written in place: the device is still a device, and nothing was left beside it
+    import stat
+
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    assert not os.path.lexists("/dev/full.partial.mcap")
