@@ -1,4 +1,4 @@
-"""The pure core must import with rclpy blocked (DESIGN.md: functional core)."""
+"""The pure core must import with rclpy blocked (docs/architecture.md: a functional core)."""
 
 import subprocess
 import sys

@@ -1,7 +1,7 @@
 """Trial configuration: frozen dataclasses with documented defaults.
 
 The paper gives no parameter values; every default below that is not a TeamBots /
-Nomad N150 constant (DESIGN.md, "World defaults") is the project's own choice and is
+Nomad N150 constant (docs/world.md) is the project's own choice and is
 named as such in the README.  A config file (TOML or YAML) has one table per section
 (``world``, ``cost``, ``robot``, ``learning``, ``acim``, ``trial``) whose keys are the
 field names below; the same dotted names (``world.arena_size``) are the ROS

@@ -70,8 +70,8 @@ def trial_config_from_parameters(node: Node) -> tuple[TrialConfig, int]:
 
     Precedence: defaults, ``config_file``, ``config`` (JSON), then any config field given
     as a dotted parameter (``-p learning.rho:=0.5``, the names of
-    :func:`~ei_coordination.config.flatten`, DESIGN.md: config fields are ROS
-    parameters), then ``robots`` and ``selector``.
+    :func:`~ei_coordination.config.flatten`: config fields are ROS parameters,
+    docs/architecture.md), then ``robots`` and ``selector``.
     """
     p = {name: node.get_parameter(name).value for name, _ in _TRIAL_PARAMETERS}
     cfg = TrialConfig()

@@ -1,6 +1,6 @@
 """The robot node: one robot = the headless runner's controller behind topics.
 
-Wiring only (DESIGN.md, style 1).  The node subscribes to its own observation topic
+Wiring only (docs/architecture.md: a node is wiring).  The node subscribes to its own observation topic
 and nothing else (plus ``/clock``, through rclpy's time source when ``use_sim_time``
 is true); it publishes its command and its telemetry.  On each observation it
 checks the message's values (:func:`ei_msgs_py.codecs.observation_values`: exactly
