@@ -20,7 +20,7 @@ def run_events(tmp_path, *args):
 
 @pytest.mark.parametrize("selector, cost", [("ei", "known"), ("ei-nofuel", "unknown")])
 def test_events_recompute_and_q_values_follow_the_rewards(tmp_path, selector, cost):
-    summary, events = run_events(tmp_path, "--robots", "8", "--duration", "120",
+    summary, events = run_events(tmp_path, "--robots", "15", "--duration", "120",
                                  "--selector", selector, "--cost", cost, "--seed", "2")
     assert len(events) == summary["conflicts"] > 20
     lc = LearningConfig()

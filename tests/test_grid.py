@@ -68,7 +68,7 @@ def test_a_grid_cell_must_have_a_size():
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="positive size"):
             Grid(5.0, bad, 10)
-    assert not worthwhile(16.7, 1.4) and worthwhile(17.0, 1.4)  # 12 cells a side, then 13
+    assert not worthwhile(8.3, 1.4) and worthwhile(8.5, 1.4)  # 6 cells a side, then 7
 
 
 def test_the_gripper_takes_the_same_puck_through_the_grid():

@@ -91,7 +91,9 @@ def open_run_bag(path: str, config_text: str, seed: int, robots: int, marker_eve
         bag = RunBagWriter(path, compression=COMPRESSION,
                            custom_data={"ei.config": config_text, "ei.seed": str(seed)})
     except OSError as e:
-        where = f": {e.filename}" if e.filename else ""  # a write has none (a full disk)
+        # the name the user gave, not the partial one it is written under; a write has
+        # none (a full disk)
+        where = f": {path}" if e.filename else ""
         raise ConfigError(f"cannot write bag: {e.strerror or e}{where}") from None
     stamps = {}
     for spec in topics.run_topics(robots, marker_every):
