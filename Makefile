@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 # e.g. make demo DEMO_ARGS=--realtime: the run is served live and the view's URL printed
 DEMO_ARGS ?=
 
-.PHONY: demo test bench clean colcon
+.PHONY: demo test test-fast bench clean colcon
 
 # One line a step; pip's and the build's output go to $(LOG), shown only when a step fails.
 LOG    := $(VENV)/install.log
@@ -28,6 +28,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests);
+# `make test` still runs everything
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not (ros or netns or browser or fuzz or slow)"
 
 bench: $(STAMP)
 	$(PY) scripts/bench_headless.py

@@ -42,8 +42,27 @@ def no_shared_memory_left():
 ROS_MODULES = {"test_ros_graph", "test_launch", "test_launch_scale", "test_live", "test_live_join",
                "test_replay", "test_hosts", "test_drops", "test_auth", "test_colcon"}
 TIER_OF_MODULE = {"test_hosts_netns": "netns", "test_view_browser": "browser", "test_fuzz": "fuzz"}
-#: pure tests that take more than a few seconds (measured with --durations; docs/architecture.md)
-SLOW: set[str] = set()
+#: pure tests of more than about a second (measured with ``pytest --durations``, 2026-12-20):
+#: whole modules of trials, sweeps and command-line runs, and single tests elsewhere
+SLOW_MODULES = {"test_density", "test_inputs_outputs", "test_sweep", "test_report", "test_cli",
+                "test_events_file", "test_worlds", "test_checkpoints", "test_game_cli",
+                "test_extending", "test_determinism", "test_committed_results", "test_acim"}
+SLOW = {
+    "tests/test_teambots_world.py::test_head_on_robots_stop_within_one_step_of_2r_and_stay[0.0-12-12]",
+    "tests/test_grid.py::test_a_thousand_robot_trial_has_the_same_events_with_the_grid_as_with_all_pairs",
+    "tests/test_grid.py::test_the_gripper_takes_the_same_puck_through_the_grid",
+    "tests/test_mix.py::test_a_mix_runs_in_a_sweep_and_its_rows_name_it",
+    "tests/test_packaging.py::test_wheel_builds_without_setuptools_warnings",
+    "tests/test_plot_layout.py::test_no_flat_fuel_plot_without_costs_and_an_index",
+    "tests/test_spec.py::test_unreachable_scheduler_fails_fast_with_exit_2",
+    "tests/test_api.py::test_the_summary_is_sims",
+    "tests/test_report_snapshot.py::test_end_snapshot_shows_the_robots_still_in_their_method",
+    "tests/test_matching.py::test_bias_shrinks_with_the_learning_rate",
+    "tests/test_recording.py::test_report_says_a_bag_is_cut_short_and_where",
+    "tests/test_empirical.py::test_synthetic_trial_recovers_its_ei_table",
+    "tests/test_layout.py::test_only_ros_subpackages_import_rclpy",
+    "tests/test_core_imports.py::test_core_runs_a_trial_without_rclpy",
+}
 
 
 def pytest_configure(config):
@@ -62,5 +81,5 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(TIER_OF_MODULE[module])
         elif module in ROS_MODULES or "ros_domain" in getattr(item, "fixturenames", ()):
             item.add_marker("ros")
-        if item.nodeid in SLOW or module + ".py" in SLOW:
+        if module in SLOW_MODULES or item.nodeid in SLOW:
             item.add_marker("slow")
