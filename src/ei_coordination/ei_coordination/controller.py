@@ -31,10 +31,11 @@ from ei_msgs_py.codecs.robot import (OBS_CARRYING, OBS_FUEL, OBS_HEAD, OBS_HOME,
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent, Method, Observation
 from numba import njit
 
-from ei_coordination import fsm
+from ei_coordination import aligned, fsm
 from ei_coordination.methods import core as methods
-from ei_coordination.config import TrialConfig
+from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.detector import DetectParams, detect_one
+from ei_coordination.aligned import track_one
 from ei_coordination.ei import Timeline
 from ei_coordination.fsm import TaskParams, control_one, task_one, wander_one
 from ei_coordination.methods.core import (
@@ -48,6 +49,7 @@ from ei_coordination.methods.core import (
 from ei_coordination.params import as_record
 from ei_coordination.rng import UniformStreams
 from ei_coordination.selectors import Selector, make_selector
+from ei_coordination.selectors import get as selector_spec
 
 # numbers a robot may read inside the compiled kernels in one tick: two in perceive_one
 # (wander heading and timer), one in command_kernel (Noise)
@@ -94,11 +96,11 @@ P_STATE, P_TARGET, P_V, P_W, P_CSV, P_CSW, P_WITH, P_OFFSET, P_STARTS = (
 K_TASK, K_DETECT, K_METHOD = 0, 1, 2
 
 
-# One robot's memory, as one record: the wander timer (``fsm``) and the coordination
-# state (``methods``).  The compiled per-robot code takes a robot's record, ``records[i]``,
-# and reads and writes its fields in place: a record is plain memory to numba, where each
-# array passed around costs an atomic reference count wherever its last use is conditional.
-MEMORY = np.dtype(fsm.FIELDS + methods.FIELDS, align=True)
+# One robot's memory, as one record: the wander timer (``fsm``), the coordination
+# state (``methods``) and the aligned EI's tracker of the robot met (``aligned``).  The
+# compiled per-robot code takes a robot's record, ``records[i]``, and reads and writes its
+# fields in place: a record is plain memory to numba, where each array passed around costs an atomic reference count wherever its last use is conditional.
+MEMORY = np.dtype(fsm.FIELDS + methods.FIELDS + aligned.FIELDS, align=True)
 
 
 @dataclass
@@ -112,6 +114,7 @@ class RobotBatch:
     records: np.ndarray  # (B,) of MEMORY
     coord: CoordinationState  # views of the records' coordination fields
     perception: Perception
+    fuel_now: np.ndarray | None = None  # the gauges when an event last closed (the oracle's)
 
     @classmethod
     def create(cls, cfg: TrialConfig, ids: list[int], generators: list[np.random.Generator],
@@ -119,11 +122,20 @@ class RobotBatch:
         n = len(ids)
         fw = cfg.learner_fuel_weight
         records = np.zeros(n, dtype=MEMORY)
-        return cls(ids=np.asarray(ids, dtype=np.int64), streams=UniformStreams(generators),
-                   selectors=[make_selector(cfg, thresholds) for _ in ids],
-                   timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
-                   records=records, coord=CoordinationState(records),
-                   perception=Perception.empty(n))
+        records["tr_other"] = -1
+        batch = cls(ids=np.asarray(ids, dtype=np.int64), streams=UniformStreams(generators),
+                    selectors=[make_selector(cfg, thresholds) for _ in ids],
+                    timelines=[Timeline(int(i), cfg.world.dt, fw, cfg.selector) for i in ids],
+                    records=records, coord=CoordinationState(records),
+                    perception=Perception.empty(n))
+        spec = selector_spec(cfg.selector)
+        if spec is not None and spec.oracle:  # analysis only: it reads the whole team
+            if list(ids) != list(range(cfg.robots)):
+                raise ConfigError(f"selector {cfg.selector!r} uses information no robot has "
+                                 "(the simulator's timelines): headless runs only")
+            for sel in batch.selectors:
+                sel.bind(batch)
+        return batch
 
     @property
     def wander_heading(self) -> np.ndarray:
@@ -154,6 +166,9 @@ def perceive_one(i, tick, pose, carrying, home, fuel, puck_offset, puck_mask, ro
     cs_v, cs_w = control_one(pose, state, v, w, gx, gy, r.wander_heading, robot_offset,
                              robot_mask, tp)
     pending, other, ox, oy = detect_one(pose, robot_offset, robot_mask, robot_ids, dp)
+    # the aligned EI's view of the robot met (a no-op unless the selector armed it)
+    track_one(tick, robot_offset, robot_mask, robot_ids, r, dp.range2, mp.clear_ticks,
+              mp.max_ticks, mp.restart)
     done = advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, r, mp)
     out[P_STATE][i], out[P_TARGET][i], out[P_V][i], out[P_W][i] = state, target, v, w
     out[P_CSV][i], out[P_CSW][i] = cs_v, cs_w
@@ -212,6 +227,8 @@ class Controller:
         params = {K_TASK: as_record(TaskParams.from_config(cfg.world, cfg.robot)),
                   K_DETECT: as_record(DetectParams.from_config(cfg.robot)), K_METHOD: self.mp}
         self.params = tuple(params[k] for k in sorted(params))
+        spec = selector_spec(cfg.selector)
+        self.tracks = bool(spec is not None and spec.tracks)  # arm the aligned EI's tracker
         self._trues = np.ones(0, dtype=np.bool_)  # step_values' masks, grown as needed
         self._one = np.arange(1)
 
@@ -289,7 +306,7 @@ class Controller:
         _settle(tl, rb.coord, i)
         ev = tl.start(tick, other, float(fuel[i]))
         if ev is not None:
-            sel.observe(ev)
+            self._observe(rb, i, ev, tick, fuel)
         streams = rb.streams
 
         def draw() -> float:
@@ -298,17 +315,28 @@ class Controller:
         method: Method = sel.choose(draw, tick, tl)
         tl.current.method = method
         begin(rb.coord, i, method, tick, pose, other, offset, self.cfg.robot, draw)
+        if self.tracks:
+            aligned.arm(rb.records, i, other, tick)
         return ev
+
+    def _observe(self, rb: RobotBatch, i: int, ev: ConflictEvent, tick: int,
+                 fuel: np.ndarray) -> None:
+        """Robot i's event ``ev`` closed at ``tick``: its selector learns from it (a
+        selector that tracks the robot met gets the tracker's estimate first)."""
+        if self.tracks:
+            ev.other_ei_estimate = aligned.estimate(rb.records[i], tick)
+            rb.fuel_now = fuel
+        rb.selectors[i].observe(ev)
 
     def finish(self, tick: int, fuel: np.ndarray, rb: RobotBatch) -> list[ConflictEvent]:
         """The trial ends at ``tick`` (``fuel``: the robots' gauges then): close every
         robot's last event."""
         closed = []
-        for i, (tl, sel) in enumerate(zip(rb.timelines, rb.selectors)):
+        for i, tl in enumerate(rb.timelines):
             _settle(tl, rb.coord, i)
             ev = tl.finish(tick, float(fuel[i]), int(rb.coord.timeouts[i]))
             if ev is not None:
-                sel.observe(ev)
+                self._observe(rb, i, ev, tick, fuel)
                 closed.append(ev)
         return closed
 

@@ -18,10 +18,12 @@ from ei_coordination.config import RobotConfig
 class DetectParams(NamedTuple):
     conflict_range: float
     cos_half: float
+    range2: float  # conflict_range squared (the aligned EI's tracker, ``aligned.track_one``)
 
     @classmethod
     def from_config(cls, cfg: RobotConfig) -> "DetectParams":
-        return cls(cfg.conflict_range, math.cos(math.radians(min(cfg.conflict_fov_deg, 360.0)) / 2))
+        return cls(cfg.conflict_range, math.cos(math.radians(min(cfg.conflict_fov_deg, 360.0)) / 2),
+                   cfg.conflict_range * cfg.conflict_range)
 
 
 @njit(cache=True, inline="always")

@@ -228,6 +228,10 @@ class ConflictEvent:
     q: dict[str, float] = field(default_factory=dict)
     selector: str = ""
     timeouts: int = 0  # how often the method reached its timeout within the event
+    # the aligned EI (``aei``, docs/aei.md): the EI the event cost the robot met, as used
+    # in the reward, and (``aei-oracle``) what the robot's own estimate was; None otherwise
+    other_ei: float | None = None
+    other_ei_estimate: float | None = None
 
     @property
     def i_active(self) -> float:
@@ -256,6 +260,9 @@ class ConflictEvent:
             "q": dict(self.q),
             "selector": self.selector,
             "timeouts": self.timeouts,
+            **({} if self.other_ei is None else {"other_ei": self.other_ei}),
+            **({} if self.other_ei_estimate is None
+               else {"other_ei_estimate": self.other_ei_estimate}),
         }
 
     @classmethod
@@ -266,4 +273,10 @@ class ConflictEvent:
                    next_start_tick=int(d["next_start_tick"]), fuel=float(d.get("fuel", 0.0)),
                    c=float(d["c"]), dt=dt, ei=float(d["ei"]), reward=float(d["reward"]),
                    q={k: float(v) for k, v in d.get("q", {}).items()},
-                   selector=str(d.get("selector", "")), timeouts=int(d.get("timeouts", 0)))
+                   selector=str(d.get("selector", "")), timeouts=int(d.get("timeouts", 0)),
+                   other_ei=_optional_float(d.get("other_ei")),
+                   other_ei_estimate=_optional_float(d.get("other_ei_estimate")))
+
+
+def _optional_float(x) -> float | None:
+    return None if x is None else float(x)

@@ -369,6 +369,14 @@ class EmpiricalGame:
         robot, using the EI the robots themselves computed (the ``ei`` field)."""
         return gm.MatrixGame.symmetric(-self.mean_matrix("ei"), self.labels)
 
+    def aligned_game(self) -> gm.MatrixGame:
+        """Beyond the paper (docs/aei.md): both sides' payoff is minus the pair's total
+        EI, -(EI of the row robot + EI of the column robot) in the cell; a common-payoff
+        game, so the team's best joint choice is one of its equilibria."""
+        ei = self.mean_matrix("ei")
+        total = -(ei + ei.T)
+        return gm.MatrixGame(total, total.copy(), self.labels, self.labels)
+
     def recomputed_ei_matrix(self) -> np.ndarray:
         """Mean EI recomputed by eq. (3) from I^a, I^p and C of each event."""
         return self._per_event_mean(lambda s: gm.effectiveness_index(

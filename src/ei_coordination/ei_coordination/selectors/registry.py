@@ -35,7 +35,10 @@ class SelectorSpec:
     fuel (False for ``ei-nofuel``); ``load(cfg)`` reads what the selector needs before a
     trial starts (ACIM's thresholds table), once per process, raising ConfigError with a
     one-line message when it cannot; ``digest(needs)`` names that data in a sweep's
-    config hash, so that a changed table is a different experiment.
+    config hash, so that a changed table is a different experiment.  ``tracks``: the
+    robot keeps the aligned EI's tracker of the robot it meets (``aligned``), and each
+    closed event carries its estimate; ``oracle``: the selector reads the simulator's
+    timelines of the whole team (analysis only: headless runs, never the ROS graph).
     """
 
     name: str
@@ -45,6 +48,8 @@ class SelectorSpec:
     fuel_in_ei: bool = True
     load: Callable[[Any], Any] | None = None
     digest: Callable[[Any], str] | None = None
+    tracks: bool = False
+    oracle: bool = False
 
 
 _SPECS: dict[str, SelectorSpec] = {}

@@ -81,6 +81,8 @@ OBS_TICK, OBS_FLAGS, OBS_ROBOT_ID, OBS_K, OBS_L = 0, 1, 2, 3, 4
 OBS_POSE, OBS_VELOCITY, OBS_FUEL, OBS_CARRYING, OBS_HOME = 5, 8, 11, 12, 13
 TELEMETRY_PREAMBLE = 5
 TIMEOUTS_COLUMN = "timeouts"  # the last column of the event table
+#: the aligned EI's E_k (``aei``), before the timeouts, only in tables that have one
+OTHER_EI_COLUMN = "other_ei"
 #: a robot's final telemetry has one more preamble value: the observations it dropped
 FINAL_TELEMETRY_PREAMBLE = 6
 EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
@@ -360,7 +362,9 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for k in e.q:
             if k not in qkeys:
                 qkeys.append(k)
-    columns = list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys] + [TIMEOUTS_COLUMN]
+    aligned = any(e.other_ei is not None for e in events)
+    columns = (list(EVENT_COLUMNS) + [f"q.{k}" for k in qkeys]
+               + ([OTHER_EI_COLUMN] if aligned else []) + [TIMEOUTS_COLUMN])
     c = len(columns)
     rows = np.full((len(events), c), np.nan)
     for j, e in enumerate(events):
@@ -370,6 +374,8 @@ def encode_telemetry(robot: int, tick: int, events: Sequence[ConflictEvent], *, 
         for m, k in enumerate(qkeys):
             if k in e.q:
                 rows[j, 12 + m] = e.q[k]
+        if aligned and e.other_ei is not None:
+            rows[j, c - 2] = e.other_ei
         rows[j, c - 1] = e.timeouts
     pre = [tick, _flags(final, token), robot, len(events), total] + ([dropped] if final else [])
     dims = [(f"{TELEMETRY_LABEL}/{selector}", len(events), len(events) * c),
@@ -420,15 +426,17 @@ def decode_telemetry(data: bytes) -> Telemetry:
     tcol = columns.index(TIMEOUTS_COLUMN) if TIMEOUTS_COLUMN in columns else -1
     if tcol >= 0 and (not _whole_numbers(rows[:, tcol]) or np.any(rows[:, tcol] < 0)):
         raise CodecError("telemetry event: a count of timeouts is not one")
+    ocol = columns.index(OTHER_EI_COLUMN) if OTHER_EI_COLUMN in columns else -1
     events = []
     for r in rows:
         q = {k: float(r[j]) for j, k in qcols if not math.isnan(r[j])}
+        other_ei = float(r[ocol]) if ocol >= 0 and not math.isnan(r[ocol]) else None
         events.append(ConflictEvent(
             robot=int(r[0]), index=int(r[1]), method=Method(int(r[2])), other=int(r[3]),
             start_tick=int(r[4]), active_end_tick=int(r[5]), next_start_tick=int(r[6]),
             fuel=float(r[7]), c=float(r[8]), dt=float(r[9]), ei=float(r[10]),
             reward=float(r[11]), q=q, selector=selector,
-            timeouts=int(r[tcol]) if tcol >= 0 else 0))
+            timeouts=int(r[tcol]) if tcol >= 0 else 0, other_ei=other_ei))
     flags = float(values[1])
     if not (0.0 <= flags < 2.0 * MAX_RUN_TOKEN and flags == math.floor(flags)):
         raise CodecError("telemetry flags are not flags")

@@ -215,6 +215,33 @@ def _team_check(eg: emp.EmpiricalGame, es: gm.EquilibriumSet, hicks: list[int], 
     }
 
 
+def _aligned_check(eg: emp.EmpiricalGame, game: gm.MatrixGame, solver: str) -> dict:
+    """Beyond the paper: the aligned game (both payoffs minus the pair's total EI) beside
+    the EI game, and which symmetric pure profiles, and which of the team's best joint
+    choices, are equilibria of each."""
+    aligned = eg.aligned_game()
+    a_es = gm.equilibria(aligned, solver)
+    n = len(eg.labels)
+    unit = np.eye(n)
+
+    def eq_in(g: gm.MatrixGame, i: int, j: int) -> bool:
+        return gm.is_equilibrium(g, unit[i], unit[j])
+
+    best = gm.best_cells(aligned.row)
+    return {
+        "payoff": aligned.row.tolist(),
+        "equilibria": [e.to_json() for e in a_es],
+        "team_best": {"cells": [[eg.labels[i], eg.labels[j]] for i, j in best],
+                      "total_ei": float(-aligned.row.max())},
+        "team_best_is_equilibrium": {
+            "ei_game": [eq_in(game, i, j) for i, j in best],
+            "aligned_game": [eq_in(aligned, i, j) for i, j in best]},
+        "symmetric_pure": [{"method": eg.labels[i], "total_ei": float(-aligned.row[i, i]),
+                            "ei_game": eq_in(game, i, i), "aligned_game": eq_in(aligned, i, i)}
+                           for i in range(n)],
+    }
+
+
 def _eq58_check(eg: emp.EmpiricalGame, es: gm.EquilibriumSet, T: float, rate: float,
                 cw: float, solver: str) -> dict:
     """Eqs. (5)-(8) on this data: the eq. (5) payoff game against T*rate*(1 - EI), and
@@ -309,6 +336,7 @@ def analyse_events(args: argparse.Namespace) -> tuple[dict, dict]:
         "notes": list(es.notes),
         "eq5_8_check": _eq58_check(eg, es, T, rate, cw, args.solver),
         "team_game": _team_check(eg, es, hicks, T, rate, cw, args.solver),
+        "aligned_game": _aligned_check(eg, game, args.solver),
         "matching": match,
         "assumption1": {
             "split": args.split,
@@ -355,6 +383,26 @@ def _eq_text(report: dict, game: gm.MatrixGame) -> list[str]:
         lines.append("  Hicks-optimal among symmetric equilibria (those one population can "
                      f"reach): {report['hicks_optimal_symmetric']}")
     lines += [f"  note: {n}" for n in report["notes"]]
+    return lines
+
+
+def _aligned_text(a: dict, labels: Sequence[str]) -> list[str]:
+    """The aligned game beside the EI game (beyond the paper, docs/aei.md)."""
+    lines = ["Aligned game (beyond the paper, docs/aei.md): both payoffs -(EI row + EI column)",
+             "  " + " ".join(f"{lab:>10}" for lab in ("", *labels))]
+    for lab, row in zip(labels, a["payoff"]):
+        lines.append("  " + f"{lab:>10} " + " ".join(f"{_fmt(v):>10}" for v in row))
+    best = ", ".join(f"({x}, {y})" for x, y in a["team_best"]["cells"])
+    yes = lambda v: "yes" if all(v) else "no"  # noqa: E731
+    lines.append(f"  team's best joint choice {best}: total EI {_fmt(a['team_best']['total_ei'])}; "
+                 f"an equilibrium of the EI game: {yes(a['team_best_is_equilibrium']['ei_game'])}, "
+                 f"of the aligned game: {yes(a['team_best_is_equilibrium']['aligned_game'])}")
+    lines.append("  all robots on one method: total EI, equilibrium of the EI game / of the "
+                 "aligned game")
+    for r in a["symmetric_pure"]:
+        lines.append(f"    {r['method']:>10}  {_fmt(r['total_ei']):>7}  "
+                     f"{yes([r['ei_game']]):>3} / {yes([r['aligned_game']])}")
+    lines.append(f"  aligned game's equilibria: {len(a['equilibria'])}")
     return lines
 
 
@@ -428,6 +476,9 @@ def render_text(report: dict, game: gm.MatrixGame) -> str:
                    f"team payoff at the Hicks-optimal EI equilibrium "
                    f"{', '.join(f'{v:.6g}' for v in t['team_payoff_at_hicks_optimal'])} "
                    f"(reaches the optimum: {t['hicks_reaches_team_optimum']})")
+    if "aligned_game" in report:
+        out.append("")
+        out += _aligned_text(report["aligned_game"], game.row_labels)
     out.append("")
     out += _matching_text(report, game)
     if "assumption1" in report:

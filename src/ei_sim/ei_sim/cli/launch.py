@@ -7,7 +7,7 @@ import argparse
 import sys
 
 from ei_coordination.config import ConfigError, TrialConfig
-from ei_coordination.selectors import load_needs
+from ei_coordination.selectors import get as selector_spec, load_needs
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
 from ei_sim.live import options as live_options
@@ -80,6 +80,11 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
     """The config, P, the robots in the simulator's process and the record path;
     ConfigError for any bad input."""
     cfg = config_from_args(args).check_dense()
+    spec = selector_spec(cfg.selector)
+    if spec is not None and spec.oracle:
+        raise ConfigError(f"selector {cfg.selector} uses information no robot has (the "
+                          "simulator's timelines of the other robots): it runs headless only "
+                          "(ei-forage sim, sweep), not on the ROS graph")
     remote, peers = _hosts(args, cfg)
     local = cfg.robots - len(remote)
     where = " on this host" if remote else ""

@@ -195,6 +195,7 @@ class Claim:
     b: tuple[str, ...]
     kind: str
     pooled: bool = False  # also test over all group sizes together
+    beyond: bool = False  # not the paper's: the aligned EI (docs/aei.md)
 
 
 CLAIMS = (
@@ -211,7 +212,17 @@ CLAIMS = (
           "ei-nofuel", ("acim",), "not-worse"),
     Claim("c1", "unknown", "EI beats ACIM under unknown costs (paper: one-tailed t-test, p = 0.0027)",
           "ei", ("acim",), "better", pooled=True),
-)
+) + tuple(
+    # beyond the paper (docs/aei.md): the aligned EI against the paper's learners; the
+    # oracle (*: information no robot has) bounds what a better estimate could give
+    Claim(f"x{letter}{k}", cost, text, a, b, "better", beyond=True)
+    for letter, cost in (("a", "none"), ("b", "known"), ("c", "unknown"))
+    for k, (text, a, b) in enumerate((
+        ("AEI beats EI", "aei", ("ei",)),
+        ("AEI beats ACIM", "aei", ("acim",)),
+        ("the AEI oracle* beats EI", "aei-oracle", ("ei",)),
+        ("the AEI oracle* beats AEI (what a better estimate could add)", "aei-oracle", ("aei",)),
+    ), start=1))
 
 
 #: a claim's verdict needs at least this many trials (seeds) a point
@@ -470,36 +481,9 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
                     cells.append(f"{_f(st.mean, 1)} ± {_f(st.half, 1)} ({st.n})")
                 lines.append(f"| {selector_label(s, s)} | " + " | ".join(cells) + " |")
             lines.append("")
-        ctests = [t for t in tests if t.claim.cost == cost]
-        if ctests:
-            lines += ["Claims of the paper, tested (A against B, one-tailed Welch t-test):", ""]
-            for cid in dict.fromkeys(t.claim.cid for t in ctests):
-                c = next(t.claim for t in ctests if t.claim.cid == cid)
-                ts = [t for t in ctests if t.claim.cid == cid and t.robots != "all"]
-                held = sum(t.verdict == "holds" for t in ts)
-                untested = sum(t.verdict.startswith("not tested") for t in ts)
-                kind = "A > B" if c.kind == "better" else "A not significantly < B"
-                extra = f"; {untested} not tested" if untested else ""
-                if c.kind == "not-worse":
-                    eq = sum(t.equivalence == "equivalent" for t in ts)
-                    extra += (f"; equivalent within ±{EQUIVALENCE_MARGIN:.0%} of the better mean "
-                              f"(TOST) at {eq} of {len(ts)}")
-                lines.append(f"- **{cid}**: {c.text} ({kind}); holds at {held} of {len(ts)} "
-                             f"(group size, checkpoint) pairs at alpha = {alpha:g}{extra}.")
-            lines += ["", "| claim | checkpoint | robots | A | mean A | B | mean B | A − B | p | verdict "
-                      "| equivalence (TOST p, margin) |",
-                      "| --- | --- | ---: | --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
-            for t in ctests:
-                eqv = (f"{t.equivalence} (p = {_p(t.tost_p)}, ±{_f(t.margin)})"
-                       if t.equivalence and t.equivalence != "not tested" else t.equivalence)
-                lines.append(
-                    f"| {t.claim.cid} | {cp_name(t.checkpoint)} | {t.robots} | "
-                    f"{selector_label(t.claim.a, t.claim.a)} | {_f(t.a_stat.mean)} | "
-                    f"{selector_label(t.b, t.b)} | {_f(t.b_stat.mean)} | "
-                    f"{_f(t.a_stat.mean - t.b_stat.mean)} | {_p(t.p)} | {t.verdict} | {eqv} |")
-            lines.append("")
-        else:
-            lines += ["(No claim of the paper compares the selectors present here.)", ""]
+        for beyond in (False, True):
+            lines += _claims_text([t for t in tests if t.claim.cost == cost
+                                   and t.claim.beyond == beyond], alpha, beyond)
 
     lines += ["## How the numbers are computed", "",
               "- Each point is one (cost scenario, selector, group size); its trials are the "
@@ -528,6 +512,42 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
               ""]
     return "\n".join(lines)
 
+
+
+def _claims_text(ctests: list[Test], alpha: float, beyond: bool) -> list[str]:
+    """One cost scenario's tested claims: a line per claim and the table of its tests
+    (the paper's claims, or, with ``beyond``, those of the aligned EI)."""
+    if not ctests:
+        return [] if beyond else ["(No claim of the paper compares the selectors present here.)", ""]
+    lines = [("Beyond the paper, the aligned EI (docs/aei.md; * the oracle uses information no "
+              "robot has), tested (A against B, one-tailed Welch t-test):") if beyond else
+             "Claims of the paper, tested (A against B, one-tailed Welch t-test):", ""]
+    for cid in dict.fromkeys(t.claim.cid for t in ctests):
+        c = next(t.claim for t in ctests if t.claim.cid == cid)
+        ts = [t for t in ctests if t.claim.cid == cid and t.robots != "all"]
+        held = sum(t.verdict == "holds" for t in ts)
+        untested = sum(t.verdict.startswith("not tested") for t in ts)
+        kind = "A > B" if c.kind == "better" else "A not significantly < B"
+        extra = f"; {untested} not tested" if untested else ""
+        if c.kind == "not-worse":
+            eq = sum(t.equivalence == "equivalent" for t in ts)
+            extra += (f"; equivalent within ±{EQUIVALENCE_MARGIN:.0%} of the better mean "
+                      f"(TOST) at {eq} of {len(ts)}")
+        lines.append(f"- **{cid}**: {c.text} ({kind}); holds at {held} of {len(ts)} "
+                     f"(group size, checkpoint) pairs at alpha = {alpha:g}{extra}.")
+    lines += ["", "| claim | checkpoint | robots | A | mean A | B | mean B | A − B | p | verdict "
+              "| equivalence (TOST p, margin) |",
+              "| --- | --- | ---: | --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
+    for t in ctests:
+        eqv = (f"{t.equivalence} (p = {_p(t.tost_p)}, ±{_f(t.margin)})"
+               if t.equivalence and t.equivalence != "not tested" else t.equivalence)
+        lines.append(
+            f"| {t.claim.cid} | {cp_name(t.checkpoint)} | {t.robots} | "
+            f"{selector_label(t.claim.a, t.claim.a)} | {_f(t.a_stat.mean)} | "
+            f"{selector_label(t.b, t.b)} | {_f(t.b_stat.mean)} | "
+            f"{_f(t.a_stat.mean - t.b_stat.mean)} | {_p(t.p)} | {t.verdict} | {eqv} |")
+    lines.append("")
+    return lines
 
 def _hash_text(rows: list[dict[str, str]], hashes: list[str]) -> str:
     """The config hashes, and what tells them apart: the hash covers every config field
