@@ -30,9 +30,12 @@ def test_robots_dropped_observations_reach_the_warning_diagnostics_and_report(ro
                                 stderr=subprocess.PIPE, text=True)
     try:
         time.sleep(2.0)
-        r = subprocess.run(CLI + ["launch", "--robots", "3", "--duration", "20", "--seed", "3",
+        # in real time, so that the stranger (20 junk messages a second, once it has
+        # discovered robot 1) is heard for the run's 8 s whatever the machine's load; a
+        # lockstep run of the same length can end before discovery completes
+        r = subprocess.run(CLI + ["launch", "--robots", "3", "--duration", "8", "--seed", "3",
                                   "-P", "1", "--domain-id", str(ros_domain), "--record", str(bag),
-                                  "--json"],
+                                  "--realtime", "--json"],
                            capture_output=True, text=True, timeout=120)
     finally:
         stranger.kill()
