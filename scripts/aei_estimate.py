@@ -70,10 +70,10 @@ def main(argv=None) -> int:
             print(lines[-1], flush=True)
     lines += ["", "Per method, over the same events (the oracle's own choices): the share of "
               "events, the mean EI of the robot itself, the mean true E_k of the robot it met, "
-              "their sum (the aligned cost the oracle learns from; lower is better), and the "
+              "their sum (the aligned cost the oracle learns from; lower is better) and its standard deviation over events, and the "
               "mean estimated E_k", "",
-              "| cost | robots | method | share | EI | E_k true | EI + E_k | E_k estimated |",
-              "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |"]
+              "| cost | robots | method | share | EI | E_k true | EI + E_k | sd of EI + E_k | E_k estimated |",
+              "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for cost in args.costs:
         for n in args.robots:
             total = sum(len(v) for (c, r, _), v in by_method.items() if (c, r) == (cost, n))
@@ -83,7 +83,8 @@ def main(argv=None) -> int:
                 x = np.array(v)
                 lines.append(f"| {cost} | {n} | {label} | {len(v) / total:.2f} | "
                              f"{x[:, 0].mean():.3f} | {x[:, 1].mean():.3f} | "
-                             f"{(x[:, 0] + x[:, 1]).mean():.3f} | {x[:, 2].mean():.3f} |")
+                             f"{(x[:, 0] + x[:, 1]).mean():.3f} | "
+                             f"{(x[:, 0] + x[:, 1]).std(ddof=1):.3f} | {x[:, 2].mean():.3f} |")
     print("\n".join(lines[-(len(by_method) + 5):]))
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
