@@ -38,9 +38,10 @@ def spec_of(text: str, fmt: str = "toml"):
 def test_presets_are_the_papers_setups():
     assert {"fig2a", "fig2b", "fig2c", "quick"} <= set(preset_names())
     sizes = [3, 5, 15, 25, 35, 39]
-    expect = {"fig2a": ({"none"}, {"ei", "acim", "rnd", "noise", "aggression", "repel"}),
-              "fig2b": ({"known"}, {"ei", "ei-nofuel", "acim", "acim-nofuel"}),
-              "fig2c": ({"unknown"}, {"ei", "acim"})}
+    aligned = {"aei", "aei-oracle"}  # beyond the paper (docs/aei.md), beside the paper's
+    expect = {"fig2a": ({"none"}, {"ei", "acim", "rnd", "noise", "aggression", "repel"} | aligned),
+              "fig2b": ({"known"}, {"ei", "ei-nofuel", "acim", "acim-nofuel"} | aligned),
+              "fig2c": ({"unknown"}, {"ei", "acim"} | aligned)}
     for name, (costs, selectors) in expect.items():
         s = load_spec(name)
         assert s.source == f"preset:{name}"
@@ -238,7 +239,7 @@ def test_unreachable_scheduler_fails_fast_with_exit_2(tmp_path: Path, capsys):
 def test_dry_run_prints_the_plan(tmp_path: Path, capsys):
     assert cli.main(["sweep", "fig2c", "--dry-run", "--out", str(tmp_path / "o")]) == 0
     text = capsys.readouterr().out
-    assert "12 points x 30 seeds = 360 trials" in text and "0 done, 360 to run" in text
+    assert "24 points x 30 seeds = 720 trials" in text and "0 done, 720 to run" in text
     assert not (tmp_path / "o").exists()
 
 
