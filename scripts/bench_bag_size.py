@@ -1,7 +1,7 @@
 """Bag sizes before and after chunk compression, read back by mcap and rosbags.
 
 Makes the bag of a headless trial (39 robots, 300 s, selector ei by default; message for
-message what the recorder writes, ``tests/bagmaker.py``) uncompressed, as the recorders
+message what the recorder writes, ``tests/support/bagmaker.py``) uncompressed, as the recorders
 wrote it before, then records it again through the recorders' own writer
 (``ei_sim.ros.run_bag.open_run_bag``: zstd, the default) and with lz4, and reads each
 back with mcap's reader and with rosbags (``AnyReader``), counting messages and
@@ -66,7 +66,7 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
     sys.path.insert(0, str(ROOT / "tests"))
-    from bagmaker import make_bag
+    from support.bagmaker import make_bag
 
     from ei_coordination.config import TrialConfig
 

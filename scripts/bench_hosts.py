@@ -1,5 +1,5 @@
 """Benchmark: one lockstep trial with its robots on two other hosts (network namespaces,
-``tests/netns.py``), without loss and with 5% random loss on every host, beside the same
+``tests/support/netns.py``), without loss and with 5% random loss on every host, beside the same
 trial on one host; the real-time factor of each, whether the result is exactly ``ei-forage
 sim --json``, and the bytes that crossed the robot hosts' links per robot per second.
 
@@ -38,7 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-import netns  # noqa: E402
+from support import netns  # noqa: E402
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 

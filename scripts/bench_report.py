@@ -5,7 +5,7 @@ The bar (issue 5): the report on a 39-robot, 20-minute bag within a small multip
 the time ``mcap.reader`` needs just to iterate the file's messages.  Recording such a
 bag through the ROS graph takes minutes, so by default the bag is made from a headless
 trial encoded with the project's codecs, message for message what the recorder writes
-(``tests/bagmaker.py``); ``--bag`` measures an existing bag instead (e.g. one from
+(``tests/support/bagmaker.py``); ``--bag`` measures an existing bag instead (e.g. one from
 ``ei-forage launch --record``).
 
 Printed, each timed once on a warm page cache (the bag was just written, or is read
@@ -82,7 +82,7 @@ def report_cli(path: Path, out: Path, plots: bool) -> int:
 def make_bag(path: Path, robots: int, duration: float, selector: str, cost: str,
              seed: int) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
-    from bagmaker import make_bag as make
+    from support.bagmaker import make_bag as make
 
     from ei_coordination.config import TrialConfig
 

@@ -17,7 +17,7 @@ time is reported beside the median.
 
 ``--foxglove``: each repeat runs the trial twice, without and then with the Foxglove
 WebSocket server (``launch --foxglove``) and a viewer connected before tick 0 (the
-client of ``tests/foxglove_client.py`` in its own process, subscribed to what the
+client of ``tests/support/foxglove_client.py`` in its own process, subscribed to what the
 shipped layout draws, ``--viewer-topics view`` what the built-in view draws, ``all``
 every topic), and reports the slowdown.
 """
@@ -114,7 +114,7 @@ def _start_viewer(cfg, which: str):
 
     server = LiveServer("127.0.0.1", 0, topics.run_topics(cfg.robots), codecs.dt_ns(cfg.world.dt),
                         ticks=cfg.ticks)
-    client = Path(__file__).resolve().parents[1] / "tests" / "foxglove_client.py"
+    client = Path(__file__).resolve().parents[1] / "tests" / "support" / "foxglove_client.py"
     cmd = [sys.executable, str(client), server.url, "--until-closed"]
     if VIEWERS[which]:
         cmd += ["--topics", VIEWERS[which]]

@@ -349,7 +349,7 @@ def fuzz_graph(rng: random.Random, cases: int, tally: Tally) -> None:
 def make_bag(workdir: Path) -> tuple[Path, int]:
     """A small bag of a headless trial (the tests' bag maker)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-    import bagmaker
+    from support import bagmaker
 
     cfg = bagmaker.small_config(robots=3, duration_s=10.0, selector="ei", cost="known")
     path = workdir / "fuzz_base.mcap"

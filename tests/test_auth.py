@@ -25,7 +25,7 @@ from ei_sim.auth import ENV_KEY_FILE, Envelope, Opener, Sealer, load_key, write_
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
-STRANGER = [sys.executable, str(ROOT / "tests" / "stranger.py")]
+STRANGER = [sys.executable, str(ROOT / "tests" / "support" / "stranger.py")]
 KEY = bytes(range(32))
 
 

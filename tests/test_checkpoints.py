@@ -8,7 +8,7 @@ import subprocess
 import sys
 from dataclasses import replace
 
-from bagmaker import make_bag, small_config
+from support.bagmaker import make_bag, small_config
 from ei_coordination.config import TrialConfig
 
 from ei_sim.world.runner import run_trial

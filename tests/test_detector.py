@@ -7,7 +7,7 @@ from ei_coordination.params import as_record
 from ei_coordination.config import world_config
 from ei_coordination.detector import DetectParams, detect_one
 
-from helpers import observation, polar
+from support.helpers import observation, polar
 
 P = DetectParams.from_config(world_config("direct").robot)  # 0.75 m, within 180 deg ahead
 

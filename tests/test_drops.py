@@ -21,7 +21,7 @@ pytest.importorskip("rclpy")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
-STRANGER = [sys.executable, str(ROOT / "tests" / "stranger.py")]
+STRANGER = [sys.executable, str(ROOT / "tests" / "support" / "stranger.py")]
 
 
 def test_robots_dropped_observations_reach_the_warning_diagnostics_and_report(ros_domain, tmp_path):
@@ -57,7 +57,7 @@ def test_robots_dropped_observations_reach_the_warning_diagnostics_and_report(ro
 
 def test_the_live_server_counts_every_connected_client():
     """220 clients connect, one subscribes to everything, the others to nothing: 220."""
-    from foxglove_client import FoxgloveClient
+    from support.foxglove_client import FoxgloveClient
 
     from ei_msgs_py import codecs, topics
     from ei_sim.live.server import LiveServer

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bagmaker import make_bag, small_config  # noqa: E402
+from support.bagmaker import make_bag, small_config  # noqa: E402
 
 from ei_msgs_py import fields, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402

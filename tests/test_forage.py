@@ -13,7 +13,7 @@ from ei_coordination.fsm import TaskParams
 from ei_coordination.forage import HUGE, attraction, avoid, forage_vector, noise_one, swirl
 from ei_coordination.params import as_record
 
-from helpers import polar
+from support.helpers import polar
 
 R = 0.247
 CFG = world_config("teambots")

@@ -9,7 +9,7 @@ import pytest
 from ei_coordination.config import RobotConfig, WorldConfig, world_config
 from ei_coordination.fsm import Task, TaskParams, task_one
 
-from helpers import observation, polar
+from support.helpers import observation, polar
 
 P = TaskParams.from_config(WorldConfig(), RobotConfig())  # the default: the TeamBots world
 SOLVER = world_config("solver")

@@ -1,4 +1,4 @@
-"""Robots on several hosts, each host a network namespace (``tests/netns.py``): the
+"""Robots on several hosts, each host a network namespace (``tests/support/netns.py``): the
 simulator's host and two robot hosts on one bridge, Fast DDS over UDP only (the
 namespaces share /dev/shm).  A lockstep run gives exactly ``ei-forage sim --json``; so
 does one with 5% packet loss on every host and one whose robot host loses its link for
@@ -24,15 +24,15 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-import netns  # noqa: E402
-from netns import Net, finish, wait_line  # noqa: E402
+from support import netns  # noqa: E402
+from support.netns import Net, finish, wait_line  # noqa: E402
 
 from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
-PROBE = [sys.executable, str(ROOT / "tests" / "netns_probe.py")]
-STRANGER = [sys.executable, str(ROOT / "tests" / "stranger.py")]
+PROBE = [sys.executable, str(ROOT / "tests" / "support" / "netns_probe.py")]
+STRANGER = [sys.executable, str(ROOT / "tests" / "support" / "stranger.py")]
 TRIAL = ["--robots", "4", "--selector", "ei", "--seed", "5"]
 HOSTS = ["sim", "r1", "r2"]
 WITH_STRANGER = HOSTS + ["evil"]
@@ -217,7 +217,7 @@ def test_an_unreachable_peer_is_refused_before_anything_starts(net):
 
 
 def _stranger(net: Net, domain: int, seconds: str, ids: str = "2,3") -> subprocess.Popen:
-    """The hostile neighbour (tests/stranger.py) on host "evil", same domain, subnet
+    """The hostile neighbour (tests/support/stranger.py) on host "evil", same domain, subnet
     discovery: it finds every participant on the bridge, as a neighbour would."""
     env = dict(_env(), ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
     return net.popen("evil", STRANGER + [seconds, ids], env)

@@ -26,7 +26,7 @@ pytest.importorskip("websocket")
 pytest.importorskip("rclpy")
 
 sys.path.insert(0, str(Path(__file__).parent))
-from foxglove_client import FoxgloveClient  # noqa: E402
+from support.foxglove_client import FoxgloveClient  # noqa: E402
 
 from ei_coordination.config import ConfigError  # noqa: E402
 from ei_msgs_py import codecs, topics  # noqa: E402
@@ -256,7 +256,7 @@ def test_slow_and_vanished_clients_neither_stall_nor_change_the_run(token):
 def test_replay_serves_the_bags_messages(token, tmp_path):
     """``ei-forage replay --foxglove``: a viewer gets the bag's messages, bytes and log
     times as recorded."""
-    from bagmaker import make_bag, small_config
+    from support.bagmaker import make_bag, small_config
 
     bag_path = tmp_path / "made.mcap"
     make_bag(bag_path, small_config(robots=2, duration_s=3.0))

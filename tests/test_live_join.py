@@ -64,7 +64,7 @@ pytest.importorskip("foxglove")
 pytest.importorskip("websocket")
 pytest.importorskip("rclpy")
 
-from foxglove_client import FoxgloveClient  # noqa: E402
+from support.foxglove_client import FoxgloveClient  # noqa: E402
 from test_live import LiveRun  # noqa: E402
 
 from ei_msgs_py import codecs, topics  # noqa: E402
@@ -84,7 +84,7 @@ def _wait(pred, timeout: float, what: str):
 
 @pytest.fixture
 def bag(tmp_path):
-    from bagmaker import make_bag, small_config
+    from support.bagmaker import make_bag, small_config
 
     path = tmp_path / "run.mcap"
     make_bag(path, small_config(robots=4, duration_s=30.0), seed=3)

@@ -12,7 +12,7 @@ from ei_coordination.methods.core import CoordinationState, MethodParams, advanc
 from ei_coordination.params import as_record
 from ei_msgs_py.records import Command, Method
 
-from helpers import observation, polar
+from support.helpers import observation, polar
 
 RC, WC = RobotConfig(), WorldConfig()
 P = MethodParams.from_config(WC, RC)  # the default: the TeamBots world

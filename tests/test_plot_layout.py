@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bagmaker import make_bag, small_config  # noqa: E402
+from support.bagmaker import make_bag, small_config  # noqa: E402
 
 from ei_sim.bags import plots  # noqa: E402
 from ei_sim.bags.summary import read_run  # noqa: E402

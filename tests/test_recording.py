@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from bagmaker import make_bag, small_config
+from support.bagmaker import make_bag, small_config
 from ei_msgs_py import topics
 from ei_msgs_py.bag import open_bag
 

@@ -4,7 +4,7 @@ A subscriber in this process (its own rclpy context, in a free domain of the tes
 range, localhost discovery) listens to every topic of the bag while ``ei-forage replay``
 runs as a child process in the same domain; per topic, the bytes received must be the
 bytes recorded, in the recorded order.  The bag comes from the project's own recorder
-(:func:`bagmaker.recorded_bag`).  A node with ``use_sim_time`` checks that the replayed
+(:func:`support.bagmaker.recorded_bag`).  A node with ``use_sim_time`` checks that the replayed
 ``/clock`` drives ROS time.
 """
 
@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-import bagmaker  # noqa: E402
+from support import bagmaker  # noqa: E402
 
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402

@@ -2,8 +2,8 @@
 is written, and damaged input is reported, never a traceback.
 
 The main bag is recorded by the project's own recorder (``ei-forage launch --record``,
-:func:`bagmaker.recorded_bag`), and its run's ``--json`` summary is the reference.  The
-headless bags of :func:`bagmaker.make_bag` stand in where a test needs a bag it controls
+:func:`support.bagmaker.recorded_bag`), and its run's ``--json`` summary is the reference.  The
+headless bags of :func:`support.bagmaker.make_bag` stand in where a test needs a bag it controls
 (a second configuration, damage).  Reports run in-process through ``ei_sim.cli.main.main``
 (no ROS needed: that is the point), plus one subprocess to see the real stderr.
 """
@@ -19,7 +19,7 @@ import pytest
 from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).parent))
-import bagmaker  # noqa: E402
+from support import bagmaker  # noqa: E402
 
 from ei_msgs_py.bag import BagWriter, open_bag, qos_profiles_yaml  # noqa: E402
 from ei_msgs_py.bag.errors import BagError  # noqa: E402

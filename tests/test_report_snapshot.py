@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bagmaker import make_bag, small_config
+from support.bagmaker import make_bag, small_config
 from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import open_bag
 

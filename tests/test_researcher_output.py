@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bagmaker import make_bag, small_config  # noqa: E402
+from support.bagmaker import make_bag, small_config  # noqa: E402
 
 from ei_sim.cli.main import main  # noqa: E402
 

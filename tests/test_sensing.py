@@ -8,7 +8,7 @@ import numpy as np
 from ei_msgs_py.records import Command
 from ei_sim.world.sensing import Sensors
 
-from helpers import empty_world, polar
+from support.helpers import empty_world, polar
 
 
 def sense(world):

@@ -11,7 +11,7 @@ from ei_msgs_py.records import Command
 from ei_sim.world.teambots import TeamBotsWorld
 from ei_sim.world.solver import PuckState
 
-from helpers import empty_world
+from support.helpers import empty_world
 
 
 def tb_world(n_robots=1, pucks=(0, 0), seed=0, **overrides) -> TeamBotsWorld:

@@ -109,8 +109,8 @@ def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, brows
     selector, seed and method shares; its resume button and speed control play the rest.
     The screenshot is docs/figures/live_view_joined.png's source."""
     import numpy as np
-    from bagmaker import make_bag, small_config
-    from foxglove_client import FoxgloveClient
+    from support.bagmaker import make_bag, small_config
+    from support.foxglove_client import FoxgloveClient
 
     from ei_msgs_py import codecs, topics
     from ei_sim.bags.summary import method_at, read_run

@@ -9,7 +9,7 @@ from ei_coordination.config import ConfigError
 from ei_msgs_py.records import Command, Method
 from ei_sim.world.solver import PuckState
 
-from helpers import empty_world
+from support.helpers import empty_world
 
 
 def drive(world, v=0.0, w=0.0, grasp=False, drop=False, method=-1, ticks=1):

@@ -5,7 +5,7 @@ every channel (or the topics asked for) and keeps each message: topic, log time,
 ``slow=True`` makes it a client that never reads (its receive buffer shrunk): the server
 must drop for it, never stall the run.  As a script it is the benchmark's viewer:
 
-    python tests/foxglove_client.py ws://127.0.0.1:8765 --until-closed
+    python tests/support/foxglove_client.py ws://127.0.0.1:8765 --until-closed
 """
 
 from __future__ import annotations
