@@ -283,6 +283,21 @@ def _obs_offsets(sample: bytes) -> int:
     return len(sample) - 8 * values.size
 
 
+@dataclass
+class _RawRun:
+    """What the one pass over a bag keeps: raw bytes, sliced or whole, for decoding after."""
+
+    clock: list[bytes]
+    robots: list[bytes]
+    pucks: list[bytes]
+    telemetry: list[bytes]
+    summary: bytes | None
+    diagnostics: bytes | None
+    obs_tick: list[bytearray]  # per robot: the observations' tick values, float64 bytes
+    obs_fuel: list[bytearray]  # per robot: their fuel gauges, float64 bytes
+    count: int  # messages in the bag
+
+
 def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     """Read a run's bag once.  Raises :class:`BagError` subclasses for unusable input
     (:class:`MissingTopicsError` for a bag that is not a foraging run; with ``strict``,
@@ -295,8 +310,55 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     _check_topics(reader, names, n_robots)
     if strict:
         reader.raise_if_truncated()
+    raw = _one_pass(reader, kinds, n_robots)
+    truncation = reader.truncation()
+    # the truncation is reported by the caller, with the counts; drop the reader's note
+    notes = [n for n in reader.notes if "ends before its footer" not in n]
 
-    # -- the one pass: raw bytes only, sliced or kept for a bulk decode afterwards
+    diagnostics = _summary_record(raw.diagnostics) if raw.diagnostics is not None else None
+    if raw.diagnostics is not None and diagnostics is None:
+        notes.append("/trial/diagnostics is not a JSON object; ignored")
+    record = _summary_record(raw.summary) if raw.summary is not None else None
+    if raw.summary is not None and record is None:
+        notes.append("/trial/summary is not a JSON object; ignored")
+    cfg, config_known, recorded, seed = _run_config(record, reader, n_robots, notes)
+
+    # -- clock, poses
+    clock = np.array([codecs.decode_clock(c) for c in raw.clock], dtype=np.int64) \
+        if len(raw.clock) < 2 else _clock_bulk(raw.clock)
+    period_ns = codecs.dt_ns(cfg.world.dt)
+    if not config_known:
+        period_ns = _infer_period(clock, period_ns, notes)
+        cfg = replace(cfg, world=replace(cfg.world, dt=period_ns / 1e9))
+    if config_known and cfg.robots != n_robots:
+        notes.append(f"config says {cfg.robots} robots, the bag has topics of {n_robots}")
+    robots = _stack_poses(raw.robots, topics.ROBOT_POSES, notes)
+    pucks = _stack_poses(raw.pucks, topics.PUCK_POSES, notes)
+    delivery_ticks = _delivery_ticks(pucks, period_ns, notes)
+
+    # -- telemetry
+    events, selector_seen = _events(raw.telemetry, notes)
+    if not config_known and selector_seen:
+        cfg = replace(cfg, selector=selector_seen)
+
+    # -- fuel gauges
+    fuel_ticks = [np.frombuffer(bytes(b), dtype="<f8").astype(np.int64) for b in raw.obs_tick]
+    fuel = [np.frombuffer(bytes(b), dtype="<f8").copy() for b in raw.obs_fuel]
+    cost = cfg.cost.scenario if config_known else None
+    if not config_known:
+        notes.append("the bag holds no trial config (it is in the rosbag2 metadata a "
+                     "recorder writes at close): seed, cost and duration unknown; dt from /clock, "
+                     "selector from telemetry, checkpoints and arena geometry are defaults")
+    return BagRun(path=reader.path, config=cfg, config_known=config_known, seed=seed,
+                  cost=cost, recorded_summary=recorded, n_robots=n_robots,
+                  period_ns=period_ns, clock_ns=clock, robots=robots, pucks=pucks,
+                  delivery_ticks=delivery_ticks, events=events, fuel_ticks=fuel_ticks,
+                  fuel=fuel, message_count=raw.count, truncation=truncation, notes=notes,
+                  diagnostics=diagnostics)
+
+
+def _one_pass(reader: BagReader, kinds: dict[str, tuple[int, int]], n_robots: int) -> _RawRun:
+    """The one pass over the file: raw bytes only, sliced or kept for a bulk decode."""
     clock_raw: list[bytes] = []
     robots_raw: list[bytes] = []
     pucks_raw: list[bytes] = []
@@ -331,18 +393,14 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
             diagnostics_raw = data
         else:
             summary_raw = data
-    truncation = reader.truncation()
-    # the truncation is reported by the caller, with the counts; drop the reader's note
-    notes = [n for n in reader.notes if "ends before its footer" not in n]
+    return _RawRun(clock_raw, robots_raw, pucks_raw, telemetry_raw, summary_raw,
+                   diagnostics_raw, obs_tick, obs_fuel, count)
 
-    diagnostics = _summary_record(diagnostics_raw) if diagnostics_raw is not None else None
-    if diagnostics_raw is not None and diagnostics is None:
-        notes.append("/trial/diagnostics is not a JSON object; ignored")
 
-    # -- config and recorded summary
-    record = _summary_record(summary_raw) if summary_raw is not None else None
-    if summary_raw is not None and record is None:
-        notes.append("/trial/summary is not a JSON object; ignored")
+def _run_config(record: dict | None, reader: BagReader, n_robots: int, notes: list[str]
+                ) -> tuple[TrialConfig, bool, dict | None, int | None]:
+    """The run's config, whether it is known (rather than defaults), the recorded
+    summary's fields and the seed."""
     mapping, meta_seed, source = _config_from(record, reader)
     cfg = TrialConfig(robots=max(n_robots, 1))
     config_known = False
@@ -363,21 +421,13 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
     seed = meta_seed
     if seed is None and recorded:
         seed = _int_or_none(recorded.get("seed"))
+    return cfg, config_known, recorded, seed
 
-    # -- clock, poses
-    clock = np.array([codecs.decode_clock(c) for c in clock_raw], dtype=np.int64) \
-        if len(clock_raw) < 2 else _clock_bulk(clock_raw)
-    period_ns = codecs.dt_ns(cfg.world.dt)
-    if not config_known:
-        period_ns = _infer_period(clock, period_ns, notes)
-        cfg = replace(cfg, world=replace(cfg.world, dt=period_ns / 1e9))
-    if config_known and cfg.robots != n_robots:
-        notes.append(f"config says {cfg.robots} robots, the bag has topics of {n_robots}")
-    robots = _stack_poses(robots_raw, topics.ROBOT_POSES, notes)
-    pucks = _stack_poses(pucks_raw, topics.PUCK_POSES, notes)
 
-    # -- deliveries: a delivered count rising between consecutive puck-pose ticks
-    delivery_ticks: list[int] = []
+def _delivery_ticks(pucks: PoseSeries, period_ns: int, notes: list[str]) -> list[int]:
+    """The deliveries' ticks: a delivered count rising between consecutive puck-pose
+    ticks (a puck delivered in the poses of tick k was delivered by the step of k-1)."""
+    out: list[int] = []
     if pucks.stamps_ns.size:
         delivered = (pucks.poses[:, :, 2] == 2.0).sum(axis=1)
         ticks = np.rint(pucks.stamps_ns / period_ns).astype(np.int64)
@@ -387,27 +437,8 @@ def read_run(path: str | os.PathLike[str], *, strict: bool = False) -> BagRun:
                          "in a gap is dated at the next recorded tick")
         rises = np.diff(delivered, prepend=0)
         for k in np.flatnonzero(rises > 0):
-            delivery_ticks += [int(ticks[k]) - 1] * int(rises[k])
-
-    # -- telemetry
-    events, selector_seen = _events(telemetry_raw, notes)
-    if not config_known and selector_seen:
-        cfg = replace(cfg, selector=selector_seen)
-
-    # -- fuel gauges
-    fuel_ticks = [np.frombuffer(bytes(b), dtype="<f8").astype(np.int64) for b in obs_tick]
-    fuel = [np.frombuffer(bytes(b), dtype="<f8").copy() for b in obs_fuel]
-    cost = cfg.cost.scenario if config_known else None
-    if not config_known:
-        notes.append("the bag holds no trial config (it is in the rosbag2 metadata a "
-                     "recorder writes at close): seed, cost and duration unknown; dt from /clock, "
-                     "selector from telemetry, checkpoints and arena geometry are defaults")
-    return BagRun(path=reader.path, config=cfg, config_known=config_known, seed=seed,
-                  cost=cost, recorded_summary=recorded, n_robots=n_robots,
-                  period_ns=period_ns, clock_ns=clock, robots=robots, pucks=pucks,
-                  delivery_ticks=delivery_ticks, events=events, fuel_ticks=fuel_ticks,
-                  fuel=fuel, message_count=count, truncation=truncation, notes=notes,
-                  diagnostics=diagnostics)
+            out += [int(ticks[k]) - 1] * int(rises[k])
+    return out
 
 
 def quiet_bag_log() -> None:

@@ -260,57 +260,69 @@ class _DomainCollision(LaunchError):
     """Another run picked the same domain id at the same moment."""
 
 
+@dataclass
+class LaunchOptions:
+    """How :func:`launch_trial` runs its trial: every keyword argument but ``domain_id``.
+
+    ``processes`` robot containers run this host's robots but the last ``sim_robots``,
+    which run as nodes in this process (None: :func:`default_processes`,
+    :func:`default_sim_robots`).  ``verbose`` prints the stages (children started, graph
+    up, trial done) on stderr.  ``remote_robots``: ids run by other hosts (``ei-forage
+    robots``), waited for ``join_timeout_s`` before the simulator starts; discovery then
+    reaches the subnet or exactly ``peers`` (docs/hosts.md).  ``live`` (a
+    :class:`ei_sim.live.server.LiveServer`) gets every message of the run.  ``recorder``:
+    with ``record``, the recorder node in a process of its own (``process``) or the bag
+    made from the simulator node's messages, by a writer process they are piped to
+    (``composed``, :mod:`ei_sim.ros.composed_recorder`).  ``key``: with
+    ``remote_robots``, the hosts' shared key (None: unauthenticated, ``--insecure``;
+    :mod:`ei_sim.auth`)."""
+
+    processes: int | None = None
+    mode: str = "lockstep"
+    record: str | None = None
+    executor: str = "events"
+    dead_timeout_s: float = 10.0
+    graph_timeout_s: float = 60.0
+    sim_time: bool = True
+    on_progress: Callable[[int], None] | None = None
+    verbose: bool = False
+    remote_robots: list[int] | None = None
+    peers: list[str] | None = None
+    join_timeout_s: float = 120.0
+    live: object = None
+    recorder: str = "composed"
+    sim_robots: int | None = None
+    key: bytes | None = None
+
+
 def launch_trial(cfg: TrialConfig, seed: int, *, domain_id: int | None = None,
                  **kwargs) -> LaunchResult:
     """Run one trial as a graph of processes; raises LaunchError / LaunchInterrupted.
 
     Validation of the arguments is the caller's job (see :func:`run`); this function
-    assumes a valid config and a writable ``record`` path.  Keyword arguments: see
-    :func:`_launch_once`.  When the domain was picked at random and another run turns
-    out to share it (both picked it at the same moment), the run starts over once in a
-    new domain.
+    assumes a valid config and a writable ``record`` path.  Keyword arguments: the
+    fields of :class:`LaunchOptions`.  When the domain was picked at random and another
+    run turns out to share it (both picked it at the same moment), the run starts over
+    once in a new domain.
     """
+    opts = LaunchOptions(**kwargs)
     try:
-        return _launch_once(cfg, seed, domain_id=domain_id, **kwargs)
+        return _Launch(cfg, seed, opts, domain_id).run()
     except _DomainCollision as e:
         if domain_id is not None:
             raise LaunchError(str(e)) from None
         print(f"ei-forage: warning: {e}; starting over in another domain", file=sys.stderr)
         try:
-            return _launch_once(cfg, seed, domain_id=None, **kwargs)
+            return _Launch(cfg, seed, opts, None).run()
         except _DomainCollision as e2:
             raise LaunchError(str(e2)) from None
 
 
-def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
-                 mode: str = "lockstep", record: str | None = None, executor: str = "events",
-                 domain_id: int | None = None, dead_timeout_s: float = 10.0,
-                 graph_timeout_s: float = 60.0, sim_time: bool = True,
-                 on_progress: Callable[[int], None] | None = None,
-                 verbose: bool = False, remote_robots: list[int] | None = None,
-                 peers: list[str] | None = None, join_timeout_s: float = 120.0,
-                 live=None, recorder: str = "composed",
-                 sim_robots: int | None = None, key: bytes | None = None) -> LaunchResult:
-    """One attempt of :func:`launch_trial`.  ``verbose`` prints the stages (children
-    started, graph up, trial done) on stderr.  ``remote_robots``: ids run by other hosts
-    (``ei-forage robots``), waited for ``join_timeout_s`` before the simulator starts;
-    discovery then reaches the subnet or exactly ``peers`` (docs/hosts.md).  ``live`` (a
-    :class:`ei_sim.live.server.LiveServer`) gets every message of the run.  ``recorder``:
-    with ``record``, the recorder node in a process of its own (``process``) or the bag
-    made from the simulator node's messages, by a writer process they are piped to
-    (``composed``, :mod:`ei_sim.ros.composed_recorder`).  ``sim_robots``: how many of this host's robots
-    (the last ones) run as nodes in this process (None: :func:`default_sim_robots`);
-    ``processes`` robot containers run the others.  ``key``: with ``remote_robots``, the
-    hosts' shared key (None: unauthenticated, ``--insecure``; :mod:`ei_sim.auth`)."""
-    from ei_coordination.ros.process import RosProcess, share_sim_clock, spin_until
-
-    from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
-                                pick_domain_id, shm_cleanup)
-    from ei_sim.ros.graph import sim_parameters
-    from ei_sim.ros.sim_node import DONE, SimNode
-
-    remote = sorted(remote_robots or [])
-    local = [i for i in range(cfg.robots) if i not in set(remote)]
+def _placement(robots: int, remote: list[int], processes: int | None,
+               sim_robots: int | None) -> tuple[list[int], list[int], int]:
+    """Where this host's robots run: (the ids the robot containers run, the ids this
+    process runs, the number of containers)."""
+    local = [i for i in range(robots) if i not in set(remote)]
     if sim_robots is None:
         if not processes:
             processes = default_processes(len(local)) if local else 0
@@ -321,144 +333,221 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     local, mine = local[:cut], local[cut:]
     if not processes:  # one per core but the simulator's by default
         processes = default_processes(len(local)) if local else 0
-    t_start = time.monotonic()
-    domain = pick_domain_id() if domain_id is None else domain_id
-    env = network_env(domain, peers) if remote else isolated_env(domain)
-    if remote:
-        adopt_profile(env)
-    env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
-    run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
-    children = _Children(env)
-    failure: str | None = None
-    # the simulator's own discovery is as isolated as the children's environment
-    proc = RosProcess("ei-forage launch", domain_id=domain, executor=executor,
-                      init_env={k: env.get(k) for k in DISCOVERY_VARIABLES})
-    # signals first, then the context; torn down in order however this ends, and the
-    # shared-memory files the run's processes leave removed after that
-    with shm_cleanup(), proc:
-        stop = proc.stop
-        try:
-            composed = None
-            if record is not None and recorder == "composed":
-                from ei_sim.ros.composed_recorder import ComposedRecorder
+    return local, mine, processes
 
-                from ei_coordination.ros.parameters import config_json
-                from ei_msgs_py.codecs import dt_ns
 
-                composed = ComposedRecorder(cfg, seed, record, MARKER_EVERY, config_json(cfg),
-                                            dt_ns(cfg.world.dt), env=env)
-            elif record is not None:
-                children.start_recorder(cfg, seed, record)
-            children.start_robots(cfg, seed, processes, executor, sim_time, run_token, local)
-            if mine:  # made while the containers start
-                from ei_coordination.ros.robot_node import RobotNode
+def _warn(text: str) -> None:
+    print(f"ei-forage: warning: {text}", file=sys.stderr)
 
-                from ei_sim.ros.graph import robot_parameters
 
-                params = robot_parameters(cfg, seed, sim_time, run_token)
-                share_sim_clock([proc.add(RobotNode(i, parameter_overrides=params,
-                                                    context=proc.context)) for i in mine])
-            host = (_join(proc, domain, cfg, seed, run_token, remote, join_timeout_s, verbose,
-                          key) if remote else None)
-            sim = SimNode(parameter_overrides=sim_parameters(
-                cfg, seed, mode=mode, record=record is not None and composed is None,
-                dead_timeout_s=dead_timeout_s,
-                graph_timeout_s=graph_timeout_s, run_token=run_token), context=proc.context,
-                on_progress=on_progress)
-            if composed is not None:
-                sim = composed.tap_node(sim)  # the bag, from what the simulator sends and gets
-                try:
-                    composed.wait_ready()
-                except ConfigError as e:
-                    raise LaunchError(str(e)) from None
-            sim = proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
-            ex = proc.executor
-            reported: set[str] = set()
-            last_poll = [0.0]
-            say = (lambda text: print(f"ei-forage: {text}", file=sys.stderr, flush=True)) \
-                if verbose else (lambda text: None)
-            say(f"domain {domain}: started {len(children.all)} processes "
-                f"({', '.join(str(p.pid) for p in children.all)}), {len(mine)} robot nodes "
-                "in this one; waiting for the graph")
-            announced = [False]
-            recording_lost: list[int | None] = [None]  # the recorder's exit status, if it died
+class _Launch:
+    """One attempt of :func:`launch_trial`: what it started (children, nodes, the
+    recorder) and what it has seen of them while the trial runs."""
 
-            def watch() -> None:
-                nonlocal failure
-                if not announced[0] and sim.state != "waiting":
-                    announced[0] = True
-                    say(f"graph up after {time.monotonic() - t_start:.1f} s; running "
-                        f"{cfg.ticks} ticks ({mode})")
-                now = time.monotonic()
-                if now - last_poll[0] < 0.5:
-                    return
-                last_poll[0] = now
-                if composed is not None and composed.lost and recording_lost[0] is None:
-                    recording_lost[0] = composed.proc.poll()
-                    print(f"ei-forage: warning: {composed.lost}; the trial goes on unrecorded "
-                          "(the bag keeps what it wrote)", file=sys.stderr)
-                for who, code in children.exited():
-                    if who in reported:
-                        continue
-                    reported.add(who)
-                    if sim.state == "waiting":
-                        failure = f"the {who} exited with status {code} before the trial ended"
-                    elif who == "recorder":
-                        # the trial goes on; the bag keeps what was written (truncated)
-                        recording_lost[0] = code
-                        print(f"ei-forage: warning: the recorder exited with status {code}; "
-                              "the trial goes on unrecorded (the bag keeps what it wrote)",
-                              file=sys.stderr)
-                        sim.recorder_lost()
-                    else:
-                        print(f"ei-forage: warning: the {who} exited with status {code}; "
-                              "its robots will be declared dead", file=sys.stderr)
+    def __init__(self, cfg: TrialConfig, seed: int, opts: LaunchOptions, domain_id: int | None):
+        from ei_coordination.ros.process import RosProcess
 
-            spin_until(ex, lambda: sim.finished or bool(stop) or failure is not None,
-                       context=proc.context, step=0.1, between=watch)
+        from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
+                                    pick_domain_id)
+
+        self.cfg, self.seed, self.opts = cfg, seed, opts
+        self.remote = sorted(opts.remote_robots or [])
+        self.local, self.mine, self.processes = _placement(cfg.robots, self.remote,
+                                                           opts.processes, opts.sim_robots)
+        self.t_start = time.monotonic()
+        self.domain = pick_domain_id() if domain_id is None else domain_id
+        env = network_env(self.domain, opts.peers) if self.remote else isolated_env(self.domain)
+        if self.remote:
+            adopt_profile(env)
+        env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
+        self.env = env
+        self.run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
+        self.children = _Children(env)
+        # the simulator's own discovery is as isolated as the children's environment
+        self.proc = RosProcess("ei-forage launch", domain_id=self.domain, executor=opts.executor,
+                               init_env={k: env.get(k) for k in DISCOVERY_VARIABLES})
+        self.composed = None  # the composed recorder's pipe to its bag writer
+        self.host = None  # the trial's host node, with remote robots
+        self.sim = None  # the simulator node (tapped by the recorder and the live server)
+        # what watching the run has seen
+        self.failure: str | None = None  # why the trial cannot go on
+        self.reported: set[str] = set()  # the children whose exit was reported
+        self.last_poll = 0.0
+        self.announced = False  # "graph up" said
+        self.recording_lost = False  # the recorder or bag writer died: the bag is cut short
+
+    def say(self, text: str) -> None:
+        if self.opts.verbose:
+            print(f"ei-forage: {text}", file=sys.stderr, flush=True)
+
+    def run(self) -> LaunchResult:
+        from ei_sim.ros.dds import shm_cleanup
+
+        # signals first, then the context; torn down in order however this ends, and the
+        # shared-memory files the run's processes leave removed after that
+        with shm_cleanup(), self.proc:
+            try:
+                self._start()
+                self._run_trial()
+                self._finish()
+                result = self._result()
+            finally:
+                self.children.stop()
+                if self.composed is not None:
+                    self.composed.close()
+        rec = self.children.recorder
+        if (self.opts.record is not None and not result.recording_incomplete and rec is not None
+                and rec.returncode not in (0, None)):
+            raise LaunchError(f"the recorder failed (status {rec.returncode}); "
+                              f"the bag {self.opts.record} may be incomplete")
+        result.total_wall_s = time.monotonic() - self.t_start
+        return result
+
+    # -- the stages ------------------------------------------------------------------
+    def _start(self) -> None:
+        """The recorder, the robot containers, this process's robot nodes, the join of
+        the remote robots' hosts, and the simulator node."""
+        cfg, seed, opts, proc = self.cfg, self.seed, self.opts, self.proc
+        if opts.record is not None and opts.recorder == "composed":
+            self.composed = _composed_recorder(cfg, seed, opts.record, self.env)
+        elif opts.record is not None:
+            self.children.start_recorder(cfg, seed, opts.record)
+        self.children.start_robots(cfg, seed, self.processes, opts.executor, opts.sim_time,
+                                   self.run_token, self.local)
+        if self.mine:  # made while the containers start
+            self._add_robot_nodes()
+        if self.remote:
+            self.host = _join(proc, self.domain, cfg, seed, self.run_token, self.remote,
+                              opts.join_timeout_s, opts.verbose, opts.key)
+        self.sim = self._add_sim_node()
+        self.say(f"domain {self.domain}: started {len(self.children.all)} processes "
+                 f"({', '.join(str(p.pid) for p in self.children.all)}), {len(self.mine)} robot "
+                 "nodes in this one; waiting for the graph")
+
+    def _add_robot_nodes(self) -> None:
+        from ei_coordination.ros.process import share_sim_clock
+        from ei_coordination.ros.robot_node import RobotNode
+
+        from ei_sim.ros.graph import robot_parameters
+
+        proc = self.proc
+        params = robot_parameters(self.cfg, self.seed, self.opts.sim_time, self.run_token)
+        share_sim_clock([proc.add(RobotNode(i, parameter_overrides=params,
+                                            context=proc.context)) for i in self.mine])
+
+    def _add_sim_node(self):
+        from ei_sim.ros.graph import sim_parameters
+        from ei_sim.ros.sim_node import SimNode
+
+        opts, composed = self.opts, self.composed
+        sim = SimNode(parameter_overrides=sim_parameters(
+            self.cfg, self.seed, mode=opts.mode,
+            record=opts.record is not None and composed is None,
+            dead_timeout_s=opts.dead_timeout_s, graph_timeout_s=opts.graph_timeout_s,
+            run_token=self.run_token), context=self.proc.context, on_progress=opts.on_progress)
+        if composed is not None:
+            sim = composed.tap_node(sim)  # the bag, from what the simulator sends and gets
+            try:
+                composed.wait_ready()
+            except ConfigError as e:
+                raise LaunchError(str(e)) from None
+        live = opts.live
+        return self.proc.add(live.tap_node(sim) if live is not None else sim)  # --foxglove
+
+    def _run_trial(self) -> None:
+        """Spin until the simulator is done; raises when it cannot be."""
+        from ei_coordination.ros.process import spin_until
+
+        from ei_sim.ros.sim_node import DONE
+
+        proc, sim = self.proc, self.sim
+        spin_until(proc.executor, lambda: sim.finished or bool(proc.stop) or self.failure is not None,
+                   context=proc.context, step=0.1, between=self._watch)
+        if proc.stop:
+            raise LaunchInterrupted()
+        if self.failure is not None:
+            raise LaunchError(self.failure)
+        if sim.state != DONE:
+            if sim.collision:
+                raise _DomainCollision(f"ROS domain {self.domain}: {sim.error}")
+            raise LaunchError(sim.error or "the simulator stopped before the trial ended")
+        self.say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
+                 + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)"
+                    if self.opts.record else ""))
+
+    def _watch(self) -> None:
+        """Between spins: say when the graph is up; twice a second, look at the bag
+        writer and the children."""
+        if not self.announced and self.sim.state != "waiting":
+            self.announced = True
+            self.say(f"graph up after {time.monotonic() - self.t_start:.1f} s; running "
+                     f"{self.cfg.ticks} ticks ({self.opts.mode})")
+        now = time.monotonic()
+        if now - self.last_poll < 0.5:
+            return
+        self.last_poll = now
+        composed = self.composed
+        if composed is not None and composed.lost and not self.recording_lost:
+            self.recording_lost = True
+            _warn(f"{composed.lost}; the trial goes on unrecorded (the bag keeps what it wrote)")
+        for who, code in self.children.exited():
+            if who not in self.reported:
+                self.reported.add(who)
+                self._child_exited(who, code)
+
+    def _child_exited(self, who: str, code: int) -> None:
+        """Before the trial, any child's exit fails the run; during it, the recorder's
+        leaves the trial unrecorded, a container's leaves its robots to be declared dead."""
+        if self.sim.state == "waiting":
+            self.failure = f"the {who} exited with status {code} before the trial ended"
+        elif who == "recorder":
+            # the trial goes on; the bag keeps what was written (truncated)
+            self.recording_lost = True
+            _warn(f"the recorder exited with status {code}; the trial goes on unrecorded "
+                  "(the bag keeps what it wrote)")
+            self.sim.recorder_lost()
+        else:
+            _warn(f"the {who} exited with status {code}; its robots will be declared dead")
+
+    def _finish(self) -> None:
+        """The end seen by the robot hosts; the bag finished before the result says so."""
+        if self.host is not None:
+            from ei_sim.ros.hosts import linger_for_hosts
+
+            linger_for_hosts(self.proc, self.host, "over")  # the robot hosts see the end, then exit
+        stop = self.proc.stop
+        if not self.recording_lost and not self.children.wait_recorder(RECORDER_FINISH_S,
+                                                                       lambda: bool(stop)):
             if stop:
                 raise LaunchInterrupted()
-            if failure is not None:
-                raise LaunchError(failure)
-            if sim.state != DONE:
-                if sim.collision:
-                    raise _DomainCollision(f"ROS domain {domain}: {sim.error}")
-                raise LaunchError(sim.error or "the simulator stopped before the trial ended")
-            say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
-                + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)" if record else ""))
-            if host is not None:
-                from ei_sim.ros.hosts import linger_for_hosts
+            _warn("the recorder did not finish in time; stopping it")
+        composed = self.composed
+        if composed is not None:
+            if composed.close(RECORDER_FINISH_S) != 0 and not self.recording_lost:
+                _warn(composed.lost or "the bag writer was stopped")
+                self.recording_lost = True
 
-                linger_for_hosts(proc, host, "over")  # the robot hosts see the end, then exit
-            if recording_lost[0] is None and not children.wait_recorder(RECORDER_FINISH_S,
-                                                                         lambda: bool(stop)):
-                if stop:
-                    raise LaunchInterrupted()
-                print("ei-forage: warning: the recorder did not finish in time; stopping it",
-                      file=sys.stderr)
-            if composed is not None:  # the bag finished before the result says so
-                if composed.close(RECORDER_FINISH_S) != 0 and recording_lost[0] is None:
-                    print(f"ei-forage: warning: {composed.lost or 'the bag writer was stopped'}",
-                          file=sys.stderr)
-                    recording_lost[0] = composed.proc.returncode
-            result = LaunchResult(
-                summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
-                ticks_per_s=sim.ticks_per_s, domain_id=domain, processes=processes,
-                sim_robots=len(mine),
-                dead=sorted(sim.dead), late_commands=sim.late_commands, dropped={**sim.dropped, **_robot_drops(sim), **_host_drops(host)},
-                missing_final=sorted(sim.missing_final), record=record,
-                child_pids=[p.pid for p in children.all], throttled_s=sim.throttled_s,
-                recording_incomplete=recording_lost[0] is not None)
-        finally:
-            children.stop()
-            if composed is not None:
-                composed.close()
-    if (record is not None and not result.recording_incomplete and children.recorder is not None
-            and children.recorder.returncode not in (0, None)):
-        raise LaunchError(f"the recorder failed (status {children.recorder.returncode}); "
-                          f"the bag {record} may be incomplete")
-    result.total_wall_s = time.monotonic() - t_start
-    return result
+    def _result(self) -> LaunchResult:
+        sim = self.sim
+        return LaunchResult(
+            summary=sim.summary, wall_s=sim.wall_s, total_wall_s=0.0,
+            ticks_per_s=sim.ticks_per_s, domain_id=self.domain, processes=self.processes,
+            sim_robots=len(self.mine), dead=sorted(sim.dead), late_commands=sim.late_commands,
+            dropped={**sim.dropped, **_robot_drops(sim), **_host_drops(self.host)},
+            missing_final=sorted(sim.missing_final), record=self.opts.record,
+            child_pids=[p.pid for p in self.children.all], throttled_s=sim.throttled_s,
+            recording_incomplete=self.recording_lost)
+
+
+def _composed_recorder(cfg: TrialConfig, seed: int, record: str, env: dict[str, str]):
+    """The bag writer the simulator node's messages are piped to (``recorder="composed"``)."""
+    from ei_coordination.ros.parameters import config_json
+    from ei_msgs_py.codecs import dt_ns
+
+    from ei_sim.ros.composed_recorder import ComposedRecorder
+
+    return ComposedRecorder(cfg, seed, record, MARKER_EVERY, config_json(cfg),
+                            dt_ns(cfg.world.dt), env=env)
 
 
 def _robot_drops(sim) -> dict[str, int]:
