@@ -94,6 +94,30 @@ class TeamBotsConsts(NamedTuple):
      "radius", "arena", "max_speed", "max_turn", "dt", "cell", "nc", "puck_speed", "puck_radius",
      "touch"))
 
+#: the arrays of the robots and of the pucks that the TeamBots kernels read and write,
+#: each group one argument (a tuple in this order, built by :func:`_group`), indexed in
+#: the kernels with the ``R_*`` and ``P_*`` constants; ``COST``: the fuel burn's rates
+ROBOT_ARRAYS = ("pose", "body", "vel", "rows", "fuel", "fuel_spent", "signal", "method")
+PUCK_ARRAYS = ("pos", "moving", "state", "heading", "u", "touched", "pushed", "vel", "rows")
+COST = ("coord_rates", "motion_rate", "limited")
+R_POSE, R_BODY, R_VEL, R_ROWS, R_FUEL, R_FUEL_SPENT, R_SIGNAL, R_METHOD = (
+    ROBOT_ARRAYS.index(f) for f in ("pose", "body", "vel", "rows", "fuel", "fuel_spent", "signal",
+                                    "method"))
+P_POS, P_MOVING, P_STATE, P_HEADING, P_U, P_TOUCHED, P_PUSHED, P_VEL, P_ROWS = (
+    PUCK_ARRAYS.index(f) for f in ("pos", "moving", "state", "heading", "u", "touched", "pushed",
+                                   "vel", "rows"))
+C_COORD_RATES, C_MOTION_RATE, C_LIMITED = (COST.index(f) for f in ("coord_rates", "motion_rate",
+                                                                    "limited"))
+
+
+def _group(fields: tuple[str, ...], **named) -> tuple:
+    """The values of ``fields`` given by name, as a tuple in that order (every field
+    named, only fields: a TypeError at once otherwise, as :func:`positional`)."""
+    if set(named) != set(fields):
+        raise TypeError(f"fields missing {sorted(set(fields) - set(named))}, "
+                        f"unknown {sorted(set(named) - set(fields))}")
+    return tuple(named[f] for f in fields)
+
 
 class TeamBotsWorld(World):
     """One trial's physical state in TeamBots' world model."""
@@ -157,19 +181,20 @@ class TeamBotsWorld(World):
             radius=c.robot_radius, arena=c.arena_size, max_speed=c.max_speed,
             max_turn=c.max_turn_rate, dt=c.dt, cell=self._cell, nc=float(nc), puck_speed=c.puck_speed,
             puck_radius=c.puck_radius, touch=_TOUCH), dtype=np.float64)
+        robots = _group(ROBOT_ARRAYS, pose=self.robot_pose, body=self.body_heading,
+                        vel=self.robot_vel, rows=self._robot_rows, fuel=self.fuel,
+                        fuel_spent=self.fuel_spent, signal=self.signal, method=self.method)
+        pucks = _group(PUCK_ARRAYS, pos=self.puck_pos, moving=self.puck_moving,
+                       state=self.puck_state, heading=self.puck_heading, u=self._walk_u,
+                       touched=self._touched, pushed=self._pushed, vel=self.puck_vel,
+                       rows=self._puck_rows)
+        grid = (self._grid_head, self._grid_next)  # the robots' neighbour grid: heads, links
         self._actuate_args = positional(
-            _move_robots, 5, pose=self.robot_pose, body=self.body_heading, fuel=self.fuel,
-            fuel_spent=self.fuel_spent, signal=self.signal, method=self.method,
-            coord_rates=self._coord_rates, motion_rate=self._motion_rate, limited=cost.limited,
-            puck_moving=self.puck_moving, puck_state=self.puck_state, puck_heading=self.puck_heading,
-            u=self._walk_u, touched=self._touched, pushed=self._pushed, puck_vel=self.puck_vel,
-            robot_vel=self.robot_vel, robot_rows=self._robot_rows, puck_rows=self._puck_rows,
-            set_buf=self._set_buf, vel=_SVEL, omg=_SOMG, grid_head=self._grid_head,
-            grid_next=self._grid_next, k=self._consts)
-        self._touch_args = positional(
-            _touching, pose=self.robot_pose, puck_pos=self.puck_pos, puck_moving=self.puck_moving,
-            puck_state=self.puck_state, touched=self._touched, pushed=self._pushed,
-            grid_head=self._grid_head, grid_next=self._grid_next, k=self._consts)
+            _move_robots, 5, robots=robots, pucks=pucks, grid=grid, set_buf=self._set_buf,
+            cost=_group(COST, coord_rates=self._coord_rates, motion_rate=self._motion_rate,
+                        limited=cost.limited), k=self._consts)
+        self._touch_args = positional(_touching, robots=robots, pucks=pucks, grid=grid,
+                                      k=self._consts)
         self._vel_args = positional(_puck_velocities, 1, puck_rows=self._puck_rows,
                                     puck_vel=self.puck_vel, width=_N_GET, at_vel=_VEL)
         self._captured = np.zeros(self.n, dtype=np.int64)  # pucks taken by one _capture call
@@ -399,16 +424,25 @@ def _build_grid(pose, head, nxt, cell, nc):
 
 
 @njit(cache=True)
-def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, pose, body, fuel, fuel_spent,
-                 signal, method, coord_rates, motion_rate, limited, puck_moving, puck_state,
-                 puck_heading, u, touched, pushed, puck_vel, robot_vel, robot_rows, puck_rows,
-                 set_buf, vel, omg,
-                 grid_head, grid_next, k):
+def _move_robots(v_cmd, w_cmd, signal_cmd, method_cmd, turn_all, robots, pucks, grid, set_buf,
+                 cost, k):
     """Every robot's TeamBots move, in index order (see the module docstring), written as
-    the velocities of its kinematic body; fuel burn and displayed signals; the pucks'
-    velocities: a moving puck's along its heading (a new one, from ``u``, every period and
-    after a touch), a stationary one's what the last contact solve gave it while a robot
-    pushes it (pymunk applies a solved velocity in the next step) and zero otherwise."""
+    the velocities of its kinematic body (``set_buf``: pymunk.batch's records); fuel burn
+    and displayed signals; the pucks' velocities: a moving puck's along its heading (a new
+    one, from ``u``, every period and after a touch), a stationary one's what the last
+    contact solve gave it while a robot pushes it (pymunk applies a solved velocity in the
+    next step) and zero otherwise.  ``robots``, ``pucks``: :data:`ROBOT_ARRAYS`,
+    :data:`PUCK_ARRAYS`; ``grid``: the neighbour grid's heads and links; ``cost``:
+    :data:`COST`."""
+    pose, body, robot_vel, robot_rows = robots[R_POSE], robots[R_BODY], robots[R_VEL], robots[R_ROWS]
+    fuel, fuel_spent, signal, method = (robots[R_FUEL], robots[R_FUEL_SPENT], robots[R_SIGNAL],
+                                        robots[R_METHOD])
+    puck_moving, puck_state, puck_heading, u = (pucks[P_MOVING], pucks[P_STATE], pucks[P_HEADING],
+                                                pucks[P_U])
+    touched, pushed, puck_vel, puck_rows = pucks[P_TOUCHED], pucks[P_PUSHED], pucks[P_VEL], pucks[P_ROWS]
+    grid_head, grid_next = grid
+    coord_rates, motion_rate, limited = cost[C_COORD_RATES], cost[C_MOTION_RATE], cost[C_LIMITED]
+    vel, omg = _SVEL, _SOMG
     radius, arena, max_speed, max_turn, dt = k[K_RADIUS], k[K_ARENA], k[K_MAX_SPEED], k[K_MAX_TURN], k[K_DT]
     cell, nc, puck_speed = k[K_CELL], int(k[K_NC]), k[K_PUCK_SPEED]
     two_r2 = 4.0 * radius * radius
@@ -493,10 +527,14 @@ def _puck_velocities(rec, puck_rows, puck_vel, width, at_vel):
 
 
 @njit(cache=True)
-def _touching(pose, puck_pos, puck_moving, puck_state, touched, pushed, grid_head, grid_next, k):
+def _touching(robots, pucks, grid, k):
     """After the step: which free pucks touch a robot's rim (``pushed``), and which moving
     ones touch a wall or a robot (``touched``: a new heading next tick).  The grid is the
     one this tick's move was built on; no robot moved more than one step from it."""
+    pose, puck_pos, puck_moving, puck_state = (robots[R_POSE], pucks[P_POS], pucks[P_MOVING],
+                                               pucks[P_STATE])
+    touched, pushed = pucks[P_TOUCHED], pucks[P_PUSHED]
+    grid_head, grid_next = grid
     radius, arena, cell, nc = k[K_RADIUS], k[K_ARENA], k[K_CELL], int(k[K_NC])
     puck_r, tol = k[K_PUCK_RADIUS], k[K_TOUCH]
     reach2 = (radius + tol) * (radius + tol)
