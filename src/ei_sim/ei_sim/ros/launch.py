@@ -46,7 +46,8 @@ from ei_sim.world.summary import TrialSummary
 from ei_msgs_py.codecs import MAX_RUN_TOKEN
 from ei_coordination.config import ConfigError, TrialConfig
 
-__all__ = ["JoinTimeout", "LaunchError", "LaunchInterrupted", "LaunchResult", "check_record_path", "launch_trial"]
+__all__ = ["JoinTimeout", "LaunchError", "LaunchInterrupted", "LaunchOptions", "LaunchResult", "check_record_path",
+           "launch_trial"]
 
 GRACE_S = 5.0  # how long a child gets to exit after being told to
 MARKER_EVERY = 5  # the simulator node's default: the arena markers every 5 ticks
