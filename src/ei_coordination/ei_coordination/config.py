@@ -1,7 +1,7 @@
 """Trial configuration: frozen dataclasses with documented defaults.
 
-The paper gives no parameter values; every default below that is not a TeamBots /
-Nomad N150 constant (docs/world.md) is the project's own choice and is
+The paper gives no parameter values; every default below that is not a constant of the
+paper's simulator or of the Nomad N150 (docs/world.md) is the project's own choice and is
 named as such in the README.  A config file (TOML or YAML) has one table per section
 (``world``, ``cost``, ``robot``, ``learning``, ``acim``, ``trial``) whose keys are the
 field names below; the same dotted names (``world.arena_size``) are the ROS
@@ -22,15 +22,16 @@ from typing import Any
 
 from ei_coordination.selectors import registry as selector_registry
 from ei_msgs_py.records import Method
+from ei_msgs_py.worlds import DEFAULT_MODEL, MODELS, WORLDS
 
 
 class ConfigError(ValueError):
     """A configuration that cannot be used; the message is one line for the user."""
 
 
-MODELS = ("teambots", "solver")
-#: how the task steers (``robot.control``): TeamBots' forage control system, whose avoid
-#: and swirl schemas steer round other robots, or straight at the goal
+#: how the task steers (``robot.control``): the forage control system of forage.java
+#: (docs/world.md), whose avoid and swirl schemas steer round other robots, or straight
+#: at the goal
 CONTROLS = ("forage", "direct")
 #: when a conflict event ends (``robot.event_end``): once the method finished with no
 #: conflict pending (the paper), or also when the method times out (the 2026-12 world)
@@ -39,21 +40,12 @@ EVENT_ENDS = ("resolved", "timeout")
 
 @dataclass(frozen=True)
 class WorldConfig:
-    """The physical world.  ``model`` names how bodies move and touch (docs/world.md):
-
-    * ``teambots``: TeamBots' SimpleN150Sim, robot by robot in index order: the camera
-      and gripper turret turns toward the wanted heading at ``max_turn_rate``, the
-      body drives it forwards or, more than 90 deg off, in reverse at once; a move
-      that would bring two robot centres closer than 2R is cancelled, walls clamp.
-      Robots push pucks (pymunk); moving pucks run at ``puck_speed`` and take a new
-      heading every ``puck_turn_interval_s`` (a fixed period) and on touching a wall
-      or a robot; the gripper takes a puck within ``gripper_capture_radius`` of the
-      point R ahead; a puck put down within ``home_radius`` of home is delivered.
-    * ``solver``: the project's first world: pymunk's contact solver between robots
-      (they slide round and shove each other), pucks driven over, a random walk.
+    """The physical world.  ``model`` names how bodies move and touch: one of the world
+    models of ``ei_msgs_py.worlds.MODELS`` (docs/world.md), whose robot body
+    (:attr:`body`) the robot's task and methods take as parameters.
     """
 
-    model: str = "teambots"
+    model: str = DEFAULT_MODEL
     arena_size: float = 5.0  # m, square, walled
     robot_radius: float = 0.247  # m, Nomad N150
     max_speed: float = 0.2032  # m/s: forage.java's setBaseSpeed(0.4 * 0.508), which caps every command
@@ -64,23 +56,25 @@ class WorldConfig:
     moving_pucks: int = 20
     puck_radius: float = 0.0762  # m (forage.dsc)
     puck_speed: float = 0.61  # m/s (SquiggleBallSim)
-    puck_turn_interval_s: float = 5.0  # teambots: fixed period of new headings; solver: mean of a random walk
+    puck_turn_interval_s: float = 5.0  # a fixed period of new headings, or the mean of a random walk (solver model)
     vision_range: float = 1.4  # m, puck camera
     vision_fov_deg: float = 100.0
     robot_sense_range: float = 3.247  # m centre to centre, all round: forage.java's setObstacleMaxRange(3.0) to the rim, plus R
-    gripper_capture_radius: float = 0.06  # m around the point R ahead (teambots model)
-    gripper_range: float = 0.35  # m from the robot centre (solver model)
-    gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (solver model)
+    gripper_capture_radius: float = 0.06  # m around the point R ahead (a point gripper)
+    gripper_range: float = 0.35  # m from the robot centre (a cone gripper)
+    gripper_fov_deg: float = 40.0  # a puck must be this close to straight ahead to grasp (a cone gripper)
     home_radius: float = 0.4  # m around the home point: delivery
     home_at: tuple[float, ...] = (0.12, 0.12)  # the home point, as fractions of the arena side: near a corner (calibrated, docs/calibration.md); x1, y1, x2, y2, ... for several homes
-    puck_home_clearance: float = 0.75  # m: no puck starts closer to home (teambots model)
-    dt: float = 0.1  # s, control period (TeamBots' 100 ms step)
+    puck_home_clearance: float = 0.75  # m: no puck starts closer to home (in a model that keeps it)
+    dt: float = 0.1  # s, control period (the paper's simulator's 100 ms step)
     physics_substeps: int = 1
     physics_iterations: int = 10
 
     @property
-    def teambots(self) -> bool:
-        return self.model == "teambots"
+    def body(self):
+        """The model's robot body (``ei_msgs_py.worlds.Body``): what the robot's code is
+        told of the world it drives in."""
+        return MODELS[self.model].body
 
     def homes(self) -> list[tuple[float, float]]:
         """The home points (m), from ``home_at``'s pairs of fractions."""
@@ -112,10 +106,10 @@ class WorldConfig:
     @property
     def puck_clearance(self) -> float:
         """How far from home a puck's centre starts at least (m): outside the home region,
-        and in the TeamBots world outside ``puck_home_clearance`` too (the forage
-        behaviour would never seek a puck there)."""
+        and, in a model that keeps it (``Model.puck_home_clearance``), outside
+        ``puck_home_clearance`` too (the forage behaviour would never seek a puck there)."""
         clear = self.home_radius + self.puck_radius
-        return max(clear, self.puck_home_clearance) if self.teambots else clear
+        return max(clear, self.puck_home_clearance) if MODELS[self.model].puck_home_clearance else clear
 
     def validate(self) -> None:
         if self.model not in MODELS:
@@ -165,35 +159,53 @@ class CostConfig:
     unknown: as known, but the coordination methods actually burn
     ``unknown_multiplier`` times their nominal rates; ACIM keeps the thresholds it
     learned under the nominal rates, EI measures what it spends.
+
+    A method's nominal rate is its own: registered with the method, in its module
+    (``methods.register(..., rate=...)``), and set in a config as ``<label>_rate``
+    (``cost.noise_rate``, a plugin's ``cost.wait_rate``): the keys of :attr:`rates`, a
+    mapping from each registered method to its rate (every method, in code order; one
+    a config leaves out keeps its registered rate).  ``cost.noise_rate`` also reads as an
+    attribute.
     """
 
     scenario: str = "none"
     fuel_capacity: float = 800.0  # units per robot: calibrated (docs/calibration.md, T5); the solver world keeps 100
     motion_rate: float = 0.5  # units per metre driven
-    noise_rate: float = 0.5  # nominal units per second of coordinating with Noise
-    aggression_rate: float = 1.0
-    repel_rate: float = 2.0
+    rates: tuple[tuple[str, float], ...] = ()  # (method label, nominal units per second of coordinating with it)
     unknown_multiplier: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rates", method_rates(self.rates))
+
+    def __getattr__(self, name: str) -> float:
+        """``cost.noise_rate``: the rate of the method ``noise``."""
+        if name.endswith("_rate") and name != "_rate":
+            for label, rate in self.__dict__.get("rates", ()):
+                if name == f"{label}_rate":
+                    return rate
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def validate(self) -> None:
         if self.scenario not in ("none", "known", "unknown"):
             raise ConfigError(f"unknown cost scenario {excerpt(self.scenario)}; expected none, known or unknown")
         _positive(self, "fuel_capacity")
-        _nonnegative(self, "motion_rate", "noise_rate", "aggression_rate", "repel_rate",
+        _nonnegative(self, "motion_rate", *(f"{label}_rate" for label, _ in self.rates),
                      "unknown_multiplier")
+        lo, hi = RATE_RANGE
+        for label, rate in self.rates:
+            if not lo <= rate <= hi:
+                raise ConfigError(f"cost.{label}_rate must be a number in [{lo:g}, {hi:g}], got {excerpt(rate)}")
 
     def nominal_rates(self) -> tuple[float, ...]:
-        """Nominal coordination burn rates indexed by Method (each method's ``rate``)."""
-        from ei_coordination.methods import registry
-
-        return tuple(float(spec.rate(self)) for spec in registry.specs())
+        """Nominal coordination burn rates indexed by Method."""
+        return tuple(rate for _, rate in self.rates)
 
     def actual_rates(self) -> tuple[float, ...]:
         """What the world really burns per second of each method."""
         if self.scenario == "none":
-            return (0.0, 0.0, 0.0)
+            return tuple(0.0 for _ in self.rates)
         k = self.unknown_multiplier if self.scenario == "unknown" else 1.0
-        return tuple(k * r for r in self.nominal_rates())  # type: ignore[return-value]
+        return tuple(k * r for r in self.nominal_rates())
 
     def actual_motion_rate(self) -> float:
         return 0.0 if self.scenario == "none" else self.motion_rate
@@ -203,11 +215,36 @@ class CostConfig:
         return self.scenario != "none"
 
 
+RATE_RANGE = (0.0, 1e6)  # a method's nominal fuel rate (cost.<label>_rate)
+
+
+def method_rates(given: Any = ()) -> tuple[tuple[str, float], ...]:
+    """Every registered method's nominal rate, in code order: ``given``'s (pairs or a
+    mapping, label -> rate), else the rate the method registered.  A label that is no
+    registered method is a :class:`ConfigError`."""
+    from ei_coordination.methods import registry
+
+    given = dict(given)
+    specs = registry.specs()
+    unknown = set(given) - {s.label for s in specs}
+    if unknown:
+        raise ConfigError(f"cost: no coordination method {excerpt(sorted(unknown)[0])} to give a rate "
+                          f"(methods: {', '.join(s.label for s in specs)})")
+    return tuple((s.label, given.get(s.label, s.rate)) for s in specs)
+
+
+def rate_keys() -> dict[str, str]:
+    """The config keys of the methods' rates (``noise_rate``) -> their method's label."""
+    from ei_coordination.methods import registry
+
+    return {f"{s.label}_rate": s.label for s in registry.specs()}
+
+
 @dataclass(frozen=True)
 class RobotConfig:
     """The robot's task behaviour, conflict detector and the three methods."""
 
-    control: str = "forage"  # the task's steering: forage (TeamBots' Clay schemas) | direct
+    control: str = "forage"  # the task's steering: forage (forage.java's Clay schemas) | direct
     event_end: str = "resolved"  # an event ends when the method finished and no conflict is pending | timeout
     conflict_range: float = 0.57  # m centre to centre: a pending collision (calibrated; inside the avoid schema's 2R + 0.1)
     conflict_fov_deg: float = 90.0  # the other robot must be within this cone ahead (calibrated)
@@ -368,35 +405,8 @@ class TrialConfig:
         return self.learning.fuel_weight if spec is None or spec.fuel_in_ei else 0.0
 
 
-# Named worlds (``--world NAME``, ``world = "NAME"`` in a sweep spec): tables of config
-# values on top of the dataclass defaults, which are the ``teambots`` world.  ``solver``
-# is the project's first world, every default the TeamBots world changed set back, so
-# that it runs bit for bit as before.  A config file or ``--set`` still overrides any field.
-#: ``direct`` is the TeamBots world as it was until 2026-12-20 (robots steering straight
-#: at their goal, a method's timeout ending its event, home near a corner), kept bit for
-#: bit with its committed results (docs/results/direct/).
-DIRECT_ROBOT: dict[str, Any] = {"control": "direct", "event_end": "timeout", "conflict_range": 0.75,
-                                "conflict_fov_deg": 180.0}
-WORLDS: dict[str, dict[str, dict[str, Any]]] = {
-    "teambots": {},
-    "direct": {
-        "world": {"robot_sense_range": 1.0},
-        "robot": DIRECT_ROBOT,
-    },
-    "solver": {
-        "world": {"model": "solver", "max_speed": 0.508, "puck_radius": 0.04, "puck_speed": 0.1,
-                  "puck_turn_interval_s": 2.0, "home_radius": 0.6, "home_at": [0.5, 0.5],
-                  "robot_sense_range": 1.0},
-        "robot": {**DIRECT_ROBOT, "ignore_home_radius": 0.6, "drop_fraction": 0.8, "approach_slow_radius": 0.0,
-                  "conflict_range": 0.75, "conflict_fov_deg": 180.0, "steer_gain": 2.0,
-                  "wander_turn_interval_s": 5.0, "wall_margin": 0.45, "clear_ticks": 3,
-                  "max_coordination_s": 10.0, "noise_angle_deg": 90.0,
-                  "aggression_backoff_s": 1.5, "aggression_backoff_speed": 0.5,
-                  "repel_min_distance": 0.3, "repel_max_distance": 1.5},
-        "cost": {"fuel_capacity": 100.0, "motion_rate": 0.5, "noise_rate": 0.5,
-                 "aggression_rate": 1.0, "repel_rate": 2.0, "unknown_multiplier": 3.0},
-    },
-}
+# Named worlds (``--world NAME``): the tables of ``ei_msgs_py.worlds.WORLDS``, on top of
+# the dataclass defaults (the default world's).
 
 
 #: named robot densities (robots per square metre): the paper's 39 robots in 5 x 5 m
@@ -489,8 +499,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "world.puck_home_clearance": (0.0, 10_000.0), "world.dt": (1e-4, 10.0),
     "world.physics_substeps": (1, 1000), "world.physics_iterations": (1, 1000),
     "cost.fuel_capacity": (1e-9, 1e12), "cost.motion_rate": (0.0, 1e6),
-    "cost.noise_rate": (0.0, 1e6), "cost.aggression_rate": (0.0, 1e6),
-    "cost.repel_rate": (0.0, 1e6), "cost.unknown_multiplier": (0.0, 1e6),
+    "cost.unknown_multiplier": (0.0, 1e6),
     "robot.conflict_range": (1e-3, 10_000.0), "robot.conflict_fov_deg": (1e-6, 360.0),
     "robot.steer_gain": (1e-6, 1e6), "robot.wander_turn_interval_s": (1e-3, 1e7),
     "robot.wall_margin": (0.0, 10_000.0), "robot.clear_ticks": (1, 1_000_000),
@@ -662,12 +671,27 @@ def _apply(cls: type, base: Any, table: Any, where: str) -> Any:
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: expected a table of keys")
     known = {f.name for f in fields(cls)}
-    updates = {}
+    rates = rate_keys() if cls is CostConfig else {}
+    if rates:
+        known = (known - {"rates"}) | set(rates)
+    updates: dict[str, Any] = {}
+    given: dict[str, float] = {}
     for k, v in table.items():
         if k not in known:
             raise ConfigError(f"{where}: unknown key {excerpt(k)}{_valid(k, known)}")
-        updates[k] = _coerce(cls, k, v, f"{where}.{k}")
+        if k in rates:
+            given[rates[k]] = _coerce_float(v, f"{where}.{k}")
+        else:
+            updates[k] = _coerce(cls, k, v, f"{where}.{k}")
+    if given:
+        updates["rates"] = {**dict(base.rates), **given}
     return replace(base, **updates)
+
+
+def _coerce_float(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: expected float, got {excerpt(value)}")
+    return float(value)
 
 
 def _valid(key: Any, names) -> str:
@@ -731,6 +755,10 @@ def to_mapping(cfg: TrialConfig) -> dict:
     """Nested plain dict (JSON/TOML-ready), the inverse of :func:`from_mapping`."""
     d = dataclasses.asdict(cfg)
     d["checkpoints_s"] = list(cfg.checkpoints_s)
+    cost = d["cost"]  # each method's rate under its own key, where the field stands
+    d["cost"] = {kk: vv for k, v in cost.items()
+                 for kk, vv in ({f"{label}_rate": rate for label, rate in cfg.cost.rates}.items()
+                                if k == "rates" else ((k, v),))}
     return d
 
 

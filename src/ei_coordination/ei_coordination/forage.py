@@ -1,6 +1,6 @@
-"""TeamBots' forage control system: the motor schemas of ``Domains/Forage/forage.java``.
+"""The forage control system: the motor schemas of ``Domains/Forage/forage.java``.
 
-The example control system the TeamBots distribution ships for foraging is a Clay
+The example control system the paper's simulator ships for foraging (docs/world.md) is a Clay
 configuration: in each state of its finite-state acceptor (``i_FSA_ba``) the robot's
 steering is a weighted sum (``v_StaticWeightedSum_va``) of motor schemas, each a vector
 in the robot's own frame (here: world-frame offsets from its centre, the same thing
@@ -14,7 +14,7 @@ and the result's direction is both the steering and the turret heading, its leng
 (clipped to [0, 1]) the speed as a fraction of the base speed.  The obstacles are every
 other robot within 3.0 m (``setObstacleMaxRange``), each as the vector to the nearest
 point of its rim (``SimpleN150Sim.getClosestPoint``: the centre offset shortened by R);
-the arena's bounds are not obstacles in TeamBots (they clamp a robot's position, they
+the arena's bounds are not obstacles there (they clamp a robot's position, they
 are not objects ``getObstacles`` lists), so they are not here either.
 
 Each schema follows its ``clay/`` source: ``v_Avoid_va``, ``v_Swirl_vav``,

@@ -58,12 +58,13 @@ class TaskParams(NamedTuple):
     arena: float
     wall_margin: float
     wander_ticks: float
-    teambots: int  # 1: TeamBots' commands and gripper (``world.model``)
+    heading_drive: int  # 1: commands are headings (geometry.head_for; ``world.body``)
+    point_gripper: int  # 1: a puck is in the gripper near the point R ahead (``world.body``)
     inv_dt: float
     slow_radius: float  # slow down linearly within this of the target (0: never)
-    grip_offset: float  # the gripper point, this far ahead (teambots)
-    capture2: float  # squared capture radius around it (teambots)
-    forage: int  # 1: the steering of TeamBots' forage control system (``robot.control``)
+    grip_offset: float  # the gripper point, this far ahead (a point gripper)
+    capture2: float  # squared capture radius around it (a point gripper)
+    forage: int  # 1: the steering of forage.java's control system (``robot.control``)
     noise_ticks: float  # its noise vector's period, in ticks
     avoid_sphere: float
     avoid_safety: float  # beyond R
@@ -81,7 +82,8 @@ class TaskParams(NamedTuple):
                    gain=robot.steer_gain, max_speed=world.max_speed, max_turn=world.max_turn_rate,
                    arena=world.arena_size, wall_margin=robot.wall_margin,
                    wander_ticks=robot.wander_turn_interval_s / world.dt,
-                   teambots=int(world.teambots), inv_dt=1.0 / world.dt,
+                   heading_drive=int(world.body.heading_drive),
+                   point_gripper=int(world.body.point_gripper), inv_dt=1.0 / world.dt,
                    slow_radius=robot.approach_slow_radius, grip_offset=world.robot_radius,
                    capture2=world.gripper_capture_radius ** 2,
                    forage=int(robot.control == "forage"),
@@ -151,7 +153,7 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
         gx, gy = bx, by
         dist = math.sqrt(best2)
         hx, hy = math.cos(th), math.sin(th)
-        if p.teambots:  # the puck's centre near the gripper point, R ahead
+        if p.point_gripper:  # the puck's centre near the gripper point, R ahead
             ex, ey = bx - p.grip_offset * hx, by - p.grip_offset * hy
             grip = ex * ex + ey * ey < p.capture2
         else:
@@ -162,7 +164,7 @@ def task_one(pose, carrying, home, puck_offset, puck_mask, wander_heading, p):
         state = _SEARCH
         target = wander_heading
         gx, gy = 0.0, 0.0
-    if p.teambots:
+    if p.heading_drive:
         speed = p.max_speed
         if p.slow_radius > 0.0 and dist < p.slow_radius:  # v_LinearAttraction_v
             speed = p.max_speed * dist / p.slow_radius
@@ -186,6 +188,6 @@ def control_one(pose, state, v, w, gx, gy, wander_heading, robot_offset, robot_m
     n = math.sqrt(fx * fx + fy * fy)
     heading = math.atan2(fy, fx) if n > 0.0 else pose[2]
     speed = p.max_speed * min(n, 1.0)
-    if p.teambots:
+    if p.heading_drive:
         return head_for(heading, pose[2], speed, p.inv_dt)
     return steer(heading, pose[2], p.gain, speed, p.max_turn)

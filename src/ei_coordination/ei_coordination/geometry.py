@@ -37,8 +37,8 @@ def steer_either_way(target: float, theta: float, gain: float, max_speed: float,
 
 @njit(cache=True, inline="always")
 def head_for(target: float, theta: float, speed: float, inv_dt: float):
-    """A TeamBots command (``world.model = "teambots"``): drive at ``speed`` toward the
-    heading ``target``.  The turn ``w`` would face it in one control period; the world
-    turns at most ``max_turn_rate`` and drives in reverse when the body is more than
-    90 deg off, as TeamBots' ``setSteerHeading`` / ``setSpeed`` do."""
+    """A command to a heading drive (``Body.heading_drive``): drive at ``speed`` toward
+    the heading ``target``.  The turn ``w`` would face it in one control period; the
+    world turns at most ``max_turn_rate`` and drives in reverse when the body is more
+    than 90 deg off, as SimpleN150Sim's ``setSteerHeading`` / ``setSpeed`` do."""
     return speed, wrap(target - theta) * inv_dt

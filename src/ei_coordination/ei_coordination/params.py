@@ -14,7 +14,7 @@
   are indexed with named constants derived from the one field list that also builds
   them.  Why not records there too: a record nested in the argument tuples of a kernel
   called every tick is re-typed on each call; measured with ``scripts/bench_headless.py``
-  the TeamBots world's step was 5-9% slower with its constants as a record (world
+  the default world's step was 5-9% slower with its constants as a record (world
   replaying the trial 0.401-0.413 s against 0.374-0.378 s) and back to 0.387 s as an array.
 """
 

@@ -15,103 +15,104 @@ the controller's reductions (min/argmin) give bit-identical results either way.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import EnumMeta, IntEnum
 
 import numpy as np
 
 
-class _MethodTable(type):
-    """The registered methods behave as an enumeration: ``Method.NOISE``, ``Method(2)``,
-    ``Method["REPEL"]``, ``for m in Method``, ``len(Method)``."""
+class _Methods(EnumMeta):
+    """IntEnum's metaclass, with the membership test Python 3.12 gives every enum:
+    ``2 in Method`` is whether 2 is a member's value (3.11 raises TypeError)."""
 
-    def __call__(cls, code):
+    def __contains__(cls, value) -> bool:
+        if isinstance(value, cls):
+            return True
         try:
-            return cls._by_code[int(code)]
-        except (KeyError, TypeError, ValueError):
-            raise ValueError(f"{code!r} is not a valid Method") from None
-
-    def __getitem__(cls, name: str):
-        return cls._by_name[name]
-
-    def __iter__(cls):
-        return iter(tuple(cls._by_code.values()))
-
-    def __len__(cls) -> int:
-        return len(cls._by_code)
-
-    def __contains__(cls, item) -> bool:
-        return isinstance(item, cls)
+            return value in cls._value2member_map_
+        except TypeError:  # unhashable: no member's value
+            return False
 
 
-class Method(int, metaclass=_MethodTable):
+#: each method's colours, by code: (``color`` for figures, ``rgba`` for arena markers)
+_STYLE: dict[int, tuple[str, tuple[float, float, float, float]]] = {}
+
+
+class Method(IntEnum, metaclass=_Methods):
     """A spatial-coordination method: the paper's three (after Rosenfeld et al. 2008),
     then any a plugin adds (``ei_coordination.methods``, docs/extending.md).
 
-    A method is an ``int`` (its code: the value of ``Command.method``, the index of its
-    fuel rate and of its Q value) with a name, a label (lower case: config values, event
-    files, plot legends) and two colours (``color``: plots; ``rgba``: the arena markers).
-    The codes are dense, in registration order: 0, 1, 2 are Noise, Aggression and Repel.
-    Members compare, hash, print and serialise as their code, as an ``IntEnum``'s do.
+    An ``IntEnum``: its value is its code (the value of ``Command.method``, the index of
+    its fuel rate and of its Q value); ``label`` is its name in lower case (config
+    values, event files, plot legends); ``color`` and ``rgba`` its colours (plots, the
+    arena markers), given once, by :meth:`register`.  The codes are dense, in
+    registration order: 0, 1, 2 are Noise, Aggression and Repel; :meth:`register` adds a
+    plugin's member after them.
     """
 
-    _by_code: dict[int, "Method"] = {}
-    _by_name: dict[str, "Method"] = {}
-
-    name: str
-    label: str
-    color: str
-    rgba: tuple[float, float, float, float]
-
-    @classmethod
-    def register(cls, label: str, color: str = "#7f7f7f",
-                 rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1.0)) -> "Method":
-        """A new method called ``label`` with the next code; registering a label again
-        returns the member it already has."""
-        if not isinstance(label, str) or not label.isidentifier() or label != label.lower():
-            raise ValueError(f"a method's label must be a lower-case identifier, not {label!r}")
-        if label.upper() in cls._by_name:
-            return cls._by_name[label.upper()]
-        m = int.__new__(cls, len(cls._by_code))
-        m.name, m.label, m.color, m.rgba = label.upper(), label, color, tuple(rgba)
-        cls._by_code[int(m)] = m
-        cls._by_name[m.name] = m
-        return m
+    NOISE = 0
+    AGGRESSION = 1
+    REPEL = 2
 
     @property
-    def value(self) -> int:
-        return int(self)
+    def label(self) -> str:
+        return self._name_.lower()
+
+    @property
+    def color(self) -> str:
+        return _STYLE[self._value_][0]
+
+    @property
+    def rgba(self) -> tuple[float, float, float, float]:
+        return _STYLE[self._value_][1]
+
+    @classmethod
+    def _missing_(cls, value):
+        try:  # a code given as another number type or as text, as int() reads it
+            return cls._value2member_map_.get(int(value))
+        except (TypeError, ValueError):
+            return None
 
     @classmethod
     def parse(cls, name: str) -> "Method":
         try:
-            return cls._by_name[name.upper()]
+            return cls[name.upper()]
         except (KeyError, AttributeError):
             raise ValueError(f"unknown coordination method {name!r}; expected one of "
                              f"{', '.join(m.label for m in cls)}") from None
 
-    def __repr__(self) -> str:
-        return f"<Method.{self.name}: {int(self)}>"
+    @classmethod
+    def register(cls, label: str, color: str | None = None,
+                 rgba: tuple[float, float, float, float] | None = None) -> "Method":
+        """The member called ``label``: a new one, with the next code and these colours
+        (grey by default), or the one it is already; its colours are given once (a
+        second call that gives other colours is a ValueError, not ignored)."""
+        if not isinstance(label, str) or not label.isidentifier() or label != label.lower():
+            raise ValueError(f"a method's label must be a lower-case identifier, not {label!r}")
+        name = label.upper()
+        if name in cls._member_map_:
+            m = cls._member_map_[name]
+            if color is not None or rgba is not None:
+                style = (color or "#7f7f7f", tuple(rgba or (0.5, 0.5, 0.5, 1.0)))
+                if m._value_ in _STYLE and _STYLE[m._value_] != style:
+                    raise ValueError(f"method {label!r} has its colours already: {_STYLE[m._value_]}")
+                _STYLE[m._value_] = style
+            return m
+        if hasattr(cls, name):
+            raise ValueError(f"a method cannot be called {label!r} (a name of the class)")
+        m = int.__new__(cls, len(cls._member_names_))
+        m._name_, m._value_, m.__objclass__ = name, int(m), cls
+        m._sort_order_ = len(cls._member_names_)
+        cls._member_names_.append(name)
+        cls._member_map_[name] = m
+        cls._value2member_map_[m._value_] = m
+        type.__setattr__(cls, name, m)  # EnumMeta refuses to set a member's name
+        _STYLE[m._value_] = (color or "#7f7f7f", tuple(rgba or (0.5, 0.5, 0.5, 1.0)))
+        return m
 
-    __str__ = int.__repr__
-    __format__ = int.__format__
 
-    def __reduce__(self):
-        return (Method, (int(self),))
-
-    def __copy__(self):
-        return self
-
-    def __deepcopy__(self, memo):
-        return self
-
-    # The paper's three, always present (set just below the class)
-    NOISE: "Method"
-    AGGRESSION: "Method"
-    REPEL: "Method"
-
-
-Method.NOISE = Method.register("noise", "#d4a017", (0.95, 0.80, 0.10, 1.0))  # yellow
-Method.AGGRESSION = Method.register("aggression", "#d62728", (0.90, 0.15, 0.15, 1.0))  # red
-Method.REPEL = Method.register("repel", "#7b3fbf", (0.60, 0.25, 0.85, 1.0))  # purple
+_STYLE.update({0: ("#d4a017", (0.95, 0.80, 0.10, 1.0)),  # yellow
+               1: ("#d62728", (0.90, 0.15, 0.15, 1.0)),  # red
+               2: ("#7b3fbf", (0.60, 0.25, 0.85, 1.0))})  # purple
 BUILTIN_METHODS = (Method.NOISE, Method.AGGRESSION, Method.REPEL)  # the paper's, codes 0-2
 
 

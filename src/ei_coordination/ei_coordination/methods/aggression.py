@@ -16,7 +16,7 @@ from ei_coordination.methods.registry import register
 FIELDS = [
     ("level", np.float64),  # the level shown (0 = none)
     ("backoff", np.int64),  # ticks left backing away (0 = not conceding)
-    ("backoff_dir", np.float64, (2,)),  # TeamBots: the line it backs away along
+    ("backoff_dir", np.float64, (2,)),  # a heading drive: the line it backs away along
 ]
 
 
@@ -32,7 +32,7 @@ def advance(r, p, x, y, th, fuel, seen, is_clear):
         return r.backoff == 0
     if seen > r.level:
         r.backoff = p.backoff_ticks
-        if p.teambots:  # back away along the line it faces now
+        if p.heading_drive:  # back away along the line it faces now
             r.backoff_dir[0], r.backoff_dir[1] = -math.cos(th), -math.sin(th)
         return False
     return is_clear
@@ -42,7 +42,7 @@ def advance(r, p, x, y, th, fuel, seen, is_clear):
 def command(r, p, theta, target, task_v, task_w, u):
     v, w = task_v, task_w
     if r.backoff > 0:
-        if p.teambots:  # straight back: the body reverses at once
+        if p.heading_drive:  # straight back: the body reverses at once
             v, w = head_for(math.atan2(r.backoff_dir[1], r.backoff_dir[0]), theta,
                             p.backoff_speed * p.max_speed, p.inv_dt)
         else:
@@ -52,4 +52,4 @@ def command(r, p, theta, target, task_v, task_w, u):
 
 
 register("aggression", advance=advance, command=command, begin=begin, fields=FIELDS,
-         rate=lambda cost: cost.aggression_rate, color="#d62728", rgba=(0.90, 0.15, 0.15, 1.0))
+         rate=1.0)  # units/s: ours (docs/configuration.md)

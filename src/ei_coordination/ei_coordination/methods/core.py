@@ -87,7 +87,8 @@ class MethodParams(NamedTuple):
     gain: float
     max_speed: float
     max_turn: float
-    teambots: int  # 1: TeamBots' commands (geometry.head_for) and a gripper armed while approaching
+    heading_drive: int  # 1: commands are headings (geometry.head_for; ``Body.heading_drive``)
+    arm_approach: int  # 1: the gripper is armed all the while the robot approaches (``Body.point_gripper``)
     inv_dt: float
     restart: int  # 1: a method done with a conflict pending restarts within its event
 
@@ -99,7 +100,8 @@ class MethodParams(NamedTuple):
                    noise_angle=math.radians(robot.noise_angle_deg),
                    backoff_speed=robot.aggression_backoff_speed, gain=robot.steer_gain,
                    max_speed=world.max_speed, max_turn=world.max_turn_rate,
-                   teambots=int(world.teambots), inv_dt=1.0 / world.dt,
+                   heading_drive=int(world.body.heading_drive),
+                   arm_approach=int(world.body.point_gripper), inv_dt=1.0 / world.dt,
                    restart=int(robot.event_end == "resolved"))
 
 
@@ -150,8 +152,8 @@ def command_one(theta, fuel, task_state, task_v, task_w, cs_v, cs_w, target, r, 
         v, w, signal, used = command_method(m, r, p, theta, target, task_v, task_w, u)
     if fuel <= 0.0:
         return 0.0, 0.0, False, False, 0.0, m, used
-    # TeamBots' forage arms the gripper (trigger mode) all the while it acquires a puck
-    grasp = task_state == _GRASP or (p.teambots and task_state == _APPROACH)
+    # a point gripper is armed (trigger mode) all the while the robot acquires a puck
+    grasp = task_state == _GRASP or (p.arm_approach and task_state == _APPROACH)
     return v, w, grasp, task_state == _DROP, signal, m, used
 
 

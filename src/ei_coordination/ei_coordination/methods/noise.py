@@ -18,7 +18,7 @@ def advance(r, p, x, y, th, fuel, seen, is_clear):
 @njit(cache=True, inline="always")
 def command(r, p, theta, target, task_v, task_w, u):
     noisy = target + p.noise_angle * (2.0 * u - 1.0)
-    if p.teambots:
+    if p.heading_drive:
         v, w = head_for(noisy, theta, p.max_speed, p.inv_dt)
     else:
         _, w = steer(noisy, theta, p.gain, p.max_speed, p.max_turn)
@@ -26,5 +26,4 @@ def command(r, p, theta, target, task_v, task_w, u):
     return v, w, 0.0, 1
 
 
-register("noise", advance=advance, command=command, rate=lambda cost: cost.noise_rate,
-         color="#d4a017", rgba=(0.95, 0.80, 0.10, 1.0))
+register("noise", advance=advance, command=command, rate=0.5)  # units/s: ours (docs/configuration.md)

@@ -16,8 +16,8 @@ anywhere, see :mod:`ei_coordination.plugins`) that calls :func:`register` with
 * ``command(r, p, theta, target, task_v, task_w, u) -> (v, w, signal, used)``:
   compiled, its command while it runs (``u``: the next number of the robot's stream,
   ``used``: 1 if it consumed it, else 0);
-* ``rate``: its nominal fuel burn per second, a number or a function of the
-  :class:`~ei_coordination.config.CostConfig`;
+* ``rate``: its nominal fuel burn per second (a number: the default of the config key
+  ``cost.<label>_rate``, :class:`~ei_coordination.config.CostConfig`);
 * ``fields``: the memory fields it adds to the robot's record (numpy dtype fields; a
   name two methods declare alike is shared).
 
@@ -54,7 +54,7 @@ class MethodSpec:
     advance: Callable
     command: Callable
     begin: Callable[..., None]
-    rate: Callable[[Any], float]
+    rate: float
     fields: tuple = ()
     module: str = ""  # where advance and command live (the dispatch imports them from there)
 
@@ -69,22 +69,27 @@ _frozen = False
 
 
 def register(label: str, *, advance: Callable, command: Callable,
-             begin: Callable[..., None] | None = None, rate: float | Callable[[Any], float] = 0.0,
-             fields: list | tuple = (), color: str = "#7f7f7f",
-             rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1.0)) -> Method:
-    """Add the method ``label``; returns its :class:`Method` (its code is the next free)."""
+             begin: Callable[..., None] | None = None, rate: float = 0.0,
+             fields: list | tuple = (), color: str | None = None,
+             rgba: tuple[float, float, float, float] | None = None) -> Method:
+    """Add the method ``label``; returns its :class:`Method` (its code is the next free;
+    the paper's three have theirs, and their colours, in ``records``)."""
     if _frozen:
         raise RuntimeError(f"method {label!r} registered after the kernels were built; "
                            f"load it with {plugins.ENV}")
     for fn, what in ((advance, "advance"), (command, "command")):
         if not hasattr(fn, "py_func"):
             raise TypeError(f"method {label!r}: {what} must be a numba @njit function")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)):
+        raise TypeError(f"method {label!r}: rate must be a number (units per second), "
+                        f"not {type(rate).__name__}")
+    if label == "motion":
+        raise ValueError("a method cannot be called 'motion' (cost.motion_rate is the driving rate)")
     method = Method.register(label, color, rgba)
     old = _SPECS.get(int(method))
     if old is not None and old.advance is not advance:
         raise ValueError(f"method {label!r} is registered twice")
-    rate_fn = rate if callable(rate) else (lambda cost, r=float(rate): r)
-    _SPECS[int(method)] = MethodSpec(method, advance, command, begin or _begin_nothing, rate_fn,
+    _SPECS[int(method)] = MethodSpec(method, advance, command, begin or _begin_nothing, float(rate),
                                      tuple(fields), advance.py_func.__module__)
     return method
 

@@ -36,7 +36,7 @@ def advance(r, p, x, y, th, fuel, seen, is_clear):
 @njit(cache=True, inline="always")
 def command(r, p, theta, target, task_v, task_w, u):
     away = math.atan2(r.repel_dir[1], r.repel_dir[0])
-    if p.teambots:  # the world drives in reverse where that turns less
+    if p.heading_drive:  # the body drives in reverse where that turns less
         v, w = head_for(away, theta, p.max_speed, p.inv_dt)
     else:
         v, w = steer_either_way(away, theta, p.gain, p.max_speed, p.max_turn)
@@ -44,4 +44,4 @@ def command(r, p, theta, target, task_v, task_w, u):
 
 
 register("repel", advance=advance, command=command, begin=begin, fields=FIELDS,
-         rate=lambda cost: cost.repel_rate, color="#7b3fbf", rgba=(0.60, 0.25, 0.85, 1.0))
+         rate=2.0)  # units/s: ours (docs/configuration.md)

@@ -43,6 +43,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Sequence
 
+from ei_msgs_py import worlds
 from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_coordination.config import AcimConfig, ConfigError, parse_json, read_bounded_text
@@ -52,18 +53,16 @@ from ei_coordination.selectors.registry import SelectorSpec, register
 #: The two tables of a thresholds file, and which selector uses which.
 VARIANTS: dict[str, str] = {"acim": "fuel_aware", "acim-nofuel": "fuel_unaware"}
 FORMAT = "ei-foraging/acim-thresholds/1"
-DEFAULT_RESOURCE = "data/acim_thresholds.json"  # trained in the teambots world
-#: the shipped thresholds of each named world (each trained in its own world)
-SHIPPED = {"teambots": DEFAULT_RESOURCE, "direct": "data/acim_thresholds_direct.json",
-           "solver": "data/acim_thresholds_solver.json"}
+#: the shipped thresholds of each named world (each trained in its own world; the world
+#: profile names its file, ``ei_msgs_py.worlds.ACIM_THRESHOLDS``)
+SHIPPED = dict(worlds.ACIM_THRESHOLDS)
+DEFAULT_RESOURCE = SHIPPED[worlds.DEFAULT_WORLD]  # trained in the default world
 
 
 def thresholds_world(cfg: Any) -> str:
-    """Which world's shipped thresholds a trial of ``cfg`` uses: the solver model's, the
-    direct-steering TeamBots world's, or the forage TeamBots world's."""
-    if cfg.world.model == "solver":
-        return "solver"
-    return "direct" if cfg.robot.control == "direct" else "teambots"
+    """Which named world's shipped thresholds a trial of ``cfg`` uses
+    (``ei_msgs_py.worlds.thresholds_world``: by its world model and its steering)."""
+    return worlds.thresholds_world(cfg.world.model, cfg.robot.control)
 
 
 # ---------------------------------------------------------------------------- CCC
@@ -236,7 +235,7 @@ def table_to_json(fuel_aware: Thresholds, fuel_unaware: Thresholds,
             "fuel_unaware": fuel_unaware.to_json(), "provenance": provenance}
 
 
-def load_thresholds(path: str | Path = "", world: str = "teambots") -> AcimTable:
+def load_thresholds(path: str | Path = "", world: str = worlds.DEFAULT_WORLD) -> AcimTable:
     """Load a thresholds file; ``""`` means the file shipped with the package for the
     world model ``world`` (``SHIPPED``).
 

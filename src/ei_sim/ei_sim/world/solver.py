@@ -82,6 +82,8 @@ def park_spot(k: int, pucks: int, base: tuple[float, float] = _PARK) -> tuple[fl
 class World:
     """One trial's physical state.  ``step(command)`` advances one control period."""
 
+    MODEL = "solver"  # the world model it simulates (``ei_msgs_py.worlds.MODELS``)
+
     def __init__(self, n_robots: int, cfg: WorldConfig, cost: CostConfig, rng: np.random.Generator):
         self.cfg = cfg
         self.cost = cost

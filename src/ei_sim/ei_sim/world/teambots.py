@@ -98,6 +98,8 @@ class TeamBotsConsts(NamedTuple):
 class TeamBotsWorld(World):
     """One trial's physical state in TeamBots' world model."""
 
+    MODEL = "teambots"
+
     # -- construction -------------------------------------------------------------
     def _add_walls(self) -> None:
         """Four thick static walls whose inner faces are the arena's edges (pucks only:
