@@ -169,6 +169,9 @@ for _ in range(cfg.ticks):
     mask = loop.command.method == int(Method.parse("wait"))
     waiting += int(mask.sum())
     assert np.all(loop.command.v[mask] == 0.0) and np.all(loop.command.w[mask] == 0.0)
+from ei_coordination.config import flatten, from_mapping
+assert cfg.cost.wait_rate == 0.25 and flatten(cfg)["cost.wait_rate"] == 0.25  # its own rate, a config key
+assert from_mapping({"cost": {"wait_rate": 1.5}}).cost.nominal_rates() == (0.5, 1.0, 2.0, 1.5)
 print(int(Method.parse("wait")), waiting)
 """
     import os
@@ -207,3 +210,63 @@ def test_a_method_registered_after_the_kernels_is_refused():
     with pytest.raises(RuntimeError, match="EI_FORAGING_PLUGINS"):
         register("late", advance=advance, command=advance)
     assert "late" not in [m.label for m in Method]
+
+
+# ------------------------------------------------------------------ Method, an IntEnum
+
+
+def test_method_is_an_intenum_and_behaves_as_one():
+    from enum import IntEnum
+
+    class Reference(IntEnum):  # the same members, as Python makes an IntEnum
+        NOISE = 0
+        AGGRESSION = 1
+        REPEL = 2
+
+    assert isinstance(Method.NOISE, IntEnum) and issubclass(Method, IntEnum)
+    builtin = [m for m in Method if m < 3]
+    assert [(m.name, m.value) for m in builtin] == [(m.name, m.value) for m in Reference]
+    assert (2 in Method, Method.REPEL in Method, "repel" in Method, [] in Method) == (True, True, False, False)
+    assert 99 not in Method
+    assert Method(1) is Method.AGGRESSION and Method["REPEL"] is Method.REPEL
+    assert (str(Method.REPEL), f"{Method.REPEL}", repr(Method.REPEL)) == \
+        (str(Reference.REPEL), f"{Reference.REPEL}", repr(Reference.REPEL).replace("Reference", "Method"))
+    assert Method.REPEL == 2 and hash(Method.REPEL) == hash(2) and {2: "x"}[Method.REPEL] == "x"
+    assert Method.parse("Repel") is Method.REPEL and Method.REPEL.label == "repel"
+    with pytest.raises(ValueError, match="not a valid Method"):
+        Method(99)
+    import pickle
+
+    assert pickle.loads(pickle.dumps(Method.AGGRESSION)) is Method.AGGRESSION
+
+
+def test_a_methods_colours_are_given_once():
+    assert Method.register("noise") is Method.NOISE  # a look-up
+    assert Method.register("noise", Method.NOISE.color, Method.NOISE.rgba) is Method.NOISE  # the same: fine
+    with pytest.raises(ValueError, match="colours already"):
+        Method.register("noise", "#000000", (0.0, 0.0, 0.0, 1.0))  # another: refused, not ignored
+    assert Method.NOISE.color == "#d4a017"
+
+
+def test_a_methods_fuel_rate_is_its_own_and_keeps_the_flattened_names():
+    from ei_coordination.config import flatten, from_mapping
+    from ei_coordination.methods import registry as methods
+
+    cost = TrialConfig().cost
+    assert cost.rates == tuple((s.label, s.rate) for s in methods.specs())
+    assert [k for k in flatten(TrialConfig()) if k.startswith("cost.")] == [
+        "cost.scenario", "cost.fuel_capacity", "cost.motion_rate", "cost.noise_rate",
+        "cost.aggression_rate", "cost.repel_rate", "cost.unknown_multiplier"]
+    assert (cost.noise_rate, cost.aggression_rate, cost.repel_rate) == (0.5, 1.0, 2.0)
+    cfg = from_mapping({"cost": {"repel_rate": 3.5}})
+    assert cfg.cost.nominal_rates() == (0.5, 1.0, 3.5) and from_mapping(flatten_nested(cfg)) == cfg
+    with pytest.raises(ConfigError, match="unknown key 'hover_rate'"):
+        from_mapping({"cost": {"hover_rate": 1.0}})
+    with pytest.raises(ConfigError, match="cost.noise_rate must be >= 0"):
+        from_mapping({"cost": {"noise_rate": -1.0}}).validate()
+
+
+def flatten_nested(cfg):
+    from ei_coordination.config import to_mapping
+
+    return to_mapping(cfg)

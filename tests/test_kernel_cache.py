@@ -102,3 +102,28 @@ def test_a_plugin_is_part_of_the_key_also_in_a_child_of_a_keyed_process(tmp_path
     inherited = {**base, "NUMBA_CACHE_DIR": plain, "EI_FORAGING_NUMBA_CACHE_DIR": plain,
                  "EI_FORAGING_PLUGINS": str(plugin)}
     assert cache_dir(inherited) == edited
+
+
+def test_the_digest_is_kept_under_a_stat_key_not_recomputed_at_each_import(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "fsm.py").write_text("X = 1\n")
+    root = tmp_path / "cache"
+    root.mkdir()
+    digest = kernel_cache.cached_digest(root, [pkg])
+    assert digest == kernel_cache.source_digest([pkg], kernel_cache.plugin_files())
+    key = root / f"key-{kernel_cache.stat_key([pkg])}.json"
+    assert json.loads(key.read_text())["digest"] == digest
+    # the kept digest is what the next import reads: nothing is hashed again
+    key.write_text(json.dumps({"digest": "kept", "plugins": []}))
+    assert kernel_cache.cached_digest(root, [pkg]) == "kept"
+    # an edit changes the stat key (size or time): the digest is computed anew
+    (pkg / "fsm.py").write_text("X = 22\n")
+    assert kernel_cache.cached_digest(root, [pkg]) == kernel_cache.source_digest(
+        [pkg], kernel_cache.plugin_files()) != digest
+    # a plugin file the record names that changed makes the record stale
+    plugin = tmp_path / "p.py"
+    plugin.write_text("A = 1\n")
+    key = root / f"key-{kernel_cache.stat_key([pkg])}.json"
+    key.write_text(json.dumps({"digest": "kept", "plugins": [[str(plugin), 0, 0]]}))
+    assert kernel_cache.cached_digest(root, [pkg]) != "kept"

@@ -88,3 +88,34 @@ def test_a_sweep_spec_names_its_world(tmp_path):
     assert parse_spec(text).base.world.model == "teambots"
     with pytest.raises(SpecError, match="unknown world"):
         parse_spec(text + 'world = "stage"\n')
+
+
+def test_no_module_of_the_robot_names_a_world():
+    """What differs between worlds reaches the robot as parameters (its body, the named
+    world's config values): no module of the robot package says ``teambots``."""
+    import ei_coordination
+
+    root = Path(ei_coordination.__file__).parent
+    naming = [str(p.relative_to(root)) for p in sorted(root.rglob("*.py"))
+              if "teambots" in p.read_text().lower()]
+    assert naming == []
+
+
+def test_one_table_of_world_models():
+    from ei_msgs_py.worlds import ACIM_THRESHOLDS, DEFAULT_MODEL, MODELS
+
+    from ei_sim.world.models import CLASSES, WORLD_MODELS
+
+    assert set(WORLD_MODELS) == set(MODELS) and len(CLASSES) == len(MODELS)  # a class a model
+    assert TrialConfig().world.model == DEFAULT_MODEL and set(ACIM_THRESHOLDS) == set(WORLDS)
+    for name, model in MODELS.items():  # every model is a valid config value, and its body is the robot's
+        cfg = replace(TrialConfig(), world=replace(TrialConfig().world, model=name))
+        assert cfg.world.body == model.body
+    from ei_coordination.fsm import TaskParams
+    from ei_coordination.methods.core import MethodParams
+
+    tb, sv = world_config("teambots"), world_config("solver")
+    assert TaskParams.from_config(tb.world, tb.robot).heading_drive == 1
+    assert TaskParams.from_config(sv.world, sv.robot)[:] != TaskParams.from_config(tb.world, tb.robot)[:]
+    assert (MethodParams.from_config(sv.world, sv.robot).heading_drive,
+            MethodParams.from_config(sv.world, sv.robot).arm_approach) == (0, 0)
