@@ -5,7 +5,8 @@
 * :mod:`.noise`, :mod:`.aggression`, :mod:`.repel`: the paper's three;
 * :mod:`.core`: what every method shares (memory record, parameters, the per-tick
   kernels ``advance_one`` / ``command_one`` / ``command_kernel``, ``begin``);
-* :mod:`.dispatch`: the compiled switch over the registered methods, generated.
+* :mod:`.dispatch`: the compiled switch over the registered methods (a chain of inlined
+  closures).
 
 This package's ``__init__`` imports only the registry, so that the config can read the
 methods' fuel rates without building the kernels; a plugin writes

@@ -5,7 +5,7 @@ controller that runs from the conflict's start until its own completion conditio
 never longer than ``max_coordination_s`` nor past an empty fuel tank: that common part,
 the robot's coordination memory and the kernels that run a tick of every robot's method
 live here; what a method itself does is its module's (:mod:`.registry` says what a
-method module provides), reached through the generated :mod:`.dispatch`.
+method module provides), reached through the compiled switch of :mod:`.dispatch`.
 
 Random numbers come from the robot's own stream (``rng.py``), drawn in a fixed order.
 """

@@ -56,7 +56,6 @@ class MethodSpec:
     begin: Callable[..., None]
     rate: float
     fields: tuple = ()
-    module: str = ""  # where advance and command live (the dispatch imports them from there)
 
     @property
     def label(self) -> str:
@@ -90,7 +89,7 @@ def register(label: str, *, advance: Callable, command: Callable,
     if old is not None and old.advance is not advance:
         raise ValueError(f"method {label!r} is registered twice")
     _SPECS[int(method)] = MethodSpec(method, advance, command, begin or _begin_nothing, float(rate),
-                                     tuple(fields), advance.py_func.__module__)
+                                     tuple(fields))
     return method
 
 
