@@ -122,6 +122,8 @@ def _group(fields: tuple[str, ...], **named) -> tuple:
 class TeamBotsWorld(World):
     """One trial's physical state in TeamBots' world model."""
 
+    MODEL = "teambots"
+
     # -- construction -------------------------------------------------------------
     def _add_walls(self) -> None:
         """Four thick static walls whose inner faces are the arena's edges (pucks only:
