@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ei_coordination.game.empirical import MAX_EVENTS_BYTES
+from ei_sim.experiments.game.empirical import MAX_EVENTS_BYTES
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 TRIAL = ["--robots", "39", "--selector", "ei", "--duration", "1200", "--seed", "1"]

@@ -27,9 +27,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 
-from ei_coordination.game import empirical as emp  # noqa: E402
-from ei_coordination.game import matrix as gm  # noqa: E402
-from ei_coordination.game import matching as mt  # noqa: E402
+from ei_sim.experiments.game import empirical as emp  # noqa: E402
+from ei_sim.experiments.game import matrix as gm  # noqa: E402
+from ei_sim.experiments.game import matching as mt  # noqa: E402
 
 MATCHING_PENNIES = gm.MatrixGame([[1, -1], [-1, 1]], [[-1, 1], [1, -1]],
                                  ("heads", "tails"), ("heads", "tails"))

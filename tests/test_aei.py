@@ -204,7 +204,7 @@ def test_the_game_shows_the_aligned_game_beside_the_ei_game(tmp_path, capsys):
     cheapest for the robot that uses it, whatever the other does, so all-Noise is the EI
     game's only equilibrium; the pair's total EI is lowest when both repel.  The aligned
     game has all-Repel as an equilibrium, the EI game does not."""
-    from ei_coordination.game import empirical as emp
+    from ei_sim.experiments.game import empirical as emp
     from ei_sim.cli import game as game_cli
 
     # own method x other's method, in Method order (noise, aggression, repel)

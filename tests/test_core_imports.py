@@ -11,7 +11,7 @@ CORE = [
     "ei_coordination.controller", "ei_coordination.selectors.acim",
     "ei_sim.world.solver", "ei_sim.world.teambots", "ei_sim.world.sensing", "ei_sim.world.runner", "ei_sim.world.summary",
     "ei_sim.world.schedule", "ei_sim.world.models", "ei_coordination.params",
-    "ei_coordination.selectors.registry", "ei_coordination.game.matrix",
+    "ei_coordination.selectors.registry", "ei_sim.experiments.game.matrix",
     "ei_coordination.plugins", "ei_coordination.methods.registry", "ei_coordination.methods.dispatch",
     "ei_sim.world.grid", "ei_sim.world.homes", "ei_sim.hosts",
 ]

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from ei_coordination.game import empirical as emp
-from ei_coordination.game import matrix as gm
+from ei_sim.experiments.game import empirical as emp
+from ei_sim.experiments.game import matrix as gm
 from ei_msgs_py.records import Method
 
 SPEC_LINE = {"robot": 3, "index": 7, "method": "noise", "other": 5, "start_tick": 1234,

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from ei_coordination.game import matrix as gm
+from ei_sim.experiments.game import matrix as gm
 
 PD = gm.MatrixGame([[3, 0], [5, 1]], [[3, 5], [0, 1]], ("cooperate", "defect"),
                    ("cooperate", "defect"))
@@ -296,7 +296,7 @@ def test_pure_modules_do_not_import_ros_or_matplotlib():
     import subprocess
 
     code = ("import sys; sys.modules['rclpy'] = None; "
-            "import ei_coordination.game.matrix, ei_coordination.game.empirical, ei_coordination.game.matching, "
+            "import ei_sim.experiments.game.matrix, ei_sim.experiments.game.empirical, ei_sim.experiments.game.matching, "
             "ei_sim.cli.game; "
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'; "
             "assert not any(m.endswith('_msgs') for m in sys.modules)")

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from ei_coordination.game import empirical as emp
+from ei_sim.experiments.game import empirical as emp
 from ei_sim.cli import game as game_cli
 
 FAST = ["--rounds", "600", "--population", "40", "--sweep-betas", "0.02,0.3",

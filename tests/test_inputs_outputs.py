@@ -170,7 +170,7 @@ def test_open_output_refuses_a_directory_and_writes_a_device_in_place(tmp_path):
 def test_an_events_file_over_the_bound_is_refused_at_once(tmp_path):
     """32 MiB, what ``game`` finishes in under 10 s (docs/game.md; 1 GiB on today's main,
     which read this file and analysed it); also several files together."""
-    from ei_coordination.game.empirical import MAX_EVENTS_BYTES
+    from ei_sim.experiments.game.empirical import MAX_EVENTS_BYTES
 
     assert MAX_EVENTS_BYTES == 32 << 20
     big = tmp_path / "big.jsonl"

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from ei_coordination.game import empirical as emp
+from ei_sim.experiments.game import empirical as emp
 from ei_coordination.intervals import mean_interval
 from ei_sim.cli import game as game_cli
 

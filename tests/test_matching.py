@@ -22,9 +22,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ei_coordination.game import empirical as emp
-from ei_coordination.game import matrix as gm
-from ei_coordination.game import matching as mt
+from ei_sim.experiments.game import empirical as emp
+from ei_sim.experiments.game import matrix as gm
+from ei_sim.experiments.game import matching as mt
 
 TOL_MATCHING_PENNIES = 0.02
 TOL_EMPIRICAL_MIXED = 0.09

@@ -54,7 +54,7 @@ def test_figure_2_draws_each_selector_in_its_palette_colour(tmp_path, monkeypatc
 
 
 def test_game_plots_draw_methods_in_their_colour():
-    from ei_coordination.game.plots import _action_color
+    from ei_sim.experiments.game.plots import _action_color
 
     assert _action_color("noise", 2) == Method.NOISE.color
     assert _action_color("a0", 2) == "C2"  # an action that is no method

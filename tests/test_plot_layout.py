@@ -90,8 +90,8 @@ def test_legends_cover_no_data(runs, tmp_path, monkeypatch):
 
 
 def test_halves_without_costs_draw_no_c_panel(tmp_path, monkeypatch):
-    from ei_coordination.game import plots as gp
-    from ei_coordination.game.empirical import Estimate, HalvesDrift
+    from ei_sim.experiments.game import plots as gp
+    from ei_sim.experiments.game.empirical import Estimate, HalvesDrift
     from ei_msgs_py.records import Method
 
     figs = _capture(monkeypatch, gp)

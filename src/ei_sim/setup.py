@@ -16,7 +16,7 @@ setup(
     zip_safe=False,
     maintainer='EI foraging developers',
     maintainer_email='dev@ei-foraging.invalid',
-    description='pymunk foraging world, sensing, headless runner, simulator and recorder nodes, launcher and the ei-forage CLI.',
+    description='pymunk foraging world, sensing, headless runner, simulator and recorder nodes, launcher, the offline experiments (sweeps, analysis, the Section V game) and the ei-forage CLI.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

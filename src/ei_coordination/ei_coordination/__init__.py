@@ -1,6 +1,6 @@
 """ei_coordination: the robot's pure core (fsm, detector, methods, ei, learning, selectors,
-controller: observation -> command), the game analysis (:mod:`.game`) and the robot
-node's shell (:mod:`.ros`)."""
+controller: observation -> command) and the robot node's shell (:mod:`.ros`).  The
+offline game analysis of Section V is an experiment: :mod:`ei_sim.experiments.game`."""
 
 from ei_coordination import kernel_cache
 

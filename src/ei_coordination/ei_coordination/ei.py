@@ -26,7 +26,7 @@ def active_coordination_cost(i_active: float, c: float) -> float:
 
 def ei_formula(i_active, i_passive, c):
     """Eq. (3) itself, EI = (I^a + C) / (I^a + I^p): on floats or elementwise on arrays
-    (the game analysis, :func:`ei_coordination.game.matrix.effectiveness_index`)."""
+    (the game analysis, :func:`ei_sim.experiments.game.matrix.effectiveness_index`)."""
     return active_coordination_cost(i_active, c) / (i_active + i_passive)
 
 

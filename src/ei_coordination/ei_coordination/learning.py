@@ -14,7 +14,7 @@ import numpy as np
 
 def q_step(q, reward, rho: float, gamma: float):
     """The rule itself, Q + rho (R - gamma Q): on floats, or elementwise on arrays (the
-    population of :mod:`ei_coordination.game.matching`)."""
+    population of :mod:`ei_sim.experiments.game.matching`)."""
     return q + rho * (reward - gamma * q)
 
 

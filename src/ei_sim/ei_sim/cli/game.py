@@ -1,11 +1,12 @@
 """``ei-forage game``: the Section V analysis of a run, or of a matrix a user gives.
 
 ``ei-forage game EVENTS [EVENTS ...]`` estimates the conflict game from event telemetry
-(:mod:`ei_coordination.game.empirical`), lists its Nash equilibria (:mod:`ei_coordination.game.matrix`),
-runs the anonymous-matching population (:mod:`ei_coordination.game.matching`) on it, and checks
-Assumption 1; ``ei-forage game --matrix FILE`` does the game, equilibria and matching
-parts for a user's matrix.  The main CLI registers the subcommand with
-:func:`add_arguments` and :func:`run`; ``python -m ei_sim.cli.game`` also works.
+(:mod:`ei_sim.experiments.game.empirical`), lists its Nash equilibria
+(:mod:`ei_sim.experiments.game.matrix`), runs the anonymous-matching population
+(:mod:`ei_sim.experiments.game.matching`) on it, and checks Assumption 1; ``ei-forage
+game --matrix FILE`` does the game, equilibria and matching parts for a user's matrix.
+The main CLI registers the subcommand with :func:`add_arguments` and :func:`run`;
+``python -m ei_sim.cli.game`` also works.
 
 Bad input (unreadable or malformed file, non-rectangular or non-numeric matrix, events
 without paired conflicts, bad parameters) prints one line on stderr and returns 2.
@@ -23,9 +24,9 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-from ei_coordination.game import empirical as emp
-from ei_coordination.game import matching as mt
-from ei_coordination.game import matrix as gm
+from ei_sim.experiments.game import empirical as emp
+from ei_sim.experiments.game import matching as mt
+from ei_sim.experiments.game import matrix as gm
 
 EXIT_BAD_INPUT = 2
 
@@ -533,7 +534,7 @@ def _plot(final: Path, draw) -> str:
 def write_plots(out_dir: Path, data: dict) -> list[str]:
     """Population shares, exploration sweep, and Assumption 1 plots into ``out_dir``; each
     file appears whole or not at all (:class:`ei_sim.output.OutputError`)."""
-    from ei_coordination.game import plots as gp
+    from ei_sim.experiments.game import plots as gp
 
     out_dir.mkdir(parents=True, exist_ok=True)
     game: gm.MatrixGame = data["game"]

@@ -44,7 +44,7 @@ from ei_coordination.intervals import mean_interval
 from ei_msgs_py.records import ConflictEvent, Method
 
 from ei_coordination.config import ConfigError, check_regular_file
-from ei_coordination.game import matrix as gm
+from ei_sim.experiments.game import matrix as gm
 
 #: The per-side quantities estimated for each cell, in the order they are reported.
 QUANTITIES: tuple[str, ...] = ("i_active", "i_passive", "c", "ei")

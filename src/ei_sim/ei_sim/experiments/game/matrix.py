@@ -16,7 +16,7 @@ game.  This module is the pure algebra of that reduction:
   (:func:`conflict_count`) and eq. (5) (:func:`individual_payoff`), whose identity with
   1 - EI under a linear gain (eqs. (6)-(8)) is :func:`payoff_minus_scaled_one_minus_ei`.
 
-Nothing here knows about events or robots; :mod:`ei_coordination.game.empirical` turns a
+Nothing here knows about events or robots; :mod:`ei_sim.experiments.game.empirical` turns a
 trial's telemetry into the arrays these functions take.
 """
 

@@ -11,9 +11,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ei_coordination.game.empirical import QUANTITIES, GroupSizeDrift, HalvesDrift
-from ei_coordination.game.matching import MatchingResult, SweepRow
-from ei_coordination.game.matrix import Equilibrium
+from ei_sim.experiments.game.empirical import QUANTITIES, GroupSizeDrift, HalvesDrift
+from ei_sim.experiments.game.matching import MatchingResult, SweepRow
+from ei_sim.experiments.game.matrix import Equilibrium
 from ei_msgs_py.palette import method_color
 
 _LABEL = {"i_active": "I_active (s)", "i_passive": "I_passive (s)", "c": "C", "ei": "EI"}

@@ -20,7 +20,7 @@ Two designs, because what the shares should be compared with depends on the role
   compared with the game's equilibria (x, y).
 * **one population** (:func:`run_one_population`): a symmetric game (column payoffs =
   row payoffs transposed), which is what conflicts between anonymous robots with no
-  roles are, and what :mod:`ei_coordination.game.empirical` builds.  Every agent meets a
+  roles are, and what :mod:`ei_sim.experiments.game.empirical` builds.  Every agent meets a
   random other agent of the same population, so the population's shares can only be a
   *symmetric* equilibrium (x, x); they are compared with those.
 
@@ -44,7 +44,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ei_coordination.game.matrix import (
+from ei_sim.experiments.game.matrix import (
     Equilibrium,
     EquilibriumSet,
     GameError,
