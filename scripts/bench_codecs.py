@@ -49,7 +49,7 @@ import timeit
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-for sub in ("ei_msgs_py", "ei_coordination", "ei_sim"):
+for sub in ("ei_msgs_py", "ei_ros", "ei_coordination", "ei_sim"):
     p = str(ROOT / "src" / sub)
     if p not in sys.path:
         sys.path.insert(0, p)

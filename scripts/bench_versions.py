@@ -39,7 +39,7 @@ print(f"{time.perf_counter() - t0:.4f} {r.summary.events_digest[:16]}")
 def run(tree: Path, args) -> tuple[float, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(str(tree / "src" / p)
-                                        for p in ("ei_msgs_py", "ei_coordination", "ei_sim"))
+                                        for p in ("ei_msgs_py", "ei_ros", "ei_coordination", "ei_sim"))
     out = subprocess.run([sys.executable, "-c", CHILD, str(args.robots), str(args.duration),
                           args.selector, args.world], env=env, capture_output=True, text=True,
                          check=True).stdout.split()

@@ -386,7 +386,7 @@ def main() -> int:
     args = ap.parse_args()
     import os
 
-    from ei_sim.ros.dds import isolated_env, pick_domain_id, shm_cleanup
+    from ei_ros.dds import isolated_env, pick_domain_id, shm_cleanup
 
     os.environ.update(isolated_env(pick_domain_id()))  # replay and graph: a domain of our own
     for gone in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):

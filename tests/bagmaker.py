@@ -149,7 +149,7 @@ def free_domain() -> int:
     """A ROS domain id in 160-170 that no participant on this machine uses (this
     project's test range for the replay/report tests; the launcher's default range is
     wider)."""
-    from ei_sim.ros.dds import pick_domain_id
+    from ei_ros.dds import pick_domain_id
 
     return pick_domain_id(160, 170)
 

@@ -12,7 +12,7 @@ import pytest
 
 @pytest.fixture
 def ros_domain(monkeypatch):
-    from ei_sim.ros.dds import fastdds_segments, isolated_env, pick_domain_id, remove_segments
+    from ei_ros.dds import fastdds_segments, isolated_env, pick_domain_id, remove_segments
 
     domain = pick_domain_id()
     env = isolated_env(domain, dict(os.environ))  # the launcher's isolation, in this process
@@ -30,7 +30,7 @@ def no_shared_memory_left():
     """The whole run's net: Fast DDS shared-memory files that appeared during the test
     session and that no live process uses are removed at its end (the replay and report
     tests' recorded bags and replays run ROS 2 outside ``ros_domain``)."""
-    from ei_sim.ros.dds import fastdds_segments, remove_segments
+    from ei_ros.dds import fastdds_segments, remove_segments
 
     before = fastdds_segments()
     yield

@@ -172,7 +172,7 @@ def test_telemetry_carries_other_ei():
 
 @pytest.mark.ros
 def test_aei_on_the_graph_equals_headless_and_robots_listen_only_to_their_own(ros_domain):
-    from ei_coordination.ros.process import spin_until
+    from ei_ros.process import spin_until
     from ei_msgs_py import topics
     from ei_sim.ros.graph import InProcessRun
 

@@ -29,7 +29,7 @@ def test_colcon_build_installs_the_nodes(tmp_path):
          "--build-base", str(tmp_path / "build"), "--install-base", str(tmp_path / "install")],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "3 packages finished" in out.stdout
+    assert "4 packages finished" in out.stdout
     install = tmp_path / "install"
     for pkg, names in EXECUTABLES.items():
         for name in names:
@@ -37,7 +37,8 @@ def test_colcon_build_installs_the_nodes(tmp_path):
             assert exe.is_file() and os.access(exe, os.X_OK), exe
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
         assert (install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg).is_file()
-    assert (install / "ei_msgs_py" / "share" / "ei_msgs_py" / "package.xml").is_file()
+    for pkg in ("ei_msgs_py", "ei_ros"):  # the packages without executables
+        assert (install / pkg / "share" / pkg / "package.xml").is_file()
     # the installed entry points run (here: the container's --help, no ROS graph needed)
     site = sorted(install.glob("*/lib/python3*/site-packages"))
     run_env = dict(env, PYTHONPATH=os.pathsep.join(map(str, site)))

@@ -128,7 +128,7 @@ def test_messages_round_trip_and_refuse_garbage():
 
 
 def test_network_env():
-    from ei_sim.ros.dds import HOSTS_PROFILE, network_env
+    from ei_ros.dds import HOSTS_PROFILE, network_env
 
     base = {"PATH": "/bin", "ROS_LOCALHOST_ONLY": "1"}
     e = network_env(9, None, base)

@@ -124,7 +124,7 @@ def test_every_robot_in_the_simulators_process_equals_sim(token):
 
 
 def test_launch_text_summary_and_one_process(token):
-    from ei_sim.ros.dds import fastdds_segments
+    from ei_ros.dds import fastdds_segments
 
     before = fastdds_segments()
     out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
@@ -403,7 +403,7 @@ def test_a_killed_composed_writer_does_not_stop_a_lockstep_trial(token, tmp_path
 
 
 def test_two_runs_in_one_domain_are_refused(token):
-    from ei_sim.ros.dds import pick_domain_id
+    from ei_ros.dds import pick_domain_id
 
     domain = str(pick_domain_id())
     args = CLI + ["launch", "--robots", "2", "--duration", "30", "--domain-id", domain]
@@ -430,7 +430,7 @@ def test_two_runs_in_one_domain_are_refused(token):
 
 
 def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_path):
-    from ei_sim.ros.dds import _open_shm_files, fastdds_segments
+    from ei_ros.dds import _open_shm_files, fastdds_segments
 
     before = fastdds_segments()
     run = _Run(["--robots", "3", "--duration", "600", "--realtime"], token)
@@ -449,7 +449,7 @@ def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_pa
 
 
 def test_remove_stale_segments_keeps_files_in_use():
-    from ei_sim.ros.dds import remove_stale_segments
+    from ei_ros.dds import remove_stale_segments
 
     held, stale = (Path(f"/dev/shm/fastdds_test_{os.getpid()}_{k}") for k in ("held", "stale"))
     held.write_bytes(b"x")

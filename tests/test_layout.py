@@ -7,7 +7,9 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = {"ei_msgs_py", "ei_coordination", "ei_sim", "ei_foraging"}
+PACKAGES = {"ei_msgs_py", "ei_ros", "ei_coordination", "ei_sim", "ei_foraging"}
+#: packages that are shells through and through (ROS plumbing: no core to keep rclpy out of)
+SHELL_PACKAGES = {"ei_ros"}
 
 
 def modules() -> dict[str, Path]:
@@ -82,11 +84,14 @@ def _imports_rclpy(nodes) -> bool:
 
 def test_only_ros_subpackages_import_rclpy():
     """At module level only ``ros/`` imports rclpy; inside a function also the interface
-    package (``ei_msgs_py.qos.to_rclpy``, a codec that serializes with rclpy), so that
-    importing anything outside ``ros/`` never loads it."""
+    package (``ei_msgs_py.qos.to_rclpy``, a codec that serializes with rclpy) and the ROS
+    plumbing (``ei_ros``), so that importing anything outside ``ros/`` never loads it."""
     for name, path in modules().items():
         tree = ast.parse(path.read_text())
         in_ros = ".ros." in f".{name}."
+        if name.split(".")[0] in SHELL_PACKAGES:
+            assert not _imports_rclpy(tree.body), f"{name} imports rclpy at module level"
+            continue
         if _imports_rclpy(tree.body):
             assert in_ros, f"{name} imports rclpy at module level"
         if _imports_rclpy(ast.walk(tree)):

@@ -17,7 +17,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("ei_msgs_py", "ei_coordination", "ei_sim")
+PACKAGES = ("ei_msgs_py", "ei_ros", "ei_coordination", "ei_sim")
 
 # imported top-level module -> the rosdep key that installs it
 MODULE_KEYS = {

@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DATA = {  # a data file of each data directory, as it must appear in the wheel
     "ei_sim/presets/fig2a.toml", "ei_sim/presets/quick.toml", "ei_sim/live/web/index.html",
-    "ei_sim/live/web/view.js", "ei_sim/ros/fastdds_hosts.xml",
+    "ei_sim/live/web/view.js", "ei_ros/fastdds_hosts.xml",
     "ei_coordination/data/acim_thresholds.json",
 }
 

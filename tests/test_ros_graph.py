@@ -18,8 +18,8 @@ pytest.importorskip("rclpy")
 from ei_coordination.config import TrialConfig  # noqa: E402
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
-from ei_coordination.ros.process import spin_until  # noqa: E402
-from ei_sim.ros.dds import fastdds_segments, pick_domain_id, remove_segments  # noqa: E402
+from ei_ros.process import spin_until  # noqa: E402
+from ei_ros.dds import fastdds_segments, pick_domain_id, remove_segments  # noqa: E402
 from ei_sim.ros.graph import InProcessRun  # noqa: E402
 from ei_sim.world.runner import run_trial  # noqa: E402
 from ei_sim.world.summary import events_digest  # noqa: E402
@@ -399,7 +399,7 @@ def test_robot_nodes_of_a_process_share_one_clock_subscription(ros_domain):
     still follows it (their log stamps and now() are sim time)."""
     from rclpy.node import Node
 
-    from ei_coordination.ros.process import RosProcess, share_sim_clock
+    from ei_ros.process import RosProcess, share_sim_clock
     from ei_coordination.ros.robot_node import RobotNode
     from ei_sim.ros.graph import robot_parameters
 

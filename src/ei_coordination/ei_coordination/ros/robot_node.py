@@ -46,7 +46,7 @@ from ei_coordination.rng import robot_generator
 from ei_coordination.selectors import load_needs
 from ei_coordination.ros.parameters import (NODE_OPTIONS, declare_trial_parameters, run_token_of,
                                             trial_config_from_parameters)
-from ei_coordination.ros.process import serve
+from ei_ros.process import serve
 
 __all__ = ["RobotNode", "main"]
 
@@ -162,7 +162,8 @@ def _warm_up(cfg: TrialConfig, thresholds) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """``robot_node``: one robot node in its own process (``ros2 run`` entry point)."""
-    node, _ = serve("robot_node", lambda context: RobotNode(context=context), args=args)
+    node, _ = serve("robot_node", lambda context: RobotNode(context=context), args=args,
+                    refuse=(ConfigError,))
     return 2 if node is None else 0
 
 

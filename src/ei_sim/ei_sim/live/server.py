@@ -121,7 +121,7 @@ class _ConnectionWatch:
         self._thread.start()
 
     def poll(self) -> None:
-        from ei_sim.ros.dds import local_port, socket_rows
+        from ei_ros.dds import local_port, socket_rows
 
         try:
             rows = socket_rows("tcp")
@@ -350,7 +350,7 @@ class LiveServer:
         """Log what ``node`` publishes and receives on the run's topics, before it goes
         on (publishers: ``publish(bytes)``; subscriptions: raw callbacks).  Call it
         before the node is added to an executor.  Returns the node."""
-        from ei_sim.ros.tap import tap_node
+        from ei_ros.tap import tap_node
 
         return tap_node(node, self.channels, lambda then, topic, pad: self._tee(then, topic, pad=pad))
 
@@ -368,7 +368,7 @@ class LiveServer:
         has_sinks = channel.has_sinks
         log = self.log
 
-        from ei_sim.ros.tap import pad4
+        from ei_ros.tap import pad4
 
         def padded(data) -> bytes:
             return pad4(data) if pad else bytes(data)
@@ -453,7 +453,7 @@ def _cut_connections(port: int) -> int:
     import os
     import socket
 
-    from ei_sim.ros.dds import local_port, socket_rows
+    from ei_ros.dds import local_port, socket_rows
 
     inodes = {f[9] for f in socket_rows("tcp")
               if len(f) > 9 and local_port(f) == port and f[3] != "0A"}  # not LISTEN

@@ -4,7 +4,7 @@ rosbag2 recorder composed into the simulator's component container would make it
 
 The simulator node publishes every world topic and subscribes to every robot's command
 and telemetry, so its process already holds every byte of the run: this recorder taps
-the node (:func:`ei_sim.ros.tap.tap_node`) and hands each message, as it is published or
+the node (:func:`ei_ros.tap.tap_node`) and hands each message, as it is published or
 received, to a **writer process** (``python -m ei_sim.ros.composed_recorder``) through a
 pipe, a tick's messages in one write.  The writer makes the bag the recorder process
 makes: the same topics, schemas, QoS metadata, custom data and log times
@@ -35,7 +35,7 @@ import sys
 
 from ei_msgs_py import topics
 
-from ei_sim.ros.tap import pad4, tap_node
+from ei_ros.tap import pad4, tap_node
 
 __all__ = ["ComposedRecorder", "main"]
 

@@ -61,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ei_coordination.ros.process import set_parent_death_signal
+    from ei_ros.process import set_parent_death_signal
 
     set_parent_death_signal()
     args = _parser().parse_args(argv)
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.process import RosProcess, share_sim_clock
+    from ei_ros.process import RosProcess, share_sim_clock
     from ei_coordination.ros.robot_node import RobotNode
 
     with RosProcess("robot_container", args=[], executor=args.executor) as proc:

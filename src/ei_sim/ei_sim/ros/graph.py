@@ -9,7 +9,7 @@ import secrets
 
 from ei_coordination.ros.parameters import trial_parameters
 from ei_msgs_py.codecs import MAX_RUN_TOKEN
-from ei_coordination.ros.process import RosProcess
+from ei_ros.process import RosProcess
 
 __all__ = ["InProcessRun", "recorder_parameters", "robot_parameters", "sim_parameters"]
 

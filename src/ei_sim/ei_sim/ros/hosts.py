@@ -28,7 +28,7 @@ from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import HEARTBEAT, HOSTS, LATCHED, to_rclpy
 
 from ei_coordination.ros.parameters import NODE_OPTIONS, config_json
-from ei_coordination.ros.process import steady_clock
+from ei_ros.process import steady_clock
 from ei_sim import auth
 from ei_sim import hosts as proto
 
@@ -164,7 +164,7 @@ def wait_for_hosts(proc, host: TrialHostNode, timeout_s: float,
                    failed: Callable[[], bool] = lambda: False) -> list[int]:
     """Spin until every remote robot has a host, a signal, ``failed()`` or the timeout;
     the ids still missing (empty: all joined, and the trial announced as running)."""
-    from ei_coordination.ros.process import spin_until
+    from ei_ros.process import spin_until
 
     spin_until(proc.executor, lambda: host.book.complete or bool(proc.stop) or failed(),
                timeout=timeout_s, context=proc.context, step=0.1)
@@ -178,7 +178,7 @@ def linger_for_hosts(proc, host: TrialHostNode, state: proto.TrialState | str,
     """The run is over (``state``: over or aborted): say so and spin until the robot hosts
     left (they see the end and exit) or ``timeout_s``; a host that asks to join meanwhile
     is refused (the book is closed)."""
-    from ei_coordination.ros.process import spin_until
+    from ei_ros.process import spin_until
 
     host.set_state(state)
     spin_until(proc.executor, lambda: bool(proc.stop) or host.hosts_present() == 0,
@@ -322,10 +322,10 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
-    from ei_coordination.ros.process import RosProcess, share_sim_clock
+    from ei_ros.process import RosProcess, share_sim_clock
     from ei_coordination.ros.robot_node import RobotNode
 
-    from ei_sim.ros.dds import DISCOVERY_VARIABLES, adopt_profile, network_env, shm_cleanup
+    from ei_ros.dds import DISCOVERY_VARIABLES, adopt_profile, network_env, shm_cleanup
 
     State = proto.TrialState
     env = network_env(domain_id, peers)

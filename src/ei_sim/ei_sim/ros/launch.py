@@ -302,10 +302,10 @@ def _launch_once(cfg: TrialConfig, seed: int, *, processes: int | None = None,
     (the last ones) run as nodes in this process (None: :func:`default_sim_robots`);
     ``processes`` robot containers run the others.  ``key``: with ``remote_robots``, the
     hosts' shared key (None: unauthenticated, ``--insecure``; :mod:`ei_sim.auth`)."""
-    from ei_coordination.ros.process import RosProcess, share_sim_clock, spin_until
+    from ei_ros.process import RosProcess, share_sim_clock, spin_until
 
-    from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
-                                pick_domain_id, shm_cleanup)
+    from ei_ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
+                            pick_domain_id, shm_cleanup)
     from ei_sim.ros.graph import sim_parameters
     from ei_sim.ros.sim_node import DONE, SimNode
 

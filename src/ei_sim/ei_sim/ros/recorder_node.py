@@ -46,7 +46,7 @@ from ei_msgs_py.qos import LATCHED, to_rclpy
 
 from ei_sim.ros.run_bag import LogClock, open_run_bag
 
-from ei_coordination.ros.process import steady_clock
+from ei_ros.process import steady_clock
 
 __all__ = ["LogClock", "RecorderNode", "main", "open_run_bag"]
 
@@ -141,12 +141,12 @@ def main(args: list[str] | None = None) -> int:
     Exits by itself once the trial summary was recorded (``exit_when_done``), or on
     SIGINT/SIGTERM; the bag is closed either way.
     """
-    from ei_coordination.ros.process import serve, set_parent_death_signal
+    from ei_ros.process import serve, set_parent_death_signal
 
     set_parent_death_signal()
     node, _ = serve("recorder_node", lambda context: RecorderNode(context=context),
                     lambda node: node.done, args=args, executor="events", step=0.2,
-                    finish=RecorderNode.close)
+                    finish=RecorderNode.close, refuse=(ConfigError,))
     return 2 if node is None else 0
 
 

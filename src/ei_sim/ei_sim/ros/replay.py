@@ -243,7 +243,7 @@ def _wait_for_viewer(live, quiet: bool) -> None:
 def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live, clock) -> int:
     """Play the bag (after :func:`run` checked everything); ``live``: --foxglove's server."""
     from ei_msgs_py import topics as topic_names
-    from ei_coordination.ros.process import Interrupted, RosProcess
+    from ei_ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
     from rclpy.node import Node
 

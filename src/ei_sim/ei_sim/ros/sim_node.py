@@ -56,7 +56,7 @@ from ei_msgs_py import codecs, topics
 from ei_msgs_py.qos import CLOCK, COMMAND, LATCHED, STREAM, TELEMETRY, to_rclpy
 from ei_msgs_py.records import NO_METHOD, Command, ConflictEvent
 
-from ei_coordination.ros.process import steady_clock
+from ei_ros.process import steady_clock
 from ei_sim.world.sensing import Sensors
 from ei_sim.world.summary import TrialSummary, summarize
 from ei_sim.world.models import make_world
@@ -388,7 +388,7 @@ def main(args: list[str] | None = None) -> int:
 
     Runs one trial and exits; prints the summary JSON on stdout.
     """
-    from ei_coordination.ros.process import serve
+    from ei_ros.process import serve
 
     def print_summary(node: SimNode) -> None:
         if node.summary is not None:
@@ -396,7 +396,7 @@ def main(args: list[str] | None = None) -> int:
 
     node, stopped = serve("sim_node", lambda context: SimNode(context=context),
                           lambda node: node.finished, args=args, executor="events", step=0.1,
-                          finish=print_summary)
+                          finish=print_summary, refuse=(ConfigError,))
     if node is None:
         return 2
     if stopped:

@@ -341,22 +341,20 @@ def _set_env(values: dict[str, str | None]) -> None:
 
 def serve(name: str, make_node: Callable[[object], object], until: Callable[[object], bool] | None = None,
           *, args: list[str] | None = None, executor: str = "single", step: float = 0.2,
-          finish: Callable[[object], None] | None = None) -> tuple[object | None, bool]:
+          finish: Callable[[object], None] | None = None,
+          refuse: tuple[type[BaseException], ...] = ()) -> tuple[object | None, bool]:
     """One node alone in its process: the body of a ``ros2 run`` entry point.
 
-    The node is ``make_node(context)``; an unusable config is one line on stderr
-    (``<name>: error: ...``).  It spins until ``until(node)``, a signal or the context's
-    shutdown; then ``finish(node)`` and the teardown of :class:`RosProcess`.  Returns
-    (the node, or None when it could not be made; whether a signal stopped it).
+    The node is ``make_node(context)``; an exception of ``refuse`` from it (the caller's
+    unusable-config error, e.g. ``ei_coordination.config.ConfigError``) is one line on
+    stderr (``<name>: error: ...``).  It spins until ``until(node)``, a signal or the
+    context's shutdown; then ``finish(node)`` and the teardown of :class:`RosProcess`.
+    Returns (the node, or None when it could not be made; whether a signal stopped it).
     """
-    import sys
-
-    from ei_coordination.config import ConfigError
-
     with RosProcess(name, args=args, executor=executor) as proc:
         try:
             node = make_node(proc.context)
-        except ConfigError as e:
+        except refuse as e:
             print(f"{name}: error: {e}", file=sys.stderr)
             return None, bool(proc.stop)
         proc.add(node, finish=None if finish is None else (lambda: finish(node)))
