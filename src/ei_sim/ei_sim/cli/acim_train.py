@@ -111,7 +111,7 @@ def canonical_command(args: argparse.Namespace, seeds: tuple[int, ...], workers:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
 
     try:
         base = _base_config(args)

@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ei_sim.auth import write_key_file
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
 
     try:
         path = write_key_file(args.path)

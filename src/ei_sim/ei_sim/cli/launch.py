@@ -158,7 +158,7 @@ def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
     from ei_sim.ros.run_bag import partial_path
     from ei_sim.world.summary import format_summary, to_json
 

@@ -1,16 +1,19 @@
 """``ei-forage``: the project's one command line.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; this file only registers them (imported lazily, so ``ei-forage
-sim`` never loads rclpy).  Bad input of any kind ends with one line on stderr and exit
-status 2, never a traceback.
+``run(args) -> int``; this file only registers them (imported lazily, by name, so
+``ei-forage sim`` never loads rclpy).  Bad input of any kind ends with one line on stderr
+and exit status 2, never a traceback: the code below the command line raises, and the
+subcommand's ``run`` prints the line with :func:`ei_sim.cli.usage.fail` (a subcommand never
+imports this module back).
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
+
+from ei_sim.cli.usage import Parser, UsageError, fail
 
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -31,21 +34,6 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 #: the subcommands that run kernels in their own process: a compile there is announced
 COMPILING = frozenset({"sim", "launch", "demo", "robots", "acim-train"})
-
-
-class UsageError(Exception):
-    """Raised by the parsers instead of argparse's print-usage-and-exit."""
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2 (raised, handled in main)
-        raise UsageError(f"{self.prog}: {message}")
-
-
-def fail(message: str) -> int:
-    """Print the one-line error and return the bad-input status."""
-    print(f"ei-forage: error: {message}", file=sys.stderr)
-    return 2
 
 
 def build_parser(argv: list[str]) -> Parser:

@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
 
     from ei_sim.bags.summary import compare_summaries, describe_diagnostics, read_run, recompute_summary
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
     from ei_sim.world.summary import format_summary, to_json
 
     bag = Path(args.bag)

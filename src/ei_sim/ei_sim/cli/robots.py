@@ -60,7 +60,7 @@ def validate(args: argparse.Namespace) -> tuple[list[int], list[str] | None, byt
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
 
     try:
         ids, peers, key = validate(args)

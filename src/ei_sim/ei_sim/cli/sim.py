@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ei_coordination.selectors import load_needs
 
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
     from ei_sim.world.runner import run_trial
 
     try:

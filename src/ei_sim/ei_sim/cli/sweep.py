@@ -59,7 +59,7 @@ def command_line(args: argparse.Namespace, out: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
 
     try:
         spec = load_spec(args.spec)

@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ei_sim.cli.main import fail
+    from ei_sim.cli.usage import fail
     from ei_sim.live.view import ViewServer
 
     try:

@@ -1,5 +1,5 @@
-"""Republish a recorded run on its original topics (``ei-forage replay``, whose flags are in
-:mod:`ei_sim.cli.replay`).
+"""Republish a recorded run on its original topics (``ei-forage replay``, whose flags and
+one-line errors are in :mod:`ei_sim.cli.replay`).
 
 What ``ros2 bag play --clock`` does, for this project's bags and without rosbag2: one
 rclpy node, one publisher per recorded topic with the QoS the bag says was offered
@@ -15,14 +15,17 @@ spin; the loop sleeps until each message's due time.  SIGINT and SIGTERM end the
 loop between two messages, then every publisher is given a moment to have its
 reliable messages acknowledged and the node is destroyed (a clean stop, exit 0).
 
-A truncated bag (a recorder killed mid-run) is replayed up to the cut, with one warning
-line; ``--strict`` refuses it (exit 2).  A file that is not a bag, or topics the bag does
-not have, give one error line and exit 2.
+:func:`plan` reads and checks the bag, and raises :class:`ReplayError` on what cannot be
+replayed: a file that is not a bag, topics the bag does not have, a type not installed,
+a truncated bag when ``strict`` (the command line makes that one line and exit 2); a
+truncated bag (a recorder killed mid-run) is otherwise replayed up to the cut, the plan
+saying where.  :func:`play` publishes it.  Nothing here knows the live view: a viewer
+is handed in as an object that logs what is published (``--foxglove``), with the
+clock it may pause.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import dataclass
@@ -30,7 +33,13 @@ from typing import Iterator
 
 from ei_msgs_py.qos import Qos, to_rclpy
 
-__all__ = ["run", "qos_from_offered", "ReplayStats"]
+__all__ = ["Options", "Plan", "ReplayError", "ReplayStats", "bag_period_ns", "plan", "play",
+           "qos_from_offered", "topic_specs"]
+
+
+class ReplayError(Exception):
+    """A bag that cannot be replayed, in one line (the command line's error)."""
+
 
 # ------------------------------------------------------------------ QoS
 
@@ -70,6 +79,33 @@ def qos_from_offered(text: str) -> Qos:
 
 
 @dataclass
+class Plan:
+    """A bag checked for replay: what :func:`play` publishes."""
+
+    reader: object  # the open BagReader
+    info: dict  # topic -> its TopicInfo
+    wanted: list[str]  # the topics to publish, /clock included unless left out
+    types: dict  # topic -> its rclpy message class
+    synth_clock: bool  # no /clock in the bag: one is made from the log times
+    total: int  # messages to publish in one pass
+    span_s: float  # recorded seconds
+    time_range: tuple[int, int] | None  # the bag's log times (ns)
+    truncation: object | None  # where a cut or damaged bag stops (replayed up to it)
+
+
+@dataclass(frozen=True)
+class Options:
+    """How to play (the command line's flags)."""
+
+    rate: float = 1.0
+    loop: bool = False
+    delay: float = 0.5
+    wait_subscribers: float | None = None
+    wait_viewer: bool = False
+    quiet: bool = False
+
+
+@dataclass
 class ReplayStats:
     published: int = 0
     loops: int = 0
@@ -106,99 +142,72 @@ def _play(messages: Iterator, pubs: dict, clock_pub, clock,
             stats.published += 1
 
 
-def run(args: argparse.Namespace) -> int:
+def plan(bag, *, topics: list[str] | None = None, clock: bool = True, strict: bool = False) -> Plan:
+    """Open ``bag`` and check it can be replayed on ``topics`` (None: all), with the
+    recorded (or a synthesized) ``/clock`` when ``clock``; :class:`ReplayError` if not."""
     from ei_msgs_py.bag import open_bag
-    from ei_msgs_py.bag.errors import BagError, DamagedBagError, TruncatedBagError
+    from ei_msgs_py.bag.errors import BagError, TruncatedBagError
 
     from ei_msgs_py import topics as topic_names
-    from ei_sim.bags.summary import quiet_bag_log
-    from ei_sim.cli.main import fail
-
-    from ei_coordination.config import ConfigError
-    from ei_sim.live import options as live_options
 
     try:
-        live_options.check(args)  # a malformed --foxglove / --view address, before the bag
-    except ConfigError as e:
-        return fail(str(e))
-    quiet_bag_log()  # the truncation gets our one warning line, not the reader's too
-    try:
-        reader = open_bag(args.bag, strict=args.strict)
+        reader = open_bag(bag, strict=strict)
         info = reader.topic_info()
-        if args.strict:
+        if strict:
             reader.raise_if_truncated()
     except TruncatedBagError as e:
-        return fail(f"{e} (--strict)" if args.strict else str(e))
+        raise ReplayError(f"{e} (--strict)" if strict else str(e)) from None
     except BagError as e:
-        return fail(str(e))
+        raise ReplayError(str(e)) from None
     except OSError as e:
-        return fail(f"cannot read {args.bag}: {e.strerror or e}")
+        raise ReplayError(f"cannot read {bag}: {e.strerror or e}") from None
     if not info:
-        return fail(f"bag {reader.path} has no topics to replay")
-    wanted = list(info) if args.topics is None else list(dict.fromkeys(args.topics))
+        raise ReplayError(f"bag {reader.path} has no topics to replay")
+    wanted = list(info) if topics is None else list(dict.fromkeys(topics))
     missing = [t for t in wanted if t not in info]
     if missing:
-        return fail(f"topics not in bag {reader.path}: {', '.join(missing)}; available: "
-                    f"{', '.join(sorted(info))}")
+        raise ReplayError(f"topics not in bag {reader.path}: {', '.join(missing)}; available: "
+                          f"{', '.join(sorted(info))}")
     has_clock = topic_names.CLOCK in info
-    if args.clock and has_clock and topic_names.CLOCK not in wanted:
+    if clock and has_clock and topic_names.CLOCK not in wanted:
         wanted.append(topic_names.CLOCK)
-    synth_clock = bool(args.clock and not has_clock)
+    types = _message_types(info, wanted)
+    truncation = reader.truncation()
+    total = sum(info[t].message_count for t in wanted)
+    span = reader.time_range_ns
+    return Plan(reader, info, wanted, types, synth_clock=bool(clock and not has_clock),
+                total=total, span_s=0.0 if span is None else (span[1] - span[0]) / 1e9,
+                time_range=span, truncation=truncation)
 
+
+def _message_types(info: dict, wanted: list[str]) -> dict:
     from rclpy.exceptions import InvalidTopicNameException
     from rclpy.validate_topic_name import validate_topic_name
+
+    from ei_msgs_py import topics as topic_names
 
     types = {}
     for t in wanted:
         try:
             validate_topic_name(t)
         except InvalidTopicNameException:  # a damaged bag's channel, say
-            return fail(f"cannot replay topic {t[:60]!r}: not a valid ROS 2 topic name")
+            raise ReplayError(f"cannot replay topic {t[:60]!r}: not a valid ROS 2 topic name") from None
         try:
             types[t] = topic_names.message_class(info[t].type_name)
         except (ImportError, AttributeError, ValueError):
-            return fail(f"cannot replay {t}: message type {info[t].type_name!r} is not "
-                        "installed in this environment")
-    truncation = reader.truncation()
-    if isinstance(truncation, DamagedBagError):
-        print(f"ei-forage: warning: {truncation}; replaying what precedes the damage",
-              file=sys.stderr)
-    elif truncation is not None:
-        print(f"ei-forage: warning: bag truncated at byte {truncation.bytes_read} of "
-              f"{truncation.file_size}: {truncation.messages_read} messages read; replaying "
-              "what precedes the cut", file=sys.stderr)
-    total = sum(info[t].message_count for t in wanted)
-    span = reader.time_range_ns
-    span_s = 0.0 if span is None else (span[1] - span[0]) / 1e9
-
-    if args.wait_viewer and not live_options.wanted(args):
-        return fail("--wait-for-viewer needs --foxglove or --view (a viewer to wait for)")
-    from ei_sim.live.playback import PlaybackClock
-
-    clock = PlaybackClock(args.rate)
-    try:  # the live servers (--foxglove, --view): bound before anything plays
-        live = live_options.open_live(args, _live_specs(info, wanted), _bag_period_ns(reader),
-                                      quiet=args.quiet, run_info=_run_info(reader),
-                                      playback=clock, time_range=span)
-    except ConfigError as e:
-        return fail(str(e))
-    try:
-        return _replay(args, reader, info, wanted, types, synth_clock, total, span_s,
-                       live.server if live else None, clock)
-    finally:
-        if live is not None:
-            live.close()
-            if not args.quiet:
-                print(live.report(), file=sys.stderr)
+            raise ReplayError(f"cannot replay {t}: message type {info[t].type_name!r} is not "
+                              "installed in this environment") from None
+    return types
 
 
-def _live_specs(info: dict, wanted: list[str]) -> list:
+def topic_specs(p: Plan) -> list:
+    """The replayed topics as the live server takes them."""
     from ei_msgs_py import topics as topic_names
 
-    return [topic_names.TopicSpec(t, info[t].type_name, _DEFAULT_OFFER, "", "", "") for t in wanted]
+    return [topic_names.TopicSpec(t, p.info[t].type_name, _DEFAULT_OFFER, "", "", "") for t in p.wanted]
 
 
-def _bag_period_ns(reader) -> int:
+def bag_period_ns(reader) -> int:
     """The recorded trial's dt (its config in the bag), 0.1 s when the bag does not say."""
     import json
 
@@ -209,23 +218,6 @@ def _bag_period_ns(reader) -> int:
         return codecs.dt_ns(float(cfg.get("world", {}).get("dt", 0.1)))
     except (ValueError, TypeError, AttributeError, OSError):
         return codecs.dt_ns(0.1)
-
-
-def _run_info(reader) -> dict:
-    """The recorded run's ``/ei/run`` (selector, seed, ...) from the bag's custom data."""
-    import json
-
-    from ei_coordination.config import ConfigError, from_mapping
-    from ei_sim.live.options import run_info
-
-    custom = {}
-    try:
-        custom = reader.metadata().get("custom_data", {}) or {}
-        cfg = from_mapping(json.loads(custom.get("ei.config", "{}")))
-        seed = int(custom["ei.seed"]) if "ei.seed" in custom else None
-        return run_info(cfg, seed, "replay")
-    except (ConfigError, ValueError, TypeError, AttributeError, KeyError, OSError):
-        return {"source": "replay", "seed": custom.get("ei.seed") if isinstance(custom, dict) else None}
 
 
 def _wait_for_viewer(live, quiet: bool) -> None:
@@ -240,8 +232,10 @@ def _wait_for_viewer(live, quiet: bool) -> None:
         print("replay: a viewer is connected; playing", file=sys.stderr, flush=True)
 
 
-def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live, clock) -> int:
-    """Play the bag (after :func:`run` checked everything); ``live``: --foxglove's server."""
+def play(p: Plan, options: Options, clock, live=None) -> ReplayStats:
+    """Play the bag of ``p`` on time (``clock``: a :class:`~ei_sim.live.playback.PlaybackClock`
+    or what behaves as one); ``live``: a viewer's server, which logs each message first
+    (``log(topic, data, log_ns)``) and counts its clients (``stats()``, ``url``)."""
     from ei_msgs_py import topics as topic_names
     from ei_ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
@@ -253,28 +247,28 @@ def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live,
         with RosProcess("replay", interrupt=True) as proc:
             node = proc.add(Node("ei_replay", context=proc.context, start_parameter_services=False,
                                  enable_rosout=False))
-            pubs = {t: node.create_publisher(types[t], t, to_rclpy(
-                qos_from_offered(info[t].offered_qos_profiles))) for t in wanted}
+            pubs = {t: node.create_publisher(p.types[t], t, to_rclpy(
+                qos_from_offered(p.info[t].offered_qos_profiles))) for t in p.wanted}
             clock_pub = None
-            if synth_clock:
+            if p.synth_clock:
                 clock_pub = node.create_publisher(topic_names.message_class(topic_names.CLOCK_TYPE),
                                                   topic_names.CLOCK, to_rclpy(Qos(depth=100)))
-            if not args.quiet:
-                print(f"replay: {reader.path}: {total} messages on {len(wanted)} topics, "
-                      f"{span_s:.1f} s recorded, rate {args.rate:g}"
-                      + (" (looping)" if args.loop else ""), file=sys.stderr)
-            if args.wait_subscribers is not None:
-                _wait_for_subscribers(pubs, args.wait_subscribers, args.quiet)
-            _sleep_until(time.monotonic() + args.delay)
-            if args.wait_viewer and live is not None:
-                _wait_for_viewer(live, args.quiet)
+            if not options.quiet:
+                print(f"replay: {p.reader.path}: {p.total} messages on {len(p.wanted)} topics, "
+                      f"{p.span_s:.1f} s recorded, rate {options.rate:g}"
+                      + (" (looping)" if options.loop else ""), file=sys.stderr)
+            if options.wait_subscribers is not None:
+                _wait_for_subscribers(pubs, options.wait_subscribers, options.quiet)
+            _sleep_until(time.monotonic() + options.delay)
+            if options.wait_viewer and live is not None:
+                _wait_for_viewer(live, options.quiet)
             t0 = time.monotonic()
             try:
                 while True:
-                    _play(reader.iter_messages(wanted), pubs, clock_pub, clock, synth_clock,
+                    _play(p.reader.iter_messages(p.wanted), pubs, clock_pub, clock, p.synth_clock,
                           stats, live)
                     stats.loops += 1
-                    if not args.loop:
+                    if not options.loop:
                         break
             except Interrupted:
                 stats.stopped = True
@@ -291,11 +285,11 @@ def _replay(args, reader, info, wanted, types, synth_clock, total, span_s, live,
                 pass
     except Interrupted:
         stats.stopped = True
-    if not args.quiet:
+    if not options.quiet:
         how = "stopped (signal) after" if stats.stopped else "done:"
         print(f"replay: {how} {stats.published} messages in {stats.wall_s:.1f} s"
-              + (f", {stats.loops} full passes" if args.loop else ""), file=sys.stderr)
-    return 0
+              + (f", {stats.loops} full passes" if options.loop else ""), file=sys.stderr)
+    return stats
 
 
 def _wait_for_subscribers(pubs: dict, timeout: float, quiet: bool) -> None:
