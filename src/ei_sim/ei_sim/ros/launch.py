@@ -346,10 +346,10 @@ class _Launch:
     recorder) and what it has seen of them while the trial runs."""
 
     def __init__(self, cfg: TrialConfig, seed: int, opts: LaunchOptions, domain_id: int | None):
-        from ei_coordination.ros.process import RosProcess
+        from ei_ros.process import RosProcess
 
-        from ei_sim.ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
-                                    pick_domain_id)
+        from ei_ros.dds import (DISCOVERY_VARIABLES, adopt_profile, isolated_env, network_env,
+                                pick_domain_id)
 
         self.cfg, self.seed, self.opts = cfg, seed, opts
         self.remote = sorted(opts.remote_robots or [])
@@ -382,7 +382,7 @@ class _Launch:
             print(f"ei-forage: {text}", file=sys.stderr, flush=True)
 
     def run(self) -> LaunchResult:
-        from ei_sim.ros.dds import shm_cleanup
+        from ei_ros.dds import shm_cleanup
 
         # signals first, then the context; torn down in order however this ends, and the
         # shared-memory files the run's processes leave removed after that
@@ -426,7 +426,7 @@ class _Launch:
                  "nodes in this one; waiting for the graph")
 
     def _add_robot_nodes(self) -> None:
-        from ei_coordination.ros.process import share_sim_clock
+        from ei_ros.process import share_sim_clock
         from ei_coordination.ros.robot_node import RobotNode
 
         from ei_sim.ros.graph import robot_parameters
@@ -457,7 +457,7 @@ class _Launch:
 
     def _run_trial(self) -> None:
         """Spin until the simulator is done; raises when it cannot be."""
-        from ei_coordination.ros.process import spin_until
+        from ei_ros.process import spin_until
 
         from ei_sim.ros.sim_node import DONE
 
