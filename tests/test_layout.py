@@ -60,12 +60,21 @@ def importlib_strings(tree: ast.AST, names: set[str]) -> set[str]:
             and id(node) not in skip and "." in node.value and node.value in names}
 
 
+def _is_type_checking(node: ast.AST) -> bool:
+    return (isinstance(node, ast.If) and isinstance(node.test, ast.Name)
+            and node.test.id == "TYPE_CHECKING")
+
+
 def imports(path: Path, names: set[str]) -> set[str]:
     """The project modules ``path`` imports anywhere in it (``from pkg import mod`` counts
     ``pkg.mod`` when that is a module, else ``pkg``), importlib strings included."""
     out = set()
     tree = ast.parse(path.read_text())
+    guarded = {id(n) for g in ast.walk(tree) if _is_type_checking(g) for b in g.body
+               for n in ast.walk(b)}  # `if TYPE_CHECKING:` imports: annotations, not run
     for node in ast.walk(tree):
+        if id(node) in guarded:
+            continue
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name in names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PACKAGES:
@@ -134,11 +143,7 @@ def test_no_cycle_between_packages():
     assert find_cycle(g) is None, " -> ".join(find_cycle(g))
 
 
-@pytest.mark.parametrize("package", sorted(PACKAGES - {"ei_coordination"}) + [pytest.param(
-    "ei_coordination", marks=pytest.mark.xfail(
-        reason="config.py names the method and selector registries, and methods/ (and fsm.py) "
-               "import config back: issue 26's items 2-3 (the world out of the robot, the "
-               "method registry) take this on"))])
+@pytest.mark.parametrize("package", sorted(PACKAGES))
 def test_no_cycle_between_subpackages(package):
     """Within a package, between its subpackages and modules (``ei_sim.live`` and
     ``ei_sim.ros``, ``ei_sim.cli`` and the rest): each imports only downwards, never back."""

@@ -11,22 +11,17 @@ parameters of the nodes.  Unknown sections or keys are errors, not silently igno
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import os
-import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from ei_coordination.inputs import (MAX_CONFIG_BYTES, ConfigError, check_regular_file,  # noqa: F401
+                                    excerpt, parse_json, parse_yaml, read_bounded_text)
 from ei_coordination.selectors import registry as selector_registry
 from ei_msgs_py.records import Method
 from ei_msgs_py.worlds import DEFAULT_MODEL, MODELS, WORLDS
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; the message is one line for the user."""
 
 
 #: how the task steers (``robot.control``): the forage control system of forage.java
@@ -518,13 +513,6 @@ MAX_CHECKPOINTS = 100
 MAX_HOMES = 4096  # home regions of one world (world.home_at holds two numbers a home)
 MAX_TUPLE = 2 * MAX_HOMES  # numbers in any list-valued field
 MAX_DENSE_BYTES = 4 << 30  # the dense all-robot observation of the ROS graph's simulator
-MAX_CONFIG_BYTES = 1 << 20  # a config, spec or thresholds file
-
-
-def excerpt(v: Any, limit: int = 40) -> str:
-    """``repr(v)``, cut to ``limit`` characters: an error line never quotes a megabyte."""
-    r = repr(v)
-    return r if len(r) <= limit else r[:limit - 3] + "..."
 
 
 def _check_ranges(obj: Any, prefix: str) -> None:
@@ -536,86 +524,6 @@ def _check_ranges(obj: Any, prefix: str) -> None:
         lo, hi = RANGES[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
             raise ConfigError(f"{key} must be a number in [{lo:g}, {hi:g}], got {excerpt(v)}")
-
-
-def check_regular_file(path: str | Path, what: str) -> os.stat_result:
-    """Its ``stat`` when ``path`` names a regular file (through symlinks); else a one-line
-    :class:`ConfigError`, before anything opens it: a FIFO would block the open for ever,
-    a device or a socket never ends or fails, a directory is a mistake."""
-    try:
-        st = os.stat(path)
-    except (OSError, ValueError) as e:
-        raise ConfigError(f"cannot read {what} {excerpt(str(path))}: "
-                          f"{getattr(e, 'strerror', None) or e}") from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = next((name for test, name in ((stat.S_ISDIR, "a directory"),
-                                             (stat.S_ISFIFO, "a FIFO"),
-                                             (stat.S_ISSOCK, "a socket"),
-                                             (stat.S_ISCHR, "a device"),
-                                             (stat.S_ISBLK, "a device"))
-                     if test(st.st_mode)), "not a file")
-        raise ConfigError(f"{what} {excerpt(str(path))} is {kind}, not a regular file")
-    return st
-
-
-def read_bounded_text(path: str | Path, what: str, limit: int = MAX_CONFIG_BYTES) -> str:
-    """A small UTF-8 text file, read at most ``limit`` bytes deep: a FIFO, a device, a huge
-    or a binary file is a one-line :class:`ConfigError`, never a hang, a memory blow-up or
-    a traceback."""
-    check_regular_file(path, what)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(limit + 1)
-    except OSError as e:
-        raise ConfigError(f"cannot read {what} {excerpt(str(path))}: {e.strerror}") from None
-    if len(raw) > limit:
-        raise ConfigError(f"{what} {excerpt(str(path))} is larger than {limit // 1024} KiB")
-    if b"\0" in raw:
-        raise ConfigError(f"{what} {excerpt(str(path))} is binary, not text")
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{what} {excerpt(str(path))} is not UTF-8 text (byte {e.start})") from None
-
-
-def parse_yaml(text: str) -> Any:
-    """YAML without anchors, aliases or duplicate keys (an alias bomb of a few hundred
-    bytes can take gigabytes; a duplicate key silently drops a value)."""
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        def compose_node(self, parent, index):  # noqa: ANN001 (yaml's signature)
-            event = self.peek_event()
-            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
-                raise ConfigError(f"YAML anchors and aliases are not accepted (line {event.start_mark.line + 1})")
-            return super().compose_node(parent, index)
-
-        def construct_mapping(self, node, deep=False):  # noqa: ANN001
-            seen = set()
-            for key_node, _ in node.value:
-                key = self.construct_object(key_node, deep=deep)
-                if key in seen:
-                    raise ConfigError(f"duplicate key {excerpt(key)} (line {key_node.start_mark.line + 1})")
-                try:
-                    seen.add(key)
-                except TypeError:
-                    raise ConfigError(f"unhashable key (line {key_node.start_mark.line + 1})") from None
-            return super().construct_mapping(node, deep=deep)
-
-    return yaml.load(text, Loader=Loader)  # noqa: S506 (a SafeLoader subclass)
-
-
-def parse_json(text: str) -> Any:
-    """JSON that refuses duplicate keys (``json`` keeps the last one silently)."""
-    def pairs(items: list[tuple[str, Any]]) -> dict:
-        out: dict = {}
-        for k, v in items:
-            if k in out:
-                raise ConfigError(f"duplicate key {excerpt(k)}")
-            out[k] = v
-        return out
-
-    return json.loads(text, object_pairs_hook=pairs)
 
 
 def _positive(obj: Any, *names: str) -> None:

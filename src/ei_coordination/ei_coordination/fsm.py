@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ei_coordination.config import RobotConfig, WorldConfig
+if TYPE_CHECKING:  # annotations only: the config imports the methods' registry
+    from ei_coordination.config import RobotConfig, WorldConfig
+
 
 from ei_coordination.forage import forage_vector, noise_one
 from ei_coordination.geometry import head_for, steer

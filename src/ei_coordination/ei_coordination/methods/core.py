@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 import numpy as np
 from ei_msgs_py.records import (
@@ -29,13 +29,15 @@ from ei_msgs_py.records import (
 )
 from numba import njit
 
-from ei_coordination.config import RobotConfig, WorldConfig
 from ei_coordination.fsm import Task
 from ei_coordination.methods import registry
 from ei_coordination.methods.dispatch import advance_method, command_method
 
 _NO_METHOD = int(NO_METHOD)
 _APPROACH, _GRASP, _DROP = int(Task.APPROACH), int(Task.GRASP), int(Task.DROP)
+
+if TYPE_CHECKING:  # annotations only: the config imports the methods' registry
+    from ei_coordination.config import RobotConfig, WorldConfig
 
 
 # Each robot's coordination memory: fields of the batch's memory record

@@ -41,12 +41,15 @@ from bisect import bisect_right
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from ei_msgs_py import worlds
 from ei_msgs_py.records import ConflictEvent, Method
 
-from ei_coordination.config import AcimConfig, ConfigError, parse_json, read_bounded_text
+from ei_coordination.inputs import ConfigError, parse_json, read_bounded_text
+
+if TYPE_CHECKING:
+    from ei_coordination.config import AcimConfig
 from ei_coordination.ei import Timeline
 from ei_coordination.selectors.registry import SelectorSpec, register
 
