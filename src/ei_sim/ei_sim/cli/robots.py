@@ -68,11 +68,15 @@ def run(args: argparse.Namespace) -> int:
         return fail(str(e))
     if key is None:
         print(INSECURE_WARNING, file=sys.stderr, flush=True)
-    from ei_sim.ros.hosts import run_robot_host
+    from ei_sim.ros.hosts import HostError, run_robot_host
 
-    return run_robot_host(ids, args.domain_id, key=key, peers=peers, sim_timeout_s=args.sim_timeout,
-                          executor=args.executor, sim_time=args.robot_clock,
-                          verbose=args.verbose)
+    try:
+        return run_robot_host(ids, args.domain_id, key=key, peers=peers,
+                              sim_timeout_s=args.sim_timeout, executor=args.executor,
+                              sim_time=args.robot_clock, verbose=args.verbose)
+    except HostError as e:
+        print(f"ei-forage: error: {e}", file=sys.stderr, flush=True)
+        return e.status
 
 
 INSECURE_WARNING = ("ei-forage: warning: --insecure: the hosts' messages are not "

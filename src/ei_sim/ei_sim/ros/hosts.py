@@ -32,7 +32,7 @@ from ei_ros.process import steady_clock
 from ei_sim import auth
 from ei_sim import hosts as proto
 
-__all__ = ["RobotHostNode", "TrialHostNode", "linger_for_hosts", "run_robot_host",
+__all__ = ["HostError", "RobotHostNode", "TrialHostNode", "linger_for_hosts", "run_robot_host",
            "wait_for_hosts"]
 
 HEARTBEAT_S = 0.5
@@ -45,6 +45,16 @@ def _host_label() -> str:
 
 def _say(text: str) -> None:
     print(f"ei-forage: {text}", file=sys.stderr, flush=True)
+
+
+class HostError(Exception):
+    """A robot host that cannot go on: the one line for the user and the exit status
+    (1: the simulator was lost, 2: refused, another key, a trial that is over); the
+    command line prints it (``cli/robots.py``)."""
+
+    def __init__(self, message: str, status: int):
+        super().__init__(message)
+        self.status = status
 
 
 # ------------------------------------------------------------ the simulator's host
@@ -317,8 +327,9 @@ class RobotHostNode(Node):
 def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: list[str] | None = None,
                    sim_timeout_s: float = 30.0, executor: str = "events",
                    sim_time: bool = True, verbose: bool = False) -> int:
-    """``ei-forage robots``: the exit status (0 over, 1 simulator lost, 2 refused or another
-    key, 130 signal).  ``key``: the run's shared key (None: ``--insecure``)."""
+    """``ei-forage robots``: the exit status (0 over, 130 signal); raises
+    :class:`HostError` (status 1 simulator lost, 2 refused or another key).  ``key``: the
+    run's shared key (None: ``--insecure``)."""
     from rclpy.parameter import Parameter
 
     from ei_coordination.config import ConfigError
@@ -345,10 +356,9 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
             return 130
         accepted, refused = me.reply()
         if refused is not None:
-            _say(f"error: the simulator refused robots {proto.format_ids(ids)}: {refused}")
-            return 2
+            raise HostError(f"the simulator refused robots {proto.format_ids(ids)}: {refused}", 2)
         if accepted is None:
-            return _not_answered(me, sim_timeout_s, where)
+            _not_answered(me, sim_timeout_s, where)
         a = me.runs[me.joined]
         params = [Parameter("config", value=a.config), Parameter("seed", value=a.seed),
                   Parameter("run_token", value=a.run_token),
@@ -357,8 +367,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
             robots = [proc.add(RobotNode(i, parameter_overrides=params, context=proc.context))
                       for i in accepted]
         except ConfigError as e:
-            _say(f"error: the simulator's trial config is not usable here: {e}")
-            return 2
+            raise HostError(f"the simulator's trial config is not usable here: {e}", 2)
         share_sim_clock(robots)  # one /clock subscription for this host's robots
         say(f"joined: running robots {proto.format_ids(accepted)}")
         me.heard = time.monotonic()
@@ -369,8 +378,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
             return 130
         _report_drops(me, robots)
         if me.state == State.ABORTED:
-            _say("error: the simulator gave up before every robot host joined")
-            return 1
+            raise HostError("the simulator gave up before every robot host joined", 1)
         if me.summary_seen or me.state == State.OVER or ended():
             if not ended():
                 dead = [r.robot_id for r in robots if not r.finished]
@@ -378,29 +386,25 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
                      "(the simulator declared them dead)")
             say("the trial is over")
             return 0
-        _say(f"error: lost the simulator: nothing heard for {sim_timeout_s:g} s ({where}); "
-             "giving up")
-        return 1
+        raise HostError(f"lost the simulator: nothing heard for {sim_timeout_s:g} s ({where}); "
+                        "giving up", 1)
 
 
-def _not_answered(me: RobotHostNode, sim_timeout_s: float, where: str) -> int:
-    """The one line (and exit status) of a robot host the simulator never answered."""
+def _not_answered(me: RobotHostNode, sim_timeout_s: float, where: str) -> None:
+    """Raises the :class:`HostError` of a robot host the simulator never answered."""
     if me.wrong_key():
-        _say("error: the simulator's trial announcements fail authentication: this host's "
-             "key (--key-file) is not the simulator's; use the same key file on every host "
-             "of the run")
-        return 2
+        raise HostError("the simulator's trial announcements fail authentication: this host's "
+                        "key (--key-file) is not the simulator's; use the same key file on "
+                        "every host of the run", 2)
     a = me.announcement
     if a is not None and a.state == proto.TrialState.OVER:
-        _say("error: the trial is over: it ended before this host could join; start a new run")
-        return 2
+        raise HostError("the trial is over: it ended before this host could join; start a new "
+                        "run", 2)
     if a is None:
-        _say(f"error: no simulator heard within {sim_timeout_s:g} s ({where}); is "
-             "`ei-forage launch --remote-robots` running there, reachable, with the "
-             "same domain id and key?")
-    else:
-        _say(f"error: the simulator went silent for {sim_timeout_s:g} s before it answered")
-    return 1
+        raise HostError(f"no simulator heard within {sim_timeout_s:g} s ({where}); is "
+                        "`ei-forage launch --remote-robots` running there, reachable, with the "
+                        "same domain id and key?", 1)
+    raise HostError(f"the simulator went silent for {sim_timeout_s:g} s before it answered", 1)
 
 
 def _report_drops(me: RobotHostNode, robots) -> None:
