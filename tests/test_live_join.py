@@ -65,21 +65,12 @@ pytest.importorskip("websocket")
 pytest.importorskip("rclpy")
 
 from support.foxglove_client import FoxgloveClient  # noqa: E402
+from support.helpers import wait_for as _wait  # noqa: E402
 from test_live import LiveRun  # noqa: E402
 
 from ei_msgs_py import codecs, topics  # noqa: E402
 from ei_msgs_py.bag import open_bag  # noqa: E402
 from ei_sim.live.server import PROGRESS_TOPIC, RUN_TOPIC  # noqa: E402
-
-
-def _wait(pred, timeout: float, what: str):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = pred()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 @pytest.fixture

@@ -24,6 +24,7 @@ pytest.importorskip("rclpy")
 selenium = pytest.importorskip("selenium")
 
 sys.path.insert(0, str(Path(__file__).parent))
+from support.helpers import wait_for  # noqa: E402
 from test_live import VIEW_LINE, LiveRun  # noqa: E402
 
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
@@ -64,14 +65,9 @@ def browser(chromium, tmp_path):
     driver.quit()
 
 
+
 def _wait(pred, timeout: float, what: str):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = pred()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
+    return wait_for(pred, timeout, what, step=0.1)
 
 
 def test_view_draws_the_run_and_counts_its_deliveries(ros_domain, browser):

@@ -4,6 +4,7 @@ hand-written observations (batches of one)."""
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -44,3 +45,15 @@ def observation(*, pose=(1.0, 1.0, 0.0), pucks=(), robots=(), carrying=False, fu
 
 def polar(r: float, deg: float) -> tuple[float, float]:
     return (r * math.cos(math.radians(deg)), r * math.sin(math.radians(deg)))
+
+
+def wait_for(pred, timeout: float, what: str, step: float = 0.05):
+    """``pred()``'s first truthy value, polled every ``step`` seconds; AssertionError
+    naming ``what`` after ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = pred()
+        if value:
+            return value
+        time.sleep(step)
+    raise AssertionError(f"timed out waiting for {what}")

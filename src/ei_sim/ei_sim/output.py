@@ -37,10 +37,23 @@ def _in_place(p: Path, what: str) -> bool:
     except FileNotFoundError:
         return False
     except OSError as e:
-        raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
+        raise _error(what, p, e) from None
     if stat.S_ISDIR(st.st_mode):
         raise OutputError(f"cannot write {what} {str(p)!r}: it is a directory")
     return not stat.S_ISREG(st.st_mode)
+
+
+def _error(what: str, p: Path, e: OSError) -> OutputError:
+    return OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}")
+
+
+def _remove(tmp: Path) -> None:
+    """The temporary file gone, if it is still there (renamed, never made, or a folder
+    that vanished meanwhile: nothing to do)."""
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
 
 
 def _temporary(p: Path) -> Path:
@@ -58,32 +71,20 @@ def open_output(path: str | Path, what: str, mode: str = "w") -> Iterator[IO]:
             with open(p, mode) as f:
                 yield f
         except OSError as e:
-            raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
+            raise _error(what, p, e) from None
         return
     tmp = _temporary(p)
-    try:
-        try:
-            f = open(tmp, mode.replace("w", "x"))
+    try:  # an OSError anywhere (opening, writing, syncing, closing, renaming): one line
+        with open(tmp, mode.replace("w", "x")) as f:
             os.chmod(tmp, _umask_mode())
-        except OSError as e:
-            raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
-        with f:
             yield f
-            try:
-                f.flush()
-                os.fsync(f.fileno())
-            except OSError as e:
-                raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
+            f.flush()
+            os.fsync(f.fileno())
         os.replace(tmp, p)
     except OSError as e:
-        raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
+        raise _error(what, p, e) from None
     finally:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        except OSError:  # pragma: no cover - the folder vanished meanwhile
-            pass
+        _remove(tmp)
 
 
 @contextmanager
@@ -100,12 +101,9 @@ def atomic_path(path: str | Path, what: str) -> Iterator[Path]:
         yield tmp
         os.replace(tmp, p)
     except OSError as e:
-        raise OutputError(f"cannot write {what} {str(p)!r}: {e.strerror or e}") from None
+        raise _error(what, p, e) from None
     finally:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        _remove(tmp)
 
 
 def write_text(path: str | Path, text: str, what: str) -> None:
