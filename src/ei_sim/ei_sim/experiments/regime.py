@@ -93,8 +93,11 @@ def plot(rows: list[dict], path: Path, label, rank) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ei_msgs_py.palette import selector_color
+
     have = [r for r in rows if r["coordination_share"] is not None]
-    costs = sorted({r["cost"] for r in have})
+    order = ("none", "known", "unknown")  # Figure 2's panels (a), (b), (c)
+    costs = sorted({r["cost"] for r in have}, key=lambda c: (order.index(c) if c in order else 9, c))
     if not costs:
         return
     fig, axes = plt.subplots(1, len(costs), figsize=(5.0 * len(costs), 3.8), squeeze=False, sharey=True)
@@ -103,14 +106,15 @@ def plot(rows: list[dict], path: Path, label, rank) -> None:
         for s in sels:
             pts = sorted((r["robots"], r["coordination_share"]) for r in have
                          if r["cost"] == cost and r["selector"] == s)
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", markersize=4, label=label(s, s))
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", markersize=4,
+                    label=label(s, s), color=selector_color(s))
         ax.axhline(0.5, color="0.5", linestyle="--", linewidth=0.8)
         ax.set_title(f"cost {cost}")
         ax.set_xlabel("group size (robots)")
         ax.set_ylim(0, 1)
         ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")  # each panel its own selectors
     axes[0][0].set_ylabel("coordination share (mean); dashed: 0.5")
-    axes[0][-1].legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
