@@ -168,6 +168,10 @@ def test_telemetry_carries_other_ei():
     back = codecs.decode_telemetry(codecs.encode_telemetry(0, 7, plain, total=5, selector="ei"))
     assert all(e.other_ei is None for e in back.events)
     assert b"other_ei" not in codecs.encode_telemetry(0, 7, plain, total=5, selector="ei")
+    for bad in (float("inf"), -0.5):  # a stranger's table: refused, so dropped and counted
+        junk = [replace(e, other_ei=bad) for e in events]
+        with pytest.raises(codecs.CodecError, match="other_ei"):
+            codecs.decode_telemetry(codecs.encode_telemetry(0, 7, junk, total=5, selector="aei"))
 
 
 @pytest.mark.ros

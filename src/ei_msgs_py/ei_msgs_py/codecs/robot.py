@@ -427,6 +427,10 @@ def decode_telemetry(data: bytes) -> Telemetry:
     if tcol >= 0 and (not _whole_numbers(rows[:, tcol]) or np.any(rows[:, tcol] < 0)):
         raise CodecError("telemetry event: a count of timeouts is not one")
     ocol = columns.index(OTHER_EI_COLUMN) if OTHER_EI_COLUMN in columns else -1
+    if ocol >= 0:
+        given = rows[:, ocol][~np.isnan(rows[:, ocol])]
+        if not (np.all(np.isfinite(given)) and np.all(given >= 0.0)):
+            raise CodecError("telemetry event: an other_ei is not a finite EI >= 0")
     events = []
     for r in rows:
         q = {k: float(r[j]) for j, k in qcols if not math.isnan(r[j])}
