@@ -70,3 +70,37 @@ def test_the_live_view_takes_the_palette():
     html = (web / "index.html").read_text()
     js = (web / "view.js").read_text()
     assert "#f2cc1a" not in html and "palette.methods" in js and "cfg.palette" in js
+
+
+def _lab(hex_colour: str) -> tuple[float, float, float]:
+    """CIE L*a*b* (D65) of an sRGB hex colour."""
+    def linear(c):
+        return ((c + 0.055) / 1.055) ** 2.4 if c > 0.04045 else c / 12.92
+
+    r, g, b = (linear(int(hex_colour[i:i + 2], 16) / 255) for i in (1, 3, 5))
+    x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047
+    y = 0.2126 * r + 0.7152 * g + 0.0722 * b
+    z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.08883
+
+    def f(t):
+        return t ** (1 / 3) if t > 0.008856 else 7.787 * t + 16 / 116
+
+    return 116 * f(y) - 16, 500 * (f(x) - f(y)), 200 * (f(y) - f(z))
+
+
+def test_every_shipped_selector_has_a_colour_no_other_is_close_to():
+    """Every selector the registry ships is drawn in a colour of its own, at least a
+    CIE76 distance of 25 from every other's (about what tells two thin lines apart at a
+    glance): the aligned EI once fell to a hashed spare 19 from ei-nofuel's grey and 27
+    from RND's brown."""
+    import itertools
+    import math
+
+    from ei_coordination.selectors import registry
+
+    shipped = [n for n in registry.names()]
+    assert {"aei", "aei-oracle", "ei", "rnd"} <= set(shipped)
+    colours = {n: palette.selector_color(n) for n in shipped}
+    assert len(set(colours.values())) == len(colours)
+    for (a, ca), (b, cb) in itertools.combinations(colours.items(), 2):
+        assert math.dist(_lab(ca), _lab(cb)) >= 25, (a, ca, b, cb)

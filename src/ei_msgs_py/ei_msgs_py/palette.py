@@ -37,6 +37,8 @@ SELECTORS = {
     "acim": "#1b9e77",         # teal green
     "acim-nofuel": "#66c2e0",  # light blue
     "rnd": "#8c564b",          # brown
+    "aei": "#e377c2",          # pink: the aligned EI (beyond the paper)
+    "aei-oracle": "#1f3a93",   # navy
 }
 _SPARE = ("#e377c2", "#bcbd22", "#17becf", "#ff7f0e", "#9edae5", "#c49c94")
 
