@@ -200,7 +200,10 @@ def test_junk_heartbeats_do_not_keep_a_robot_host_alive(ros_domain, key_env):
         time.sleep(2.0)
         t0 = time.monotonic()
         code, _, err = _done(_robots(ros_domain, "1", "--sim-timeout", "3"), 40)
-        assert code == 1 and "no simulator heard within 3 s" in err, err
+        # bounded, one line; status 2 with the key's words once the stranger's forged
+        # announcements were heard (they fail authentication as another key's would)
+        assert code in (1, 2) and "no simulator heard within 3 s" in err, err
+        assert err.count("\n") == 1 and (code == 2) == ("fail authentication" in err), err
         assert time.monotonic() - t0 < 25
     finally:
         stranger.kill()
@@ -245,12 +248,44 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     assert any(replays), "no replay was counted anywhere"  # the stranger replays every second
 
 
+def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_the_simulator(
+        ros_domain, key_env):
+    """Main of 2026-12-20: a robot host that, for 5 s, heard only announcements failing
+    authentication exited 2 ("another key"), so a stranger forging announcements before
+    the simulator was up (or while it compiled its kernels) ended every robot host.  Now
+    the host waits its --sim-timeout for one that verifies, joins the simulator that comes
+    late, and the run is exact."""
+    pytest.importorskip("rclpy")
+    stranger = _popen(STRANGER + ["90", "2,3"])
+    try:
+        time.sleep(2.0)
+        hosts = [_robots(ros_domain, "2", "-v"), _robots(ros_domain, "3", "-v")]
+        time.sleep(9.0)  # the stranger's forgeries only, well past the old 5 s
+        assert [h.poll() for h in hosts] == [None, None], [_done(h, 5)[2] for h in hosts]
+        sim = _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id",
+                            str(ros_domain), "--peers", "127.0.0.1", "--join-timeout", "40",
+                            "--json"])
+        code, out, err = _done(sim)
+        results = [_done(h, 30) for h in hosts]
+    finally:
+        stranger.kill()
+        stranger.communicate()
+    assert code == 0, err
+    headless = subprocess.run(CLI + ["sim", *TRIAL, "--json"], capture_output=True, text=True,
+                              timeout=60)
+    assert out == headless.stdout
+    for rc, _, herr in results:
+        assert rc == 0 and "the trial is over" in herr, herr
+        drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
+        assert "unauthenticated" in drops, drops
+
+
 def test_a_wrong_key_is_one_line_and_exit_2_on_both_sides(ros_domain, key_env, tmp_path):
     pytest.importorskip("rclpy")
     other = write_key_file(tmp_path / "other.key")
     sim = _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id",
                         str(ros_domain), "--peers", "127.0.0.1", "--join-timeout", "12"])
-    host = _robots(ros_domain, "2-3", "--key-file", str(other), "--sim-timeout", "30")
+    host = _robots(ros_domain, "2-3", "--key-file", str(other), "--sim-timeout", "10")
     hcode, _, herr = _done(host, 60)
     code, _, err = _done(sim, 60)
     assert hcode == 2 and herr.count("\n") == 1, herr

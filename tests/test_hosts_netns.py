@@ -225,7 +225,7 @@ def _stranger(net: Net, domain: int, seconds: str, ids: str = "2,3") -> subproce
 
 @pytest.mark.parametrize("net", [WITH_STRANGER], indirect=True)
 def test_a_strangers_junk_heartbeats_do_not_keep_a_robot_host_alive(net):
-    """Today's main: the robot host never exits while the stranger publishes."""
+    """Main before issue 25: the robot host never exited while the stranger published."""
     domain = secrets.randbelow(233)
     evil = _stranger(net, domain, "40", "1")
     time.sleep(2.0)
@@ -233,7 +233,8 @@ def test_a_strangers_junk_heartbeats_do_not_keep_a_robot_host_alive(net):
     host = net.popen("r1", CLI + ["robots", "--ids", "1", "--domain-id", str(domain),
                                   "--sim-timeout", "4"], _env())
     rc, _, err = finish(host, 40)
-    assert rc == 1 and "no simulator heard within 4 s" in err, err
+    assert rc in (1, 2) and "no simulator heard within 4 s" in err, err
+    assert (rc == 2) == ("fail authentication" in err), err  # forgeries heard (test_auth.py)
     assert time.monotonic() - t0 < 30
     os.killpg(evil.pid, signal.SIGKILL)
 
@@ -283,7 +284,8 @@ def test_a_wrong_key_is_one_line_and_exit_2_on_both_sides(net, tmp_path):
         "--duration", "10", "--remote-robots", "2-3", "--domain-id", str(domain),
         "--peers", f"{a['r1']},{a['r2']}", "--join-timeout", "15"], env)
     host = net.popen("r1", CLI + ["robots", "--ids", "2-3", "--domain-id", str(domain),
-                                  "--peers", a["sim"], "--key-file", str(other)], env)
+                                  "--peers", a["sim"], "--key-file", str(other),
+                                  "--sim-timeout", "10"], env)
     rc, _, herr = finish(host, 60)
     assert rc == 2 and herr.count("\n") == 1 and "fail authentication" in herr, herr
     code, _, err = finish(sim, 60)

@@ -3,7 +3,8 @@ publishes junk and forged heartbeats (``String("junk N")``, envelopes with a MAC
 another key), forged join requests for IDS (a bare request with no MAC, as today's main
 took, and a sealed one under another key), forged announcements, and it replays every
 message it hears on ``/trial/join``, ``/trial/heartbeat`` and ``/trial/config`` a second
-later, again and again.  It prints, at the end, how many messages it sent of each kind.
+later, again and again.  It prints, at the end (after SECONDS, or at SIGTERM, whichever is
+first), how many messages it sent of each kind.
 Discovery comes from the environment.  ``stranger.py SECONDS IDS``; ``stranger.py SECONDS
 IDS observations`` publishes instead malformed observations to robots IDS, 20 a second."""
 
@@ -11,8 +12,18 @@ from __future__ import annotations
 
 import json
 import secrets
+import signal
 import sys
 import time
+
+_stopped = [False]  # set by SIGTERM: the test is done with the stranger
+
+
+def _until(seconds: float):
+    """True until SECONDS have passed or SIGTERM came."""
+    signal.signal(signal.SIGTERM, lambda *_: _stopped.__setitem__(0, True))
+    end = time.monotonic() + seconds
+    return lambda: time.monotonic() < end and not _stopped[0]
 
 
 def junk_observations(seconds: float, ids: list[int]) -> int:
@@ -34,8 +45,8 @@ def junk_observations(seconds: float, ids: list[int]) -> int:
             sent[0] += 1
 
     node.create_timer(0.05, junk)
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    running = _until(seconds)
+    while running():
         rclpy.spin_once(node, timeout_sec=0.05)
     print(json.dumps({"observations": sent[0]}), flush=True)
     node.destroy_node()
@@ -115,8 +126,8 @@ def main() -> int:
 
     node.create_timer(0.2, forge)
     node.create_timer(1.0, replay)
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    running = _until(seconds)
+    while running():
         rclpy.spin_once(node, timeout_sec=0.05)
     print(json.dumps(sent), flush=True)
     node.destroy_node()

@@ -198,7 +198,6 @@ def linger_for_hosts(proc, host: TrialHostNode, state: proto.TrialState | str,
 # ------------------------------------------------------------ a robot host
 
 MAX_RUNS_HEARD = 16  # run tokens a robot host keeps announcements of before it joins
-WRONG_KEY_S = 5.0  # announcements that all fail authentication this long: another key
 
 
 class RobotHostNode(Node):
@@ -319,9 +318,11 @@ class RobotHostNode(Node):
         return None if self.joined is None else self.runs[self.joined].state
 
     def wrong_key(self) -> bool:
-        """Only announcements failing authentication, for :data:`WRONG_KEY_S`."""
-        return (not self.runs and self.unauthenticated_since is not None
-                and time.monotonic() - self.unauthenticated_since > WRONG_KEY_S)
+        """Announcements heard, and every one failed authentication.  Asked only when the
+        host gives up (``--sim-timeout`` without a verified announcement): a stranger's
+        forgeries look exactly like another key's announcements, so they must not end a
+        host that is still waiting for a slow simulator."""
+        return not self.runs and self.unauthenticated_since is not None
 
 
 def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: list[str] | None = None,
@@ -351,7 +352,7 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
         def silent() -> bool:
             return time.monotonic() - me.heard > sim_timeout_s
 
-        proc.spin(lambda: me.reply() != (None, None) or me.wrong_key() or silent(), step=0.1)
+        proc.spin(lambda: me.reply() != (None, None) or silent(), step=0.1)
         if proc.stop:
             return 130
         accepted, refused = me.reply()
@@ -393,9 +394,10 @@ def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: 
 def _not_answered(me: RobotHostNode, sim_timeout_s: float, where: str) -> None:
     """Raises the :class:`HostError` of a robot host the simulator never answered."""
     if me.wrong_key():
-        raise HostError("the simulator's trial announcements fail authentication: this host's "
-                        "key (--key-file) is not the simulator's; use the same key file on "
-                        "every host of the run", 2)
+        raise HostError(f"no simulator heard within {sim_timeout_s:g} s whose trial "
+                        "announcements verify: those heard fail authentication (this host's "
+                        "key (--key-file) is not the simulator's, or a stranger forges them); "
+                        "use the same key file on every host of the run", 2)
     a = me.announcement
     if a is not None and a.state == proto.TrialState.OVER:
         raise HostError("the trial is over: it ended before this host could join; start a new "
