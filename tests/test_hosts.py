@@ -11,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -207,15 +208,28 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
     domain = ros_domain
     sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10", "--remote-robots",
                                   "1-2", "--domain-id", str(domain), "--peers", "127.0.0.1",
-                                  "--join-timeout", "14"],
+                                  "--join-timeout", "20"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first, refused = None, {}
     try:
-        first = _robots(domain, "1")
+        # the four refused hosts start together once robot 1's host has joined (one after
+        # another, on a loaded machine the last one once came after the join timeout)
+        first = _robots(domain, "1", "-v")
+        first_err: list[str] = []
+        joined = threading.Event()
+
+        def read_first() -> None:
+            for line in first.stderr:
+                first_err.append(line)
+                if "joined: running robots 1" in line:
+                    joined.set()
+
+        reader = threading.Thread(target=read_first, daemon=True)
+        reader.start()
+        assert joined.wait(40), "".join(first_err)
         refused = {"version": _robots(domain, "2", version=False), "ours": _robots(domain, "0"),
-                   "absent": _robots(domain, "5")}
+                   "absent": _robots(domain, "5"), "taken": _robots(domain, "1")}
         results = {k: _done(p) for k, p in refused.items()}
-        time.sleep(1.0)
-        results["taken"] = _done(_robots(domain, "1"))
         for what, words in (("version", "version '0.0.0/hosts-0' differs"),
                             ("ours", "which the simulator's host runs"),
                             ("absent", "outside the trial's robots 0-2"),
@@ -223,17 +237,20 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
             code, err = results[what]
             assert code == 2, (what, err)
             assert err.count("\n") == 1 and "refused" in err and words in err, (what, err)
-        code, err = _done(first)
-        assert code == 1 and "gave up before every robot host joined" in err, err
+        first.wait(60)
+        reader.join(5)
+        err = "".join(first_err)
+        assert first.returncode == 1 and "gave up before every robot host joined" in err, err
         code, err = _done(sim)
     finally:
-        if sim.poll() is None:
-            sim.kill()
-            sim.communicate()
+        for p in [sim, first, *refused.values()]:
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
     assert code == 2, err
     lines = err.strip().splitlines()
     assert sum("warning: refused robot host" in line for line in lines) == 4, err
-    assert lines[-1].startswith("ei-forage: error: robots 2 did not join within 14 s"), err
+    assert lines[-1].startswith("ei-forage: error: robots 2 did not join within 20 s"), err
     assert "4 robot host(s) refused" in lines[-1]
 
 
