@@ -26,7 +26,13 @@ demo: $(STAMP)
 	@echo "running the demo: ei-forage demo $(DEMO_ARGS)"
 	@$(VENV)/bin/ei-forage demo $(DEMO_ARGS)
 
+# numba's on-disk cache is keyed by each source file's path and time, so a fresh checkout
+# compiles the kernels again: one short headless trial and one short ROS graph compile the
+# default world's first, in one process each, before the suite's tests would compile them in
+# several processes at once (docs/benchmarks.md, "The test suite")
 test: $(STAMP)
+	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
+	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
 	$(PY) -m pytest -q
 
 # the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests);
