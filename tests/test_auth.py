@@ -210,6 +210,22 @@ def test_junk_heartbeats_do_not_keep_a_robot_host_alive(ros_domain, key_env):
         stranger.communicate()
 
 
+def _launch_for_hosts_2_3(domain: int, *extra: str) -> subprocess.Popen:
+    """The trial's launcher, robots 2-3 expected from robot hosts on this machine."""
+    return _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id", str(domain),
+                         "--peers", "127.0.0.1", "--join-timeout", "40", "--json", *extra])
+
+
+def _headless_json() -> str:
+    return subprocess.run(CLI + ["sim", *TRIAL, "--json"], capture_output=True, text=True,
+                          timeout=60).stdout
+
+
+def _drops_line(host_err: str) -> str:
+    """A robot host's warning line of what it dropped."""
+    return next(line for line in host_err.splitlines() if "dropped (not applied)" in line)
+
+
 def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     """A stranger forges join requests for the remote robots (bare, as main took them,
     and sealed under another key), forges announcements and heartbeats and replays
@@ -219,9 +235,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     stranger = _popen(STRANGER + ["40", "2,3"])
     try:
         time.sleep(2.0)  # forging before anyone else is there
-        sim = _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id",
-                            str(ros_domain), "--peers", "127.0.0.1", "--join-timeout", "40",
-                            "--json", "-v"])
+        sim = _launch_for_hosts_2_3(ros_domain, "-v")
         time.sleep(3.0)  # the stranger replays the launcher's messages meanwhile
         hosts = [_robots(ros_domain, "2", "-v"), _robots(ros_domain, "3", "-v")]
         code, out, err = _done(sim)
@@ -230,9 +244,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
         stranger.kill()
         stranger.communicate()
     assert code == 0, err
-    headless = subprocess.run(CLI + ["sim", *TRIAL, "--json"], capture_output=True, text=True,
-                              timeout=60)
-    assert out == headless.stdout
+    assert out == _headless_json()
     assert "evil:1" not in err.replace("claiming to be robot host evil:1", "")
     assert "joined with robots 2" in err and "joined with robots 3" in err
     warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)
@@ -242,7 +254,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     for rc, _, herr in results:
         assert rc == 0, herr
         assert "the trial is over" in herr
-        drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
+        drops = _drops_line(herr)
         assert "unauthenticated" in drops and "malformed" in drops, drops
         replays.append("replayed" in drops)
     assert any(replays), "no replay was counted anywhere"  # the stranger replays every second
@@ -262,21 +274,17 @@ def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_th
         hosts = [_robots(ros_domain, "2", "-v"), _robots(ros_domain, "3", "-v")]
         time.sleep(9.0)  # the stranger's forgeries only, well past the old 5 s
         assert [h.poll() for h in hosts] == [None, None], [_done(h, 5)[2] for h in hosts]
-        sim = _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id",
-                            str(ros_domain), "--peers", "127.0.0.1", "--join-timeout", "40",
-                            "--json"])
+        sim = _launch_for_hosts_2_3(ros_domain)
         code, out, err = _done(sim)
         results = [_done(h, 30) for h in hosts]
     finally:
         stranger.kill()
         stranger.communicate()
     assert code == 0, err
-    headless = subprocess.run(CLI + ["sim", *TRIAL, "--json"], capture_output=True, text=True,
-                              timeout=60)
-    assert out == headless.stdout
+    assert out == _headless_json()
     for rc, _, herr in results:
         assert rc == 0 and "the trial is over" in herr, herr
-        drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
+        drops = _drops_line(herr)
         assert "unauthenticated" in drops, drops
 
 

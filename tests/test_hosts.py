@@ -11,7 +11,6 @@ import json
 import os
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
@@ -20,6 +19,7 @@ from ei_coordination.config import ConfigError
 from ei_sim.auth import ENV_KEY_FILE, write_key_file
 from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, TrialState, format_ids,
                           parse_ids, parse_peers)
+from support.netns import finish, follow, wait_line
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 
@@ -214,19 +214,8 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
     try:
         # the four refused hosts start together once robot 1's host has joined (one after
         # another, on a loaded machine the last one once came after the join timeout)
-        first = _robots(domain, "1", "-v")
-        first_err: list[str] = []
-        joined = threading.Event()
-
-        def read_first() -> None:
-            for line in first.stderr:
-                first_err.append(line)
-                if "joined: running robots 1" in line:
-                    joined.set()
-
-        reader = threading.Thread(target=read_first, daemon=True)
-        reader.start()
-        assert joined.wait(40), "".join(first_err)
+        first = follow(_robots(domain, "1", "-v"))
+        wait_line(first, "joined: running robots 1", 40)
         refused = {"version": _robots(domain, "2", version=False), "ours": _robots(domain, "0"),
                    "absent": _robots(domain, "5"), "taken": _robots(domain, "1")}
         results = {k: _done(p) for k, p in refused.items()}
@@ -237,10 +226,8 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
             code, err = results[what]
             assert code == 2, (what, err)
             assert err.count("\n") == 1 and "refused" in err and words in err, (what, err)
-        first.wait(60)
-        reader.join(5)
-        err = "".join(first_err)
-        assert first.returncode == 1 and "gave up before every robot host joined" in err, err
+        code, _, err = finish(first, 60)
+        assert code == 1 and "gave up before every robot host joined" in err, err
         code, err = _done(sim)
     finally:
         for p in [sim, first, *refused.values()]:

@@ -98,7 +98,7 @@ def test_every_shipped_selector_has_a_colour_no_other_is_close_to():
 
     from ei_coordination.selectors import registry
 
-    shipped = [n for n in registry.names()]
+    shipped = list(registry.names())
     assert {"aei", "aei-oracle", "ei", "rnd"} <= set(shipped)
     colours = {n: palette.selector_color(n) for n in shipped}
     assert len(set(colours.values())) == len(colours)

@@ -132,15 +132,7 @@ class Net:
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              start_new_session=True, **kw)
         self.procs.append(p)
-        p.err_lines, p.err_done = [], threading.Event()
-
-        def read() -> None:
-            for line in p.stderr:
-                p.err_lines.append(line)
-            p.err_done.set()
-
-        threading.Thread(target=read, daemon=True).start()
-        return p
+        return follow(p)
 
     # ------------------------------------------------------------ faults
 
@@ -202,8 +194,22 @@ class Net:
         self.close()
 
 
+def follow(p: subprocess.Popen) -> subprocess.Popen:
+    """``p`` with its stderr read as it comes, on a thread (``p.err_lines``, ``p.err_done``),
+    for :func:`wait_line` and :func:`finish`; ``p`` needs ``stderr=PIPE`` and text mode."""
+    p.err_lines, p.err_done = [], threading.Event()
+
+    def read() -> None:
+        for line in p.stderr:
+            p.err_lines.append(line)
+        p.err_done.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    return p
+
+
 def wait_line(p: subprocess.Popen, needle: str, timeout: float) -> None:
-    """Wait until ``p`` (from :meth:`Net.popen`) wrote a stderr line containing ``needle``
+    """Wait until ``p`` (from :meth:`Net.popen` or :func:`follow`) wrote a stderr line containing ``needle``
     (TimeoutError when not in time)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:

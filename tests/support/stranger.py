@@ -16,14 +16,14 @@ import signal
 import sys
 import time
 
-_stopped = [False]  # set by SIGTERM: the test is done with the stranger
-
 
 def _until(seconds: float):
-    """True until SECONDS have passed or SIGTERM came."""
-    signal.signal(signal.SIGTERM, lambda *_: _stopped.__setitem__(0, True))
+    """A predicate, true until SECONDS have passed or SIGTERM came (the test is done with
+    the stranger)."""
+    stopped = []
+    signal.signal(signal.SIGTERM, lambda *_: stopped.append(True))
     end = time.monotonic() + seconds
-    return lambda: time.monotonic() < end and not _stopped[0]
+    return lambda: time.monotonic() < end and not stopped
 
 
 def junk_observations(seconds: float, ids: list[int]) -> int:

@@ -218,7 +218,7 @@ class RobotHostNode(Node):
         self.joined: int | None = None  # the run token that answered this host
         self.summary_seen = False
         self.heard = time.monotonic()  # the last time the simulator's host was heard
-        self.unauthenticated_since: float | None = None  # first announcement failing its MAC
+        self.unauthenticated = False  # an announcement failing its MAC was heard
         self.opener = auth.Opener(key, kinds=("trial", "beat"))
         self.malformed = 0
         self._join_seal = auth.Sealer(key, "join", self.nonce)
@@ -279,8 +279,7 @@ class RobotHostNode(Node):
     def _failed_announcement(self, text: str) -> None:
         """An announcement whose MAC fails: asked anyway (sealed with this host's key, so
         that a simulator with another key can say so); remembered for the wrong-key line."""
-        if self.unauthenticated_since is None:
-            self.unauthenticated_since = time.monotonic()
+        self.unauthenticated = True
         if self.joined is None:
             try:
                 self._ask(auth.Envelope.from_json(text).token)
@@ -322,7 +321,7 @@ class RobotHostNode(Node):
         host gives up (``--sim-timeout`` without a verified announcement): a stranger's
         forgeries look exactly like another key's announcements, so they must not end a
         host that is still waiting for a slow simulator."""
-        return not self.runs and self.unauthenticated_since is not None
+        return not self.runs and self.unauthenticated
 
 
 def run_robot_host(ids: list[int], domain_id: int, *, key: bytes | None, peers: list[str] | None = None,
