@@ -102,5 +102,6 @@ def test_every_shipped_selector_has_a_colour_no_other_is_close_to():
     assert {"aei", "aei-oracle", "ei", "rnd"} <= set(shipped)
     colours = {n: palette.selector_color(n) for n in shipped}
     assert len(set(colours.values())) == len(colours)
+    assert not set(palette._SPARE) & set(colours.values())  # a plugin's spare is no one's
     for (a, ca), (b, cb) in itertools.combinations(colours.items(), 2):
         assert math.dist(_lab(ca), _lab(cb)) >= 25, (a, ca, b, cb)

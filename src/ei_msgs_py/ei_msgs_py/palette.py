@@ -40,7 +40,7 @@ SELECTORS = {
     "aei": "#e377c2",          # pink: the aligned EI (beyond the paper)
     "aei-oracle": "#1f3a93",   # navy
 }
-_SPARE = ("#e377c2", "#bcbd22", "#17becf", "#ff7f0e", "#9edae5", "#c49c94")
+_SPARE = ("#98df8a", "#bcbd22", "#17becf", "#ff7f0e", "#9edae5", "#c49c94")
 
 
 def method_color(method: Method | int | str) -> str:
