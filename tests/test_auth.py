@@ -163,6 +163,10 @@ def test_key_flags_without_remote_robots_are_refused():
 # ------------------------------------------------------------------ a stranger, on one machine
 
 TRIAL = ["--robots", "4", "--selector", "ei", "--seed", "5", "--duration", "20"]
+# long enough that the robot hosts hear the stranger for seconds after discovering it: with
+# TRIAL the joined hosts lived about a second (4 robots run at about 170x real time), and a
+# host that discovered the stranger late heard none of its junk (a flake, 3 runs in 7)
+LONG_TRIAL = [*TRIAL[:-1], "600"]
 
 
 def _popen(argv: list[str], env: dict | None = None) -> subprocess.Popen:
@@ -210,20 +214,31 @@ def test_junk_heartbeats_do_not_keep_a_robot_host_alive(ros_domain, key_env):
         stranger.communicate()
 
 
-def _launch_for_hosts_2_3(domain: int, *extra: str) -> subprocess.Popen:
+def _launch_for_hosts_2_3(domain: int, *extra: str, trial: list[str] = TRIAL
+                          ) -> subprocess.Popen:
     """The trial's launcher, robots 2-3 expected from robot hosts on this machine."""
-    return _popen(CLI + ["launch", *TRIAL, "--remote-robots", "2-3", "--domain-id", str(domain),
+    return _popen(CLI + ["launch", *trial, "--remote-robots", "2-3", "--domain-id", str(domain),
                          "--peers", "127.0.0.1", "--join-timeout", "40", "--json", *extra])
 
 
-def _headless_json() -> str:
-    return subprocess.run(CLI + ["sim", *TRIAL, "--json"], capture_output=True, text=True,
+def _headless_json(trial: list[str] = TRIAL) -> str:
+    return subprocess.run(CLI + ["sim", *trial, "--json"], capture_output=True, text=True,
                           timeout=60).stdout
+
+
+def _stop(stranger: subprocess.Popen) -> str:
+    """Ends the stranger (SIGTERM: it prints what it sent) and returns its output, for the
+    failure messages."""
+    stranger.terminate()
+    code, out, err = _done(stranger, 10)
+    return f"stranger (status {code}): {out.strip()} {err.strip()[-2000:]}"
 
 
 def _drops_line(host_err: str) -> str:
     """A robot host's warning line of what it dropped."""
-    return next(line for line in host_err.splitlines() if "dropped (not applied)" in line)
+    line = next((line for line in host_err.splitlines() if "dropped (not applied)" in line), None)
+    assert line is not None, host_err
+    return line
 
 
 def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
@@ -232,32 +247,33 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     everything it hears: it takes no ids, what it sent is counted on both sides, and the
     run's --json is the headless one."""
     pytest.importorskip("rclpy")
-    stranger = _popen(STRANGER + ["40", "2,3"])
+    stranger = _popen(STRANGER + ["300", "2,3"])  # until _stop
     try:
         time.sleep(2.0)  # forging before anyone else is there
-        sim = _launch_for_hosts_2_3(ros_domain, "-v")
+        sim = _launch_for_hosts_2_3(ros_domain, "-v", trial=LONG_TRIAL)
         time.sleep(3.0)  # the stranger replays the launcher's messages meanwhile
         hosts = [_robots(ros_domain, "2", "-v"), _robots(ros_domain, "3", "-v")]
         code, out, err = _done(sim)
         results = [_done(h, 30) for h in hosts]
     finally:
-        stranger.kill()
-        stranger.communicate()
+        said = _stop(stranger)
     assert code == 0, err
-    assert out == _headless_json()
+    assert out == _headless_json(LONG_TRIAL)
     assert "evil:1" not in err.replace("claiming to be robot host evil:1", "")
     assert "joined with robots 2" in err and "joined with robots 3" in err
-    warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)
+    warning = next((line for line in err.splitlines() if "malformed messages dropped" in line),
+                   None)
+    assert warning is not None, (err, said)
     for why in ("unauthenticated", "malformed"):
-        assert f"/trial/join ({why})" in warning, warning
+        assert f"/trial/join ({why})" in warning, (warning, said)
     replays = ["/trial/join (replayed)" in warning]
     for rc, _, herr in results:
         assert rc == 0, herr
         assert "the trial is over" in herr
         drops = _drops_line(herr)
-        assert "unauthenticated" in drops and "malformed" in drops, drops
+        assert "unauthenticated" in drops and "malformed" in drops, (herr, said)
         replays.append("replayed" in drops)
-    assert any(replays), "no replay was counted anywhere"  # the stranger replays every second
+    assert any(replays), ("no replay was counted anywhere", said)  # it replays every second
 
 
 def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_the_simulator(
