@@ -184,6 +184,14 @@ def _done(p: subprocess.Popen, timeout: float = 90) -> tuple[int, str, str]:
     return p.returncode, out, err
 
 
+def _stop(stranger: subprocess.Popen) -> str:
+    """Ends the stranger (SIGTERM: it prints what it sent) and returns its output, for the
+    failure messages."""
+    stranger.terminate()
+    code, out, err = _done(stranger, 10)
+    return f"stranger (status {code}): {out.strip()} {err.strip()[-2000:]}"
+
+
 def _robots(domain: int, ids: str, *extra: str, env: dict | None = None) -> subprocess.Popen:
     return _popen(CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "--peers",
                          "127.0.0.1", *extra], env)
@@ -210,8 +218,7 @@ def test_junk_heartbeats_do_not_keep_a_robot_host_alive(ros_domain, key_env):
         assert err.count("\n") == 1 and (code == 2) == ("fail authentication" in err), err
         assert time.monotonic() - t0 < 25
     finally:
-        stranger.kill()
-        stranger.communicate()
+        _stop(stranger)
 
 
 def _launch_for_hosts_2_3(domain: int, *extra: str, trial: list[str] = TRIAL
@@ -224,14 +231,6 @@ def _launch_for_hosts_2_3(domain: int, *extra: str, trial: list[str] = TRIAL
 def _headless_json(trial: list[str] = TRIAL) -> str:
     return subprocess.run(CLI + ["sim", *trial, "--json"], capture_output=True, text=True,
                           timeout=60).stdout
-
-
-def _stop(stranger: subprocess.Popen) -> str:
-    """Ends the stranger (SIGTERM: it prints what it sent) and returns its output, for the
-    failure messages."""
-    stranger.terminate()
-    code, out, err = _done(stranger, 10)
-    return f"stranger (status {code}): {out.strip()} {err.strip()[-2000:]}"
 
 
 def _drops_line(host_err: str) -> str:
@@ -294,14 +293,13 @@ def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_th
         code, out, err = _done(sim)
         results = [_done(h, 30) for h in hosts]
     finally:
-        stranger.kill()
-        stranger.communicate()
-    assert code == 0, err
+        said = _stop(stranger)
+    assert code == 0, (err, said)
     assert out == _headless_json()
     for rc, _, herr in results:
         assert rc == 0 and "the trial is over" in herr, herr
         drops = _drops_line(herr)
-        assert "unauthenticated" in drops, drops
+        assert "unauthenticated" in drops, (drops, said)
 
 
 def test_a_wrong_key_is_one_line_and_exit_2_on_both_sides(ros_domain, key_env, tmp_path):
