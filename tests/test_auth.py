@@ -22,6 +22,7 @@ import pytest
 from ei_coordination.config import ConfigError
 from ei_sim import auth
 from ei_sim.auth import ENV_KEY_FILE, Envelope, Opener, Sealer, load_key, write_key_file
+from support.helpers import host_drops_line
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
@@ -233,13 +234,6 @@ def _headless_json(trial: list[str] = TRIAL) -> str:
                           timeout=60).stdout
 
 
-def _drops_line(host_err: str) -> str:
-    """A robot host's warning line of what it dropped."""
-    line = next((line for line in host_err.splitlines() if "dropped (not applied)" in line), None)
-    assert line is not None, host_err
-    return line
-
-
 def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     """A stranger forges join requests for the remote robots (bare, as main took them,
     and sealed under another key), forges announcements and heartbeats and replays
@@ -269,7 +263,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     for rc, _, herr in results:
         assert rc == 0, herr
         assert "the trial is over" in herr
-        drops = _drops_line(herr)
+        drops = host_drops_line(herr)
         assert "unauthenticated" in drops and "malformed" in drops, (herr, said)
         replays.append("replayed" in drops)
     assert any(replays), ("no replay was counted anywhere", said)  # it replays every second
@@ -298,7 +292,7 @@ def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_th
     assert out == _headless_json()
     for rc, _, herr in results:
         assert rc == 0 and "the trial is over" in herr, herr
-        drops = _drops_line(herr)
+        drops = host_drops_line(herr)
         assert "unauthenticated" in drops, (drops, said)
 
 

@@ -25,6 +25,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from support import netns  # noqa: E402
+from support.helpers import host_drops_line  # noqa: E402
 from support.netns import Net, finish, wait_line  # noqa: E402
 
 from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
@@ -269,7 +270,7 @@ def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
         rc, _, herr = finish(p, 30)
         assert rc == 0, herr
         assert f"running robots {SPLIT[h]}" in herr and "the trial is over" in herr
-        drops = next(line for line in herr.splitlines() if "dropped (not applied)" in line)
+        drops = host_drops_line(herr)
         assert "unauthenticated" in drops, drops
         replays.append("replayed" in drops)
     assert any(replays), "no replay was counted anywhere"  # the stranger replays every second

@@ -57,3 +57,10 @@ def wait_for(pred, timeout: float, what: str, step: float = 0.05):
             return value
         time.sleep(step)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+def host_drops_line(host_err: str) -> str:
+    """A robot host's warning line of what it dropped (``ei-forage robots`` stderr)."""
+    line = next((line for line in host_err.splitlines() if "dropped (not applied)" in line), None)
+    assert line is not None, host_err
+    return line
