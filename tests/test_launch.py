@@ -7,6 +7,7 @@ scanning /proc for it finds any process a run left behind.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import secrets
@@ -230,6 +231,43 @@ def _wait_for(pred, timeout: float) -> bool:
     return False
 
 
+@contextlib.contextmanager
+def _held(run: _Run):
+    """The lockstep trial of ``run`` held still while the test acts on it: the launcher
+    (the simulator's process, which steps the world) is stopped by SIGSTOP and goes on by
+    SIGCONT, so a trial of a few seconds cannot end before the test has killed what it
+    means to kill, however fast the machine.  Lockstep waits for every reply, so a pause
+    changes nothing in the trial (its summary stays the headless one)."""
+    run.p.send_signal(signal.SIGSTOP)
+    try:
+        time.sleep(0.2)  # what the launcher wrote before it stopped reaches run.err
+        assert not any("trial done" in line for line in run.err), \
+            "the trial ended before the test could act on it: " + "".join(run.err)
+        yield
+    finally:
+        run.p.send_signal(signal.SIGCONT)
+
+
+def _has_ticks(bag: Path) -> bool:
+    """Whether the bag being written at its partial name already holds /clock messages
+    (the writer ends a chunk every second of log time)."""
+    try:
+        return open_bag(partial_path(bag)).topics()[topics.CLOCK][1] > 0
+    except Exception:  # not there yet, or mid-write: not yet
+        return False
+
+
+def _containers(token: str) -> list[int]:
+    out = []
+    for pid in _pids_with(token):
+        try:
+            if b"ei_sim.ros.container" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                out.append(pid)
+        except OSError:
+            pass
+    return out
+
+
 def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     """... under its partial name: the finished bag of an earlier run is left as it was
     (issue 24: Ctrl-C on a recorded demo overwrote the previous good bag)."""
@@ -270,23 +308,14 @@ def test_killed_launcher_leaves_no_orphans(token, tmp_path):
 
 
 def test_a_killed_robot_process_is_declared_dead(token):
-    # lockstep, long enough (~5 s at this size) to kill one of three robot processes mid-run
-    run = _Run(["--robots", "3", "--duration", "300", "--processes", "3", "--dead-timeout", "1",
-                "--json"], token)
+    # lockstep; one of three robot processes killed while the trial is held mid-run
+    run = _Run(["--robots", "3", "--duration", "300", "--processes", "3", "--sim-robots", "0",
+                "--dead-timeout", "1", "--json"], token)
     try:
-        def containers():
-            out = []
-            for pid in _pids_with(token):
-                try:
-                    if b"ei_sim.ros.container" in Path(f"/proc/{pid}/cmdline").read_bytes():
-                        out.append(pid)
-                except OSError:
-                    pass
-            return out
-
         assert _wait_for(run.running, 60), run.err
-        time.sleep(0.5)
-        os.kill(min(containers()), signal.SIGKILL)
+        assert _wait_for(lambda: len(_containers(token)) == 3, 10), run.err
+        with _held(run):
+            os.kill(min(_containers(token)), signal.SIGKILL)
         out, err = run.finish(90)
     finally:
         run.kill()
@@ -339,8 +368,9 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
     run = _Run(trial + ["--processes", "1", "--record", str(bag), "--recorder", "process"], token)
     try:
         assert _wait_for(run.running, 60), run.err
-        time.sleep(2.0)
-        _kill_recorder(token)
+        assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
+        with _held(run):
+            _kill_recorder(token)
         out, err = run.finish(180)
     finally:
         run.kill()
@@ -369,9 +399,10 @@ def test_the_composed_writer_finishes_the_bag_of_a_killed_launcher(token, tmp_pa
                 "composed"], token)
     try:
         assert _wait_for(run.running, 60), run.err
-        time.sleep(2.0)
-        _composed_writer(token)
-        run.kill()  # SIGKILL
+        assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
+        with _held(run):
+            _composed_writer(token)
+            run.p.kill()  # SIGKILL (a stopped process dies of it too)
     finally:
         run.kill()
     assert _wait_gone(token, 15) == []
@@ -389,8 +420,9 @@ def test_a_killed_composed_writer_does_not_stop_a_lockstep_trial(token, tmp_path
     run = _Run(trial + ["--record", str(bag), "--recorder", "composed"], token)
     try:
         assert _wait_for(run.running, 60), run.err
-        time.sleep(2.0)
-        os.kill(_composed_writer(token), signal.SIGKILL)
+        assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
+        with _held(run):
+            os.kill(_composed_writer(token), signal.SIGKILL)
         out, err = run.finish(180)
     finally:
         run.kill()
@@ -445,7 +477,10 @@ def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_pa
     assert stale, "a killed launcher is expected to leave Fast DDS files"
     r = _launch(TRIAL, token)
     assert r.returncode == 0, r.stderr
-    assert not stale & fastdds_segments(), sorted(stale & fastdds_segments())
+    # what the killed launcher left and no live process holds: another ROS run on the
+    # machine may open a segment of the same name (a port's) meanwhile, which is not stale
+    left = (stale & fastdds_segments()) - _open_shm_files()
+    assert not left, sorted(left)
 
 
 def test_remove_stale_segments_keeps_files_in_use():
