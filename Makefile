@@ -13,13 +13,15 @@ LOG    := $(VENV)/install.log
 QUIET  = >>$(LOG) 2>&1 || { tail -n 40 $(LOG); echo "make: failed; the whole log: $(LOG)"; exit 1; }
 
 $(STAMP): pyproject.toml
-	@echo "[1/3] creating the virtual environment $(VENV)"
+	@echo "[1/4] creating the virtual environment $(VENV)"
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@: > $(LOG)
-	@echo "[2/3] upgrading pip"
+	@echo "[2/4] upgrading pip"
 	@$(PY) -m pip install --quiet --upgrade pip $(QUIET)
-	@echo "[3/3] installing ei-foraging and its pinned dependencies (a few minutes the first time; log: $(LOG))"
+	@echo "[3/4] installing ei-foraging and its pinned dependencies (a few minutes the first time; log: $(LOG))"
 	@$(PY) -m pip install --quiet -e '.[test]' $(QUIET)
+	@echo "[4/4] compiling the numba kernels of every world and path, once (a few minutes; docs/benchmarks.md)"
+	@$(PY) -m ei_sim.world.warmup $(QUIET)
 	@touch $(STAMP)
 
 demo: $(STAMP)

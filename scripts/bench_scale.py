@@ -99,27 +99,11 @@ def main() -> int:
         for n, target in ((1000, 10.0), (10000, 100.0)):
             if n in by:
                 print(f"{n} robots: {by[n]:.2f} ms a tick (target: at most {target:g} ms)")
-    if args.plot and rows:
-        import matplotlib
+    if args.plot and rows:  # the same drawing as scripts/make_doc_figures.py's, of this run
+        sys.path.insert(0, str(ROOT / "scripts"))
+        from make_doc_figures import draw_scaling
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(5, 3.6))
-        ns = [r["robots"] for r in rows]
-        ax.loglog(ns, [r["ms"] for r in rows], "o-", label="headless, measured")
-        ax.loglog(ns, [rows[0]["ms"] * n / ns[0] for n in ns], "k:", label="linear from the first")
-        ax.axhline(100.0, color="0.6", lw=0.8)
-        ax.set_ylim(top=max(300.0, 2 * max(r["ms"] for r in rows)))
-        ax.text(ns[0], 100.0, " real time (100 ms a tick)", va="bottom", fontsize=8, color="0.4")
-        ax.set_xlabel("robots (paper density)")
-        ax.set_ylabel("ms per tick")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3, which="both")
-        fig.tight_layout()
-        out = ROOT / "docs" / "figures" / "scaling.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=120)
+        out = draw_scaling(rows, ROOT / "docs" / "figures" / "scaling.png")
         print(f"figure: {out.relative_to(ROOT)}")
     return 0
 

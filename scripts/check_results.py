@@ -52,14 +52,16 @@ def config_of_row(header: list[str], row: list[str], config_columns: list[str]):
 
 def check_dir(d: Path, sample: int | None) -> tuple[int, int, list[str], list[str]]:
     """(rows checked, rows differing, problems, notes) for one results directory."""
-    from ei_coordination.config import DENSITIES, TrialConfig, flatten
+    from ei_coordination.config import DENSITIES, HASH_NEUTRAL, TrialConfig, flatten
     from ei_sim.experiments.spec import Trial, config_hash, load_acim_thresholds, uses_thresholds
     from ei_sim.experiments.sweep import columns, read_table, run_one
 
     table = read_table(d / "results.csv")
     header = table.header
     config_columns = [c for c in flatten(TrialConfig()) if c in header]
-    missing = [c for c in flatten(TrialConfig()) if c not in header]
+    # a field added since, at the value that reproduces the rows made before it (its
+    # default; the config hash leaves it out), is not missing
+    missing = [c for c in flatten(TrialConfig()) if c not in header and c not in HASH_NEUTRAL]
     problems: list[str] = []
     notes = ([f"rows of an older schema: no column for {', '.join(missing)} (today's "
               f"defaults of {'the solver world' if 'world.model' in missing else 'its world'} "

@@ -172,10 +172,16 @@ def damage(rng: random.Random, data: bytes, cut: float) -> tuple[bytes, str]:
 
 
 def fuzz_bags(rng: random.Random, cases: int, tally: Tally, bag: Path, delivered: int,
-              workdir: Path) -> None:
-    data = bag.read_bytes()
+              workdir: Path, zbag: Path | None = None) -> None:
+    """Damaged copies of the bag, every other case of the zstd-compressed bag (``zbag``,
+    the same run, the recorder's compression) when given: a flip inside a compressed
+    chunk reaches the decompressor before any CRC."""
+    plain = bag.read_bytes()
+    packed = zbag.read_bytes() if zbag is not None else plain
     for k in range(cases):
+        data, kind = (packed, "zstd bag: ") if k % 2 else (plain, "")
         damaged, what = damage(rng, data, cut=0.3)
+        what = kind + what
         path = workdir / f"fuzz{k}.mcap"
         path.write_bytes(damaged)
 
@@ -346,14 +352,15 @@ def fuzz_graph(rng: random.Random, cases: int, tally: Tally) -> None:
             tally.failures.append(f"graph case {k} ({cfg.selector}, seed {seed}): {problem}: {err[-300:]}")
 
 
-def make_bag(workdir: Path) -> tuple[Path, int]:
-    """A small bag of a headless trial (the tests' bag maker)."""
+def make_bag(workdir: Path, compression: str = "none") -> tuple[Path, int]:
+    """A small bag of a headless trial (the tests' bag maker), its chunks compressed with
+    ``compression`` (none, zstd: the recorder's)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from support import bagmaker
 
     cfg = bagmaker.small_config(robots=3, duration_s=10.0, selector="ei", cost="known")
-    path = workdir / "fuzz_base.mcap"
-    summary = bagmaker.make_bag(path, cfg, seed=1)
+    path = workdir / f"fuzz_base_{compression}.mcap"
+    summary = bagmaker.make_bag(path, cfg, seed=1, compression=compression)
     return path, int(summary["pucks_delivered"])
 
 
@@ -366,7 +373,8 @@ def run(cases: int, seed: int, only: set[str] | None = None) -> dict[str, Tally]
             fuzz_configs(rng, cases, tallies.setdefault("config", Tally()))
         if only is None or "bag" in only:
             bag, delivered = make_bag(work)
-            fuzz_bags(rng, cases, tallies.setdefault("bag", Tally()), bag, delivered, work)
+            zbag, _ = make_bag(work, "zstd")
+            fuzz_bags(rng, cases, tallies.setdefault("bag", Tally()), bag, delivered, work, zbag)
         if only is None or "game" in only:
             fuzz_games(rng, cases, tallies.setdefault("game", Tally()), work)
         if only is None or "replay" in only:

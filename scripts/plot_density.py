@@ -34,10 +34,13 @@ def main(results: str, out: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ei_msgs_py.palette import method_color
+
     fig, axes = plt.subplots(1, len(checkpoints), figsize=(4.0 * len(checkpoints), 3.6), sharey=True)
     for ax, c in zip(axes, checkpoints):
         for sel in FIXED:
-            ax.plot(sizes, [mean(table[(sel, n, c)]) for n in sizes], marker="o", label=sel)
+            ax.plot(sizes, [mean(table[(sel, n, c)]) for n in sizes], marker="o", label=sel,
+                    color=method_color(sel))  # the project's palette (ei_msgs_py.palette)
         ax.set_title(f"by {c} s")
         ax.set_xlabel("group size (robots)")
         ax.grid(alpha=0.3)

@@ -108,7 +108,9 @@ def noise_oracle():
 
 def _oracle_events(robots, seed, *, see_all):
     world = {"robot_sense_range": 10.0} if see_all else {}
-    robot = {"conflict_fov_deg": 360.0} if see_all else {}
+    # docs/aei.md's conditions include the event rule the tracker was proven under
+    # (resolved: a robot met that re-conflicts at once stays in its event)
+    robot = {"conflict_fov_deg": 360.0, "event_end": "resolved"} if see_all else {}
     cfg = from_mapping({"robots": robots, "selector": "test-noise-oracle", "duration_s": 300,
                         "world": world, "robot": robot})
     return run_trial(cfg, seed).events

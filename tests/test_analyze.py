@@ -96,7 +96,7 @@ def test_unknown_costs_claim_and_report(tmp_path: Path):
 
 
 def test_no_cost_and_known_cost_claims(tmp_path: Path):
-    good, bad = [(30, 38), (31, 39), (29, 37), (30, 38)] * 3, [(10, 15), (12, 14), (11, 16), (9, 13)] * 3
+    good, bad = [(30, 34), (31, 35), (29, 33), (30, 34)] * 3, [(10, 15), (12, 14), (11, 16), (9, 13)] * 3
     d = write_table(tmp_path / "ab", {
         ("none", "ei", 3): good, ("none", "acim", 3): good, ("none", "repel", 3): bad,
         ("known", "ei", 3): good, ("known", "ei-nofuel", 3): good, ("known", "acim", 3): good,
@@ -111,7 +111,7 @@ def test_no_cost_and_known_cost_claims(tmp_path: Path):
 
 def test_a_worse_ei_fails_the_not_worse_claim(tmp_path: Path):
     d = write_table(tmp_path / "a", {("none", "ei", 3): [(10, 15), (12, 14), (11, 16), (9, 13)] * 3,
-                                     ("none", "repel", 3): [(30, 38), (31, 39), (29, 37), (30, 38)] * 3})
+                                     ("none", "repel", 3): [(30, 34), (31, 35), (29, 33), (30, 34)] * 3})
     res = analyze_dirs([d], d, command="x", plots=False)
     t = next(t for t in res.tests if t.claim.cid == "a1" and t.checkpoint == "1200")
     assert t.b == "repel" and t.p < 0.05 and t.verdict == "does not hold"
@@ -168,3 +168,36 @@ def test_tables_with_other_checkpoints_merge(tmp_path: Path):
     assert "| EI | 21.2 ± 0.9 (10) | 20.0 ± - (1) |" in text  # 10 min: both tables
     assert "| EI | 32.0 ± 1.1 (10) |  |" in text  # 20 min: only the first has it
     assert (tmp_path / "out" / "figures" / "fig2c_unknown.png").exists()
+
+
+def test_a_ceiling_cell_is_marked_and_counted_neither_way(tmp_path: Path):
+    """Where the best fixed method delivers 38 or more of the 40 pucks nothing can be told
+    apart: the claim there gets no test (its verdict says why), the points, the report's
+    table and the claim's count say so.  Below the ceiling (600 s here) the same data is
+    tested as usual."""
+    worse = [(10, 15), (12, 14), (11, 16), (9, 13)] * 3
+    top = [(30, 38), (31, 39), (29, 37), (30, 38)] * 3  # 38.0 at 1200 s: the ceiling
+    d = write_table(tmp_path / "c", {("none", "ei", 3): worse, ("none", "repel", 3): top})
+    res = analyze_dirs([d], d, command="x", plots=True)
+    t = {t.checkpoint: t for t in res.tests if t.claim.cid == "a1"}
+    assert t["1200"].verdict.startswith("ceiling: Repel delivers 38.0") and math.isnan(t["1200"].p)
+    assert t["1200"].equivalence == "ceiling"
+    assert t["600"].verdict == "does not hold"  # 30 of 40 at 600 s: no ceiling there
+    with open(res.points, newline="") as f:
+        marks = {(r["selector"], r["checkpoint_s"]): r["ceiling"] for r in csv.DictReader(f)}
+    assert marks == {("ei", "600"): "0", ("ei", "1200"): "1", ("repel", "600"): "0", ("repel", "1200"): "1"}
+    text = res.report.read_text()
+    assert "| selector | 3 robots (**ceiling**) |" in text and "| selector | 3 robots |" in text
+    assert "holds at 0 of 2 (group size, checkpoint) pairs" in text and "1 at the ceiling, counted neither way" in text
+
+
+def test_a_panel_without_fixed_methods_takes_its_best_selector_for_the_ceiling(tmp_path: Path):
+    """Panels (b) and (c) run no fixed method: a cell where the best selector there
+    delivers 38 or more is the ceiling; the claim b4 there is counted neither way."""
+    top = [(30, 39), (31, 39), (29, 38), (30, 40)] * 3
+    low = [(10, 15), (12, 14), (11, 16), (9, 13)] * 3
+    d = write_table(tmp_path / "k", {("known", "ei", 3): low, ("known", "acim", 3): top})
+    res = analyze_dirs([d], d, command="x", plots=False)
+    b4 = {t.checkpoint: t for t in res.tests if t.claim.cid == "b4"}
+    assert b4["1200"].verdict.startswith("ceiling: ACIM delivers 39.0")
+    assert b4["600"].verdict == "does not hold"

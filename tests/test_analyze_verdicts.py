@@ -45,8 +45,8 @@ def test_ten_constant_trials_are_degenerate(tmp_path):
 
 
 def test_an_as_good_as_claim_gets_an_equivalence_test_with_its_margin(tmp_path):
-    close = [(30, 38), (31, 39), (29, 37), (30, 38), (31, 38)] * 2
-    same = [(30, 38), (30, 39), (29, 38), (31, 37), (30, 38)] * 2
+    close = [(30, 34), (31, 35), (29, 33), (30, 34), (31, 34)] * 2  # below the ceiling of 38
+    same = [(30, 34), (30, 35), (29, 34), (31, 33), (30, 34)] * 2
     d = write_table(tmp_path / "e", {("none", "ei", 3): close, ("none", "repel", 3): same})
     res, t = _tests(d)
     a1 = t[("a1", "1200", "3")]

@@ -104,3 +104,22 @@ def test_random_selector_is_uniform():
     sel = RandomSelector()
     counts = np.bincount([int(sel.choose(rng.random, 0, None)) for _ in range(30000)], minlength=3)
     assert np.allclose(counts / counts.sum(), 1 / 3, atol=0.015)
+
+
+def test_a_decaying_exploration_rate_halves_every_beta_decay_s():
+    """``learning.beta_decay_s`` (docs/where_ei_works.md, factor 14): beta(t) = beta x
+    2^(-t / beta_decay_s); 0 keeps beta constant.  With Q favouring Repel, a draw u_explore
+    = 0.07 explores while beta(t) > 0.07 and not after (beta 0.1: until t = 0.515 halvings)."""
+    from ei_coordination.config import from_mapping
+    from ei_coordination.selectors import make_selector
+
+    cfg = from_mapping({"selector": "ei", "learning": {"beta": 0.1, "beta_decay_s": 60.0}})
+    sel = make_selector(cfg, None)
+    sel.learner.q[:] = [-1.0, -1.0, 0.0]
+    draws = iter([0.07, 0.0] * 3)  # explore draw 0.07; the pick 0.0 is Noise when exploring
+    picks = [sel.choose(lambda: next(draws), t, None) for t in (300, 320, 600)]  # 30, 32, 60 s
+    assert picks == [Method.NOISE, Method.REPEL, Method.REPEL]  # beta 0.0707, 0.0691, 0.05
+    assert sel.learner.beta == pytest.approx(0.05)  # one halving at 60 s
+    const = make_selector(from_mapping({"selector": "ei"}), None)
+    const.choose(lambda: 0.5, 10_000, None)
+    assert const.learner.beta == 0.1

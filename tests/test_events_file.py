@@ -48,15 +48,27 @@ def test_events_recompute_and_q_values_follow_the_rewards(tmp_path, selector, co
     assert dict(uses) == {k: v for k, v in summary["method_uses"].items() if v}
 
 
-@pytest.mark.parametrize("world, robots", [("teambots", 39), ("direct", 25)])
-def test_the_regime_fields_count_what_the_events_file_holds(tmp_path, world, robots):
-    """coordination_share, reconflict_share and timeout_share against a count made here
-    from the events (seconds, not ticks: an independent path)."""
+@pytest.mark.parametrize("world, robots, rule", [("teambots", 39, "timeout"), ("teambots", 39, "resolved"),
+                                               ("direct", 25, "timeout")])
+def test_the_regime_fields_count_what_the_events_file_holds(tmp_path, world, robots, rule):
+    """coordination_share, reconflict_share, timeout_share and the lock-in's
+    decisions_per_robot_min, longest_event_s and long_event_share against a count made
+    here from the events (seconds, not ticks: an independent path)."""
     summary, events = run_events(tmp_path, "--robots", str(robots), "--duration", "200",
-                                 "--selector", "ei", "--world", world, "--seed", "4")
+                                 "--selector", "ei", "--world", world, "--seed", "4",
+                                 "--set", f"robot.event_end={rule}")
     assert len(events) == summary["conflicts"] > 30
     active = sum(e["i_active"] for e in events)
     assert summary["coordination_share"] == pytest.approx(active / (robots * 200.0), abs=1e-6)
+    assert summary["decisions_per_robot_min"] == pytest.approx(len(events) / (robots * 200.0 / 60.0),
+                                                               abs=1e-6)
+    assert summary["longest_event_s"] == pytest.approx(max(e["i_active"] for e in events), abs=1e-6)
+    long = sum(e["i_active"] for e in events if e["i_active"] > 60.0)
+    assert summary["long_event_share"] == pytest.approx(long / (robots * 200.0), abs=1e-6)
+    if rule == "resolved":  # 39 robots jam: some event outlasts a minute under this rule
+        assert summary["long_event_share"] > 0.0 and summary["longest_event_s"] > 60.0
+    else:  # a decision at least every max_coordination_s
+        assert summary["longest_event_s"] <= 10.0 and summary["long_event_share"] == 0.0
     last = {}
     for e in events:
         last[e["robot"]] = max(last.get(e["robot"], -1), e["index"])
@@ -64,7 +76,7 @@ def test_the_regime_fields_count_what_the_events_file_holds(tmp_path, world, rob
     assert summary["reconflict_share"] == pytest.approx(again / len(events), abs=1e-6)
     timed = sum(1 for e in events if e["timeouts"] > 0)
     assert summary["timeout_share"] == pytest.approx(timed / len(events), abs=1e-6)
-    if world == "direct":  # a timeout ends the event there: one timeout at most
+    if rule == "timeout":  # a timeout ends the event: one timeout at most
         assert {e["timeouts"] for e in events} <= {0, 1} and again > 0
-    else:  # the paper's event: a pending conflict never ends one, so none follows at once
+    else:  # a pending conflict never ends an event, so none follows at once
         assert again == 0 and summary["reconflict_share"] == 0.0

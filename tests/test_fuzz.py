@@ -5,23 +5,15 @@ exit 0 with a possible result or exit 2 with one line, never a traceback, within
 
 from __future__ import annotations
 
-import importlib.util
 import logging
-import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "fuzz.py"
-
+from support.helpers import load_script
 
 @pytest.fixture(scope="module")
 def fuzz():
-    spec = importlib.util.spec_from_file_location("ei_fuzz", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["ei_fuzz"] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    return load_script("fuzz", "ei_fuzz")
 
 
 def _quietly(fuzz, cases: int, seed: int, category: str):

@@ -135,7 +135,9 @@ def test_game_plots_into_a_folder_it_cannot_write_are_one_line(tmp_path, events_
 @pytest.fixture(scope="module")
 def events_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("ev") / "events.jsonl"
-    r = _run("sim", "--robots", "10", "--selector", "ei", "--duration", "300", "--events", str(out))
+    # the direct world's 180 deg detector logs conflicts from both robots: a complete game
+    r = _run("sim", "--robots", "10", "--selector", "ei", "--duration", "300", "--world", "direct",
+             "--events", str(out))
     assert r.returncode == 0, r.stderr
     return out
 

@@ -131,7 +131,7 @@ def test_launch_text_summary_and_one_process(token):
     out = _launch(["--robots", "2", "--selector", "rnd", "--duration", "10", "--processes", "1",
                    "--no-robot-clock", "--executor", "single"], token)
     assert out.returncode == 0, out.stderr
-    assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 1 robot processes and 1 robots in the simulator's" in out.stdout
+    assert "pucks delivered" in out.stdout and "ROS 2 graph: lockstep, 2 robots: 1 in the simulator's process, 1 in 1 robot process" in out.stdout
     assert _wait_gone(token) == []
     # a clean run leaves no Fast DDS file of its own in /dev/shm (this test process's own
     # participants, if any, are not the run's)
@@ -273,7 +273,7 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     (issue 24: Ctrl-C on a recorded demo overwrote the previous good bag)."""
     bag = tmp_path / "int.mcap"
     bag.write_bytes(b"the bag of an earlier, finished run")
-    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag)], token)
+    run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag), "--force"], token)
     try:
         assert _wait_for(run.running, 60), run.err
         time.sleep(1.5)  # a second of data at least

@@ -147,19 +147,20 @@ def test_a_completed_method_ends_the_active_interval_where_it_completed():
     assert ev.ei == pytest.approx((ev.i_active + ev.c) / (ev.i_active + ev.i_passive))
 
 
-def _controller(world: str, selector: str = "repel"):
+def _controller(world: str, selector: str = "repel", **robot):
     from ei_coordination.controller import Controller, RobotBatch
 
     cfg = replace(world_config(world), robots=2, selector=selector)
+    cfg = replace(cfg, robot=replace(cfg.robot, **robot))
     return cfg, Controller(cfg), RobotBatch.create(cfg, [0], [np.random.default_rng(3)])
 
 
 def test_a_method_that_times_out_with_the_conflict_pending_stays_in_the_same_event():
-    """The paper's event (``robot.event_end = "resolved"``): Repel cannot move (the robot
-    is held where it is) and reaches its timeout while the other robot is still in the
-    way: the manoeuvre restarts, the event goes on; it ends only when the method has
-    finished with no conflict pending, and the next conflict closes it."""
-    cfg, ctrl, rb = _controller("teambots")
+    """``robot.event_end = "resolved"`` (the rule of 2026-12-20 to 2026-12-23): Repel cannot
+    move (the robot is held where it is) and reaches its timeout while the other robot is
+    still in the way: the manoeuvre restarts, the event goes on; it ends only when the
+    method has finished with no conflict pending, and the next conflict closes it."""
+    cfg, ctrl, rb = _controller("teambots", event_end="resolved")
     limit = round(cfg.robot.max_coordination_s / cfg.world.dt)
     ahead = [(1, *polar(0.5, 0), 0.0)]
 

@@ -37,6 +37,6 @@ def test_make_prints_one_line_a_step():
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     echoes = [ln for ln in lines if ln.startswith("echo ")]
-    assert len(echoes) == 3 and all("[" in e for e in echoes)
+    assert len(echoes) == 4 and all("[" in e for e in echoes)  # venv, pip, install, kernels
     pips = [ln for ln in lines if "pip install" in ln]
     assert pips and all(">>.venv/install.log 2>&1" in ln for ln in pips)

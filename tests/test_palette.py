@@ -47,10 +47,14 @@ def test_figure_2_draws_each_selector_in_its_palette_colour(tmp_path, monkeypatc
     for fig in figs:
         for ax in fig.axes:
             for handle, label in zip(*ax.get_legend_handles_labels()):
+                if label.startswith("ceiling"):  # the shaded band (the data reach 38 of 40)
+                    colours["ceiling"] = to_hex(handle.get_facecolor())
+                    continue
                 line = handle[0] if isinstance(handle, tuple) else handle  # an errorbar's line
                 colours[label] = to_hex(line.get_color())
     assert colours["Noise"] == Method.NOISE.color and colours["Repel"] == Method.REPEL.color
     assert colours["EI"] == palette.SELECTORS["ei"] and colours["ACIM"] == palette.SELECTORS["acim"]
+    assert colours["ceiling"] not in {Method.NOISE.color, Method.REPEL.color}  # grey, no selector's
 
 
 def test_game_plots_draw_methods_in_their_colour():

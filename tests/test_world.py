@@ -33,8 +33,10 @@ def test_start_poses_inside_the_arena_and_apart():
 
 
 def test_too_many_robots_is_a_config_error():
-    with pytest.raises(ConfigError):
-        empty_world(80)
+    # 81 fit on the start lattice when random placement jams (issue 32); 82 do not
+    empty_world(81)
+    with pytest.raises(ConfigError, match="at most 81"):
+        empty_world(82)
 
 
 def test_unicycle_speed_and_turn_limits():

@@ -42,7 +42,8 @@ def test_the_issue_command_prints_exactly_what_it_printed_before():
     assert before.pop("delivered_at") == {"1200": None, "600": None}
     assert now.pop("delivered_at") == {"120": before["pucks_delivered"]}
     assert {k: now[k] for k in before} == before
-    assert set(now) - set(before) == {"coordination_share", "reconflict_share", "timeout_share"}
+    assert set(now) - set(before) == {"coordination_share", "reconflict_share", "timeout_share",
+                                      "decisions_per_robot_min", "longest_event_s", "long_event_share"}
 
 
 @pytest.mark.parametrize("key", sorted(BEFORE))

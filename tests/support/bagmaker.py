@@ -51,7 +51,8 @@ def small_config(robots: int = 3, duration_s: float = 20.0, selector: str = "ei"
 
 def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
              marker_every: int = 5, chunk_size: int = 64 * 1024,
-             summary_message: bool = True, summary_override: dict | None = None) -> dict:
+             summary_message: bool = True, summary_override: dict | None = None,
+             compression: str = "none") -> dict:
     """Write the bag of the headless trial (cfg, seed) to ``path``; return its summary.
 
     The returned summary is the headless runner's own (``summarize`` over the world's
@@ -74,7 +75,7 @@ def make_bag(path: str | os.PathLike[str], cfg: TrialConfig, seed: int = 0, *,
 
     custom = {"ei.config": json.dumps(to_mapping(cfg), sort_keys=True), "ei.seed": str(seed)}
     with BagWriter(path, chunk_size=chunk_size, flush_every_s=1.0, flush_every_wall_s=None,
-                   custom_data=custom) as bag:
+                   custom_data=custom, compression=compression) as bag:
         for s in specs:
             bag.add_topic(s.name, s.type_name, to_bag_yaml(s.qos))
 

@@ -3,7 +3,9 @@ hand-written observations (batches of one)."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
 import time
 from dataclasses import replace
 
@@ -13,6 +15,19 @@ from ei_coordination.config import world_config
 from ei_msgs_py.records import Observation
 from ei_sim.world.models import make_world
 from ei_sim.world.solver import World
+
+
+def load_script(stem: str, module: str | None = None):
+    """The project's ``scripts/<stem>.py`` as a module (registered in ``sys.modules`` under
+    ``module``, default ``stem``: its dataclasses look their module up there)."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / f"{stem}.py"
+    spec = importlib.util.spec_from_file_location(module or stem, path)
+    loaded = importlib.util.module_from_spec(spec)
+    sys.modules[module or stem] = loaded
+    spec.loader.exec_module(loaded)
+    return loaded
 
 
 def empty_world(n_robots: int = 1, cost: str = "none", pucks: tuple[int, int] = (0, 0),

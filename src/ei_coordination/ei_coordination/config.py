@@ -28,9 +28,19 @@ from ei_msgs_py.worlds import DEFAULT_MODEL, MODELS, WORLDS
 #: (docs/world.md), whose avoid and swirl schemas steer round other robots, or straight
 #: at the goal
 CONTROLS = ("forage", "direct")
-#: when a conflict event ends (``robot.event_end``): once the method finished with no
-#: conflict pending (the paper), or also when the method times out (the 2026-12 world)
-EVENT_ENDS = ("resolved", "timeout")
+#: when a conflict event ends (``robot.event_end``, docs/world.md): when its method
+#: finishes or times out, a conflict still pending beginning the next (a decision at every
+#: collision, the first author's description: the default), or only once the method
+#: finished with no conflict pending (the default of 2026-12-20 to 2026-12-23)
+EVENT_ENDS = ("timeout", "resolved")
+#: where an event's active interval ends (``robot.active_until``): when the method's
+#: manoeuvre ends (the default), or once no conflict has been pending for
+#: ``robot.clear_ticks`` ticks
+ACTIVE_UNTILS = ("manoeuvre", "clear")
+#: fields added after results were committed, at the value that reproduces those results:
+#: a config hash leaves such a field out while it has that value, so the rows committed
+#: before it existed keep their hashes (``ei_sim.experiments.spec.config_hash``)
+HASH_NEUTRAL: dict[str, Any] = {"robot.active_until": "manoeuvre", "learning.beta_decay_s": 0.0}
 
 
 @dataclass(frozen=True)
@@ -240,7 +250,8 @@ class RobotConfig:
     """The robot's task behaviour, conflict detector and the three methods."""
 
     control: str = "forage"  # the task's steering: forage (forage.java's Clay schemas) | direct
-    event_end: str = "resolved"  # an event ends when the method finished and no conflict is pending | timeout
+    event_end: str = "timeout"  # an event ends when its method finishes or times out | resolved: also no conflict pending
+    active_until: str = "manoeuvre"  # the active interval ends with the manoeuvre | clear: no conflict pending for clear_ticks
     conflict_range: float = 0.57  # m centre to centre: a pending collision (calibrated; inside the avoid schema's 2R + 0.1)
     conflict_fov_deg: float = 90.0  # the other robot must be within this cone ahead (calibrated)
     avoid_sphere: float = 1.5  # m to the obstacle's rim: v_Avoid_va's sphere of influence (forage.java)
@@ -268,6 +279,9 @@ class RobotConfig:
             raise ConfigError(f"unknown robot.control {excerpt(self.control)}; expected one of {', '.join(CONTROLS)}")
         if self.event_end not in EVENT_ENDS:
             raise ConfigError(f"unknown robot.event_end {excerpt(self.event_end)}; expected one of {', '.join(EVENT_ENDS)}")
+        if self.active_until not in ACTIVE_UNTILS:
+            raise ConfigError(f"unknown robot.active_until {excerpt(self.active_until)}; "
+                              f"expected one of {', '.join(ACTIVE_UNTILS)}")
         if self.avoid_safety >= self.avoid_sphere or self.swirl_safety >= self.swirl_sphere or \
                 self.swirl_noise_safety >= self.swirl_sphere:
             raise ConfigError("robot.avoid_safety and the swirl safety zones must lie inside their spheres "
@@ -299,6 +313,7 @@ class LearningConfig:
     beta: float = 0.1
     fuel_weight: float = 0.1  # C = fuel_weight * fuel spent in the active interval
     q_init: float = 0.0
+    beta_decay_s: float = 0.0  # 0: a constant beta; else beta halves every this many seconds
 
     def validate(self) -> None:
         if not (0.0 < self.rho <= 1.0):
@@ -307,7 +322,7 @@ class LearningConfig:
             raise ConfigError(f"learning.beta must be in [0, 1], got {self.beta}")
         if not (0.0 < self.gamma <= 2.0):
             raise ConfigError(f"learning.gamma must be in (0, 2], got {self.gamma}")
-        _nonnegative(self, "fuel_weight")
+        _nonnegative(self, "fuel_weight", "beta_decay_s")
 
 
 @dataclass(frozen=True)
@@ -506,6 +521,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "robot.swirl_sphere": (1e-6, 10_000.0), "robot.swirl_safety": (0.0, 10_000.0),
     "robot.swirl_noise_safety": (0.0, 10_000.0), "robot.task_noise_weight": (0.0, 1e6),
     "learning.fuel_weight": (0.0, 1e6), "learning.q_init": (-1e6, 1e6),
+    "learning.beta_decay_s": (0.0, 1e7),
     "acim.window_s": (1e-3, 1e7), "acim.fuel_weight": (0.0, 1e6),
 }
 MAX_TICKS = 100_000_000  # a trial's length in control periods

@@ -279,7 +279,7 @@ class Controller:
                  offset: np.ndarray) -> None:
         """Robot i's method finished (or timed out) with a conflict still pending: the
         event goes on and the method's manoeuvre begins again, against the robot now in
-        the way (``robot.event_end = "resolved"``, the paper's event)."""
+        the way (``robot.event_end = "resolved"``)."""
         streams = rb.streams
         method = Method(int(rb.coord.method[i]))
         begin(rb.coord, i, method, tick, pose, other, offset, self.cfg.robot,
@@ -342,7 +342,8 @@ class Controller:
 
 
 def _settle(tl: Timeline, st: CoordinationState, i: int) -> None:
-    """Tell robot i's timeline where its active interval ended, if its method completed
-    (in compiled code, ``methods.end_one``) since the timeline last heard of it."""
-    if tl.active and st.method[i] == NO_METHOD:
+    """Tell robot i's timeline where its active interval ended, if it ended (in compiled
+    code: the method completed, ``methods.end_one``, or the conflict cleared under
+    ``robot.active_until = "clear"``) since the timeline last heard of it."""
+    if tl.active and (st.method[i] == NO_METHOD or not st.active_open[i]):
         tl.end_active(int(st.ended_tick[i]), float(st.ended_fuel[i]), int(st.timeouts[i]))

@@ -21,6 +21,7 @@ and in each coordination method.  No ROS here: it runs in any Python process.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -30,8 +31,8 @@ from ei_coordination.config import ConfigError, TrialConfig, from_mapping
 from ei_msgs_py.records import Method
 from ei_sim.world.summary import FIELDS, TrialSummary
 
-__all__ = ["ConfigError", "TimeSeries", "Trial", "TrialConfig", "TrialSummary", "config",
-           "run_trial", "summary_fields"]
+__all__ = ["ConfigError", "TimeSeries", "Trial", "TrialConfig", "TrialSummary", "check_seed",
+           "config", "run_trial", "summary_fields"]
 
 FORAGING, DEAD = "foraging", "dead"
 
@@ -48,7 +49,8 @@ class TimeSeries:
     shares: dict[str, np.ndarray] = field(default_factory=dict)
 
     def rows(self) -> list[dict[str, float]]:
-        """One dict a sample (tidy rows: ``pandas.DataFrame(series.rows())``)."""
+        """One dict a sample (tidy rows: ``csv.DictWriter`` writes them; with pandas, which
+        the project does not install, ``pandas.DataFrame(series.rows())``)."""
         return [{"time_s": float(self.time_s[k]), "tick": int(self.tick[k]),
                  "delivered": int(self.delivered[k]),
                  **{f"share_{s}": float(v[k]) for s, v in self.shares.items()}}
@@ -80,17 +82,64 @@ def summary_fields() -> tuple[str, ...]:
     return FIELDS
 
 
-def config(data: TrialConfig | Mapping[str, Any] | None = None, **fields: Any) -> TrialConfig:
-    """A validated config: from a TrialConfig, a mapping in the config file's layout, or
-    the defaults; ``fields`` override top-level fields (``robots=15, selector="ei"``)."""
+#: the config's sections: each is a mapping of its fields, never a bare value
+SECTIONS = ("world", "cost", "robot", "learning", "acim")
+
+
+def _check_sections(mapping: Mapping[str, Any]) -> None:
+    """``{"cost": "known"}`` is refused with the form that works beside it."""
+    for name in SECTIONS:
+        value = mapping.get(name)
+        if value is not None and not isinstance(value, Mapping):
+            shown = json.dumps(value) if isinstance(value, (str, int, float)) else "..."
+            hint = (f'{{"cost": {{"scenario": {shown}}}}}' if name == "cost" else
+                    f'world={value!r} (the named world; --world)' if name == "world" else
+                    f'{{"{name}": {{"FIELD": value}}}}')
+            raise ConfigError(f"config section {name!r} must be a mapping of its fields, got "
+                              f"{str(value)[:40]!r}; e.g. {hint}")
+
+
+def check_seed(seed: Any) -> int:
+    """The seed as ``ei-forage``'s ``--seed`` takes it: an integer in [0, 2**63); a bool,
+    a float or a string is refused with the same words (it was rounded or parsed)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ConfigError(f"expected a seed (an integer), got {str(seed)[:40]!r}")
+    if not 0 <= int(seed) < 2 ** 63:
+        raise ConfigError(f"a seed must be in [0, 2**63), got {str(seed)[:40]}")
+    return int(seed)
+
+
+def config(data: TrialConfig | Mapping[str, Any] | None = None, *, world: str | None = None,
+           density: str | float | None = None, **fields: Any) -> TrialConfig:
+    """A validated config, as ``ei-forage sim`` builds it: the named ``world``'s defaults
+    (``teambots``, ``direct``, ``solver``: ``--world``), then ``data`` (a TrialConfig, a
+    mapping in the config file's layout, or None), then ``fields`` (top-level fields:
+    ``robots=15, selector="ei"``), then ``density`` (``"paper"`` or robots per m^2:
+    ``--density``, which sizes the arena, the pucks and the homes)."""
+    from ei_coordination.config import DENSITY_FIELDS, at_density, parse_density, world_config
+
     if isinstance(data, TrialConfig):
+        if world is not None:
+            raise ConfigError("world= names the defaults a config starts from; a TrialConfig "
+                              "already has its world")
         base = data
         mapping: dict[str, Any] = {}
     else:
-        base = TrialConfig()
+        if data is not None and not isinstance(data, Mapping):
+            raise ConfigError(f"config must be a TrialConfig, a mapping or None, got "
+                              f"{type(data).__name__}")
+        base = world_config(world if world is not None else "teambots", TrialConfig())
         mapping = dict(data or {})
     mapping.update(fields)
+    _check_sections(mapping)
     cfg = from_mapping(mapping, base=base) if mapping else base
+    if density is not None:
+        sized = [f for f in DENSITY_FIELDS
+                 if f.partition(".")[2] in (mapping.get("world") or {})]
+        if sized:
+            raise ConfigError(f"density sizes the world itself; it cannot be combined with "
+                              f"{sized[0]}")
+        return at_density(cfg, parse_density(str(density)))
     return cfg.validate()
 
 
@@ -126,16 +175,19 @@ class _Sampler:
 
 
 def run_trial(config_: TrialConfig | Mapping[str, Any] | None = None, seed: int = 0, *,
-              every: int = 10) -> Trial:
+              every: int = 10, world: str | None = None,
+              density: str | float | None = None) -> Trial:
     """Run one headless trial of ``config_`` with ``seed``: :class:`Trial` (summary, time
-    series every ``every`` ticks and at the end, events).  A bad config raises
+    series every ``every`` ticks and at the end, events).  ``world`` and ``density`` are
+    ``sim``'s ``--world`` and ``--density`` (:func:`config`).  A bad config or seed raises
     :class:`ConfigError` with the one-line message ``ei-forage`` would print."""
     from ei_coordination.selectors import load_needs
     from ei_sim.world.runner import run_trial as run
 
-    if not isinstance(every, int) or every < 1:
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ConfigError(f"every must be a positive number of ticks, got {every!r}")
-    cfg = config(config_)
+    seed = check_seed(seed)
+    cfg = config(config_, world=world, density=density)
     sampler = _Sampler(cfg, every)
-    result = run(cfg, int(seed), thresholds=load_needs(cfg), observe=sampler)
-    return Trial(cfg, int(seed), result.summary, sampler.series(cfg.world.dt), result.events)
+    result = run(cfg, seed, thresholds=load_needs(cfg), observe=sampler)
+    return Trial(cfg, seed, result.summary, sampler.series(cfg.world.dt), result.events)

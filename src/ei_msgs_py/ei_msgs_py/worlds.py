@@ -76,8 +76,15 @@ DEFAULT_MODEL = "teambots"
 #: bit with its committed results (docs/results/direct/).
 DIRECT_ROBOT: dict[str, Any] = {"control": "direct", "event_end": "timeout", "conflict_range": 0.75,
                                 "conflict_fov_deg": 180.0}
+#: ``resolved`` is the default world under the event rule of 2026-12-20 to 2026-12-23 (a
+#: timeout with a conflict pending restarts the manoeuvre within the same event), kept
+#: with its committed results (docs/results/resolved/) and the ACIM thresholds trained
+#: under it; ``centre`` is the default world with the home at the arena's centre, where
+#: TeamBots' own ``forage.dsc`` puts it (docs/results/centre/).
 WORLDS: dict[str, dict[str, dict[str, Any]]] = {
     "teambots": {},
+    "resolved": {"robot": {"event_end": "resolved"}},
+    "centre": {"world": {"home_at": [0.5, 0.5]}},
     "direct": {
         "world": {"robot_sense_range": 1.0},
         "robot": DIRECT_ROBOT,
@@ -102,14 +109,23 @@ assert not WORLDS[DEFAULT_WORLD], "the default world is the config's defaults"
 #: The ACIM thresholds shipped for each named world (trained in it): files of the robot
 #: package (``ei_coordination/data/``).
 ACIM_THRESHOLDS: dict[str, str] = {"teambots": "data/acim_thresholds.json",
+                                   "resolved": "data/acim_thresholds_resolved.json",
+                                   "centre": "data/acim_thresholds_centre.json",
                                    "direct": "data/acim_thresholds_direct.json",
                                    "solver": "data/acim_thresholds_solver.json"}
 
 
-def thresholds_world(model: str, control: str) -> str:
-    """The named world whose ACIM thresholds a trial of world model ``model`` steering by
-    ``control`` (``robot.control``) uses: the solver model's, the direct-steering
-    TeamBots world's, or the default world's."""
+def thresholds_world(model: str, control: str, event_end: str = "timeout",
+                     home_at: tuple[float, ...] | list[float] = (0.12, 0.12)) -> str:
+    """The named world whose ACIM thresholds a trial uses, by its world model, its
+    steering (``robot.control``), its event rule (``robot.event_end``) and its home
+    (``world.home_at``): the solver model's, the direct-steering TeamBots world's, the
+    default world's under the rule of 2026-12-20 (``resolved``), with the home at the
+    centre (``centre``), or the default world's."""
     if model == "solver":
         return "solver"
-    return "direct" if control == "direct" else DEFAULT_WORLD
+    if control == "direct":
+        return "direct"
+    if event_end == "resolved":
+        return "resolved"
+    return "centre" if list(home_at) == list(WORLDS["centre"]["world"]["home_at"]) else DEFAULT_WORLD

@@ -52,6 +52,7 @@ COMMON_FIELDS = [
     ("ended_tick", np.int64),  # when the last method completed, and the fuel gauge then:
     ("ended_fuel", np.float64),  # the end of the active interval, for the robot's timeline
     ("timeouts", np.int64),  # how often the event's method reached max_coordination_s
+    ("active_open", np.int64),  # 1 while the event's active interval runs (robot.active_until)
 ]
 FIELDS = COMMON_FIELDS + registry.fields()
 
@@ -93,6 +94,7 @@ class MethodParams(NamedTuple):
     arm_approach: int  # 1: the gripper is armed all the while the robot approaches (``Body.point_gripper``)
     inv_dt: float
     restart: int  # 1: a method done with a conflict pending restarts within its event
+    active_clear: int  # 1: the active interval ends once no conflict has been pending for clear_ticks
 
     @classmethod
     def from_config(cls, world: WorldConfig, robot: RobotConfig) -> "MethodParams":
@@ -104,7 +106,8 @@ class MethodParams(NamedTuple):
                    max_speed=world.max_speed, max_turn=world.max_turn_rate,
                    heading_drive=int(world.body.heading_drive),
                    arm_approach=int(world.body.point_gripper), inv_dt=1.0 / world.dt,
-                   restart=int(robot.event_end == "resolved"))
+                   restart=int(robot.event_end == "resolved"),
+                   active_clear=int(robot.active_until == "clear"))
 
 
 @njit(cache=True, inline="always")
@@ -123,6 +126,8 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
     if m < 0:
         return False
     elapsed = tick - r.start_tick
+    if p.active_clear and r.active_open and r.clear >= p.clear_ticks and elapsed >= 1:
+        close_active(r, tick, fuel)  # the conflict cleared: the rest of the manoeuvre is passive
     finished = advance_method(m, r, p, x, y, th, fuel, seen, r.clear >= p.clear_ticks)
     if elapsed >= p.max_ticks or fuel <= 0.0:
         finished = True
@@ -133,12 +138,21 @@ def advance_one(tick, pose, fuel, robot_mask, robot_ids, robot_signal, pending, 
 
 
 @njit(cache=True, inline="always")
-def end_one(r, tick, fuel):
-    """The method completed at ``tick``: the robot has none; the tick and its fuel gauge
-    are kept as the end of the active interval."""
-    r.method = _NO_METHOD
+def close_active(r, tick, fuel):
+    """The event's active interval ends at ``tick``: the tick and the fuel gauge then are
+    kept for the robot's timeline."""
+    r.active_open = 0
     r.ended_tick = tick
     r.ended_fuel = fuel
+
+
+@njit(cache=True, inline="always")
+def end_one(r, tick, fuel):
+    """The method completed at ``tick``: the robot has none; the active interval ends
+    here unless it ended already (``robot.active_until = "clear"``)."""
+    r.method = _NO_METHOD
+    if r.active_open:
+        close_active(r, tick, fuel)
 
 
 @njit(cache=True, inline="always")
@@ -194,6 +208,7 @@ def begin(st: CoordinationState, i: int, method: Method, tick: int, pose: np.nda
     st.start_tick[i] = tick
     st.other[i] = other
     st.clear[i] = 0
+    st.active_open[i] = 1  # a restarted manoeuvre reopens the event's active interval
     if not restart:
         st.timeouts[i] = 0
     registry.get(method).begin(st, i, pose, offset, robot, draw)

@@ -64,8 +64,10 @@ DEFAULT_RESOURCE = SHIPPED[worlds.DEFAULT_WORLD]  # trained in the default world
 
 def thresholds_world(cfg: Any) -> str:
     """Which named world's shipped thresholds a trial of ``cfg`` uses
-    (``ei_msgs_py.worlds.thresholds_world``: by its world model and its steering)."""
-    return worlds.thresholds_world(cfg.world.model, cfg.robot.control)
+    (``ei_msgs_py.worlds.thresholds_world``: by its world model, steering, event rule
+    and home)."""
+    return worlds.thresholds_world(cfg.world.model, cfg.robot.control, cfg.robot.event_end,
+                                   cfg.world.home_at)
 
 
 # ---------------------------------------------------------------------------- CCC

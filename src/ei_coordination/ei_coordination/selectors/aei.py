@@ -85,7 +85,7 @@ def true_other_ei(batch, event: ConflictEvent) -> float:
 def _factory(cls, name: str):
     def make(cfg, needs):
         lc = cfg.learning
-        return cls(name, lc.rho, lc.gamma, lc.beta, lc.q_init)
+        return cls(name, lc.rho, lc.gamma, lc.beta, lc.q_init, lc.beta_decay_s / cfg.world.dt)
     return make
 
 

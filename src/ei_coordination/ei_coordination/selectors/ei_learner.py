@@ -13,14 +13,19 @@ class EISelector:
     """The paper's learner: Q over methods (every registered one), reward -EI,
     epsilon-greedy."""
 
-    def __init__(self, name: str, rho: float, gamma: float, beta: float, q_init: float):
+    def __init__(self, name: str, rho: float, gamma: float, beta: float, q_init: float,
+                 beta_halving_ticks: float = 0.0):
         self.name = name
         self.methods = tuple(Method)
         self.labels = tuple(m.label for m in self.methods)
         self.learner = StatelessQ(len(self.methods), rho, gamma, beta, q_init)
+        self.beta0 = beta
+        self.halving = beta_halving_ticks  # learning.beta_decay_s in ticks; 0: constant beta
 
     def choose(self, draw, tick: int, timeline: Timeline) -> Method:
         u1, u2 = draw(), draw()
+        if self.halving:  # a decaying exploration rate: beta halves every beta_decay_s
+            self.learner.beta = self.beta0 * 0.5 ** (tick / self.halving)
         return self.methods[self.learner.choose(u1, u2)]
 
     def observe(self, event: ConflictEvent) -> None:
@@ -34,7 +39,7 @@ class EISelector:
 def _factory(name: str):
     def make(cfg, needs) -> EISelector:
         lc = cfg.learning
-        return EISelector(name, lc.rho, lc.gamma, lc.beta, lc.q_init)
+        return EISelector(name, lc.rho, lc.gamma, lc.beta, lc.q_init, lc.beta_decay_s / cfg.world.dt)
     return make
 
 

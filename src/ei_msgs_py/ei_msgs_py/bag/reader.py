@@ -15,6 +15,7 @@ from typing import IO, Any, Callable, NamedTuple
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap import stream_reader as _mcap_stream
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 from mcap.well_known import Profile
@@ -41,6 +42,11 @@ _FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, offset
 _DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     McapError, struct.error, UnicodeDecodeError, CRCValidationError, ValueError, KeyError,
     IndexError, EOFError, OverflowError, MemoryError, RuntimeError)
+# a zstd chunk whose bytes were damaged: the error of the decompressor mcap uses
+# (zstandard's ZstdError, no subclass of the above), taken from mcap, which imports it
+_ZSTD_ERROR = getattr(getattr(_mcap_stream, "zstandard", None), "ZstdError", None)
+if isinstance(_ZSTD_ERROR, type) and issubclass(_ZSTD_ERROR, BaseException):
+    _DAMAGE_ERRORS += (_ZSTD_ERROR,)
 
 
 # -------------------------------------------------------------------------- reader

@@ -150,7 +150,7 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
         ax1.scatter(t, ei, s=14, color=m.color, alpha=0.6, lw=0)
         ax1.plot(t, np.cumsum(ei) / np.arange(1, ei.size + 1), color=m.color, lw=2,
                  label=f"{m.label} (n={ei.size}, running mean)")
-    ax1.set_ylabel("EI per event\n(ACC per second of event)")
+    ax1.set_ylabel("EI per event (lower is better)\n(ACC = active interval + cost,\nper second of event)")
     ax1.set_ylim(bottom=0)
     ax1.grid(alpha=0.3)
     if ax1.get_legend_handles_labels()[0]:
@@ -163,13 +163,13 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
                 color = Method.parse(name).color
             except ValueError:
                 color = "0.3"
-            ax2.step(np.concatenate([[0.0], t]), np.concatenate([[np.nan], v]), where="post",
-                     color=color, lw=2, label=f"Q({name})")
+            ax2.step(t, v, where="post", color=color, lw=2, label=f"Q({name})")
         _outside(ax2)
     else:
         ax2.text(0.5, 0.5, f"selector {run.config.selector!r} keeps no Q-values",
                  ha="center", va="center", transform=ax2.transAxes, color="0.4")
-    ax2.set_ylabel("Q-value, mean over robots\n(reward = -EI)")
+    ax2.set_ylabel(f"Q-value, mean over all {run.n_robots} robots\n(reward = -EI; a robot "
+                   "learns when\nits event closes, at its next conflict)", fontsize=8)
     ax2.set_xlabel("sim time (s)")
     ax2.set_xlim(0, _end_s(run))
     ax2.grid(alpha=0.3)
@@ -179,14 +179,15 @@ def plot_ei_q(run: BagRun, path: Path) -> Path:
 
 def plot_method_share(run: BagRun, path: Path) -> Path:
     """Stacked shares of the methods in the population: at each time, the fraction of
-    robots (among those that have chosen at all) whose latest choice is each method."""
+    all the robots whose latest choice is each method, and of those that have not chosen
+    yet (grey), so the bands sum to 1."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
-    t, shares = method_share(run, bins=min(400, max(20, run.last_tick // 10)))
+    t, shares = method_share(run, bins=min(400, max(20, run.last_tick // 10)), every_robot=True)
     ys = [np.nan_to_num(shares[m]) for m in Method]
     if any(y.any() for y in ys):
-        ax.stackplot(t, *ys, colors=[m.color for m in Method],
-                     labels=[m.label for m in Method], alpha=0.85, step="post")
+        ax.stackplot(t, *ys, shares[None], colors=[m.color for m in Method] + ["0.85"],
+                     labels=[m.label for m in Method] + ["no choice yet"], alpha=0.85, step="post")
         _outside(ax)
     else:
         ax.text(0.5, 0.5, "no conflict events in the bag", ha="center", va="center",
@@ -194,20 +195,29 @@ def plot_method_share(run: BagRun, path: Path) -> Path:
     ax.set_xlim(0, _end_s(run))
     ax.set_ylim(0, 1)
     ax.set_xlabel("sim time (s)")
-    ax.set_ylabel("share of robots by latest method choice\n(fraction, 0-1)")
+    ax.set_ylabel(f"share of all {run.n_robots} robots by latest\nmethod choice (fraction, 0-1)")
     ax.set_title(_title(run, "method mix of the population"), fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
 
 
+#: up to this many robots, fuel.png names each robot's line; above, one grey entry
+FUEL_LEGEND_ROBOTS = 12
+
+
 def plot_fuel(run: BagRun, path: Path) -> Path:
     """Each robot's fuel gauge against sim time (the observation's reading)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
+    named = run.n_robots <= FUEL_LEGEND_ROBOTS  # a legend entry a robot, or one for all
     for i in range(run.n_robots):
         if run.fuel[i].size:
-            ax.plot(run.fuel_ticks[i] * run.dt, run.fuel[i], lw=1, alpha=0.7)
+            label = f"robot {i}" if named else ("each robot" if i == 0 else None)
+            ax.plot(run.fuel_ticks[i] * run.dt, run.fuel[i], lw=1, alpha=0.7,
+                    color=None if named else "0.5", label=label)
+    if ax.get_legend_handles_labels()[0]:
+        _outside(ax)
     return _finish_over_time(fig, ax, path, _end_s(run), "fuel gauge (fuel units)",
                              _title(run, f"fuel, cost scenario {run.cost or 'unknown'}"))
 

@@ -537,7 +537,7 @@ def recompute_summary(run: BagRun) -> TrialSummary:
         method_uses=method_uses(run.events),
         dead_robots=dead,
         events_digest=events_digest(run.events),
-        **regime(run.events, run.n_robots, cfg.ticks),
+        **regime(run.events, run.n_robots, cfg.ticks, cfg.world.dt),
     )
 
 
@@ -576,11 +576,14 @@ def method_timeline(run: BagRun) -> dict[int, list[tuple[float, float, Method]]]
     return out
 
 
-def method_share(run: BagRun, bins: int = 120) -> tuple[np.ndarray, dict[Method, np.ndarray]]:
+def method_share(run: BagRun, bins: int = 120, *, every_robot: bool = False
+                 ) -> tuple[np.ndarray, dict[Method | None, np.ndarray]]:
     """The population's mix of methods over time: at each time, the share of robots
-    whose latest choice is each method (robots that never chose yet are left out).
+    whose latest choice is each method.  By default the robots that never chose yet are
+    left out (NaN before anyone has chosen); with ``every_robot`` the shares are of all
+    the robots, and key None holds those that have not chosen yet (the shares sum to 1).
 
-    Returns (times in s, method -> share in [0, 1]); NaN before anyone has chosen.
+    Returns (times in s, method -> share in [0, 1]).
     """
     end = max(run.last_tick, max((e.active_end_tick for e in run.events), default=0), 1)
     ticks = np.linspace(0, end, bins + 1)[1:]
@@ -594,7 +597,13 @@ def method_share(run: BagRun, bins: int = 120) -> tuple[np.ndarray, dict[Method,
         k = np.searchsorted(starts, ticks, side="right") - 1
         latest[i] = np.where(k >= 0, methods[np.maximum(k, 0)], -1)
     chosen = (latest >= 0).sum(axis=0)
-    shares = {}
+    shares: dict[Method | None, np.ndarray] = {}
+    if every_robot:
+        n = max(run.n_robots, 1)
+        for m in Method:
+            shares[m] = (latest == int(m)).sum(axis=0) / n
+        shares[None] = (latest < 0).sum(axis=0) / n
+        return ticks * run.dt, shares
     with np.errstate(invalid="ignore", divide="ignore"):
         for m in Method:
             shares[m] = np.where(chosen > 0, (latest == int(m)).sum(axis=0) / chosen, np.nan)
@@ -602,9 +611,11 @@ def method_share(run: BagRun, bins: int = 120) -> tuple[np.ndarray, dict[Method,
 
 
 def q_timeline(run: BagRun) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per Q-value name: (times in s, population mean) of the robots' Q-values, each
-    robot's value held from the moment it learned it (the end of the event's passive
-    interval) until its next update; empty for selectors without Q-values."""
+    """Per Q-value name: (times in s, mean over every robot of the run) of the robots'
+    Q-values, from 0 s: a robot counts with its initial value (``learning.q_init``) until
+    its first update, and each value is held from the moment the robot learned it (when
+    the event closes, at the end of its passive interval: the robot's next conflict) until
+    its next update; empty for selectors without Q-values."""
     names = []
     for e in run.events:
         for k in e.q:
@@ -614,9 +625,10 @@ def q_timeline(run: BagRun) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         return {}
     updates = sorted(((e.next_start_tick, e.robot, e.q) for e in run.events if e.q),
                      key=lambda u: (u[0], u[1]))
-    current: dict[str, dict[int, float]] = {k: {} for k in names}
-    out_t: list[float] = []
-    out_v: dict[str, list[float]] = {k: [] for k in names}
+    q0 = float(run.config.learning.q_init)
+    current: dict[str, dict[int, float]] = {k: {i: q0 for i in range(run.n_robots)} for k in names}
+    out_t: list[float] = [0.0]
+    out_v: dict[str, list[float]] = {k: [q0] if run.n_robots else [float("nan")] for k in names}
     for j, (tick, robot, q) in enumerate(updates):
         for k, v in q.items():
             current[k][robot] = v

@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import shlex
+import sys
 from pathlib import Path
 
 from ei_coordination.config import ConfigError, TrialConfig
@@ -125,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         return fail(f"cannot write {args.out!r}: directory {str(out.parent)!r} does not exist")
     workers = args.workers or os.cpu_count() or 1
+    print(f"ei-forage acim-train: {_length(base, args.sizes, seeds, args.duration, workers)}",
+          file=sys.stderr, flush=True)
     tables, provenance = train(base, args.sizes, seeds, args.duration, workers, args.progress)
     provenance = {"command": canonical_command(args, seeds, workers),
                   "world": thresholds_world(base), **provenance}  # a trial of another world warns
@@ -137,6 +140,18 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"cannot write {args.out!r}: {e.strerror}")
     print("\n".join(report_lines(tables, provenance, args.out)))
     return 0
+
+
+def _length(base: TrialConfig, sizes, seeds, duration: float, workers: int) -> str:
+    """How long the training will take, said before it starts: its trials and the sweep's
+    measured estimate (a short trial per group size on this machine)."""
+    from types import SimpleNamespace
+
+    from ei_sim.cli.sweep import estimate_line
+
+    todo = [SimpleNamespace(cfg=trial_config(base, v, s, m, duration), seed=seed)
+            for v in VARIANTS for s in sizes for m in Method for seed in seeds]
+    return f"{len(todo)} trials of {duration:g} s; " + estimate_line(todo, workers).strip()
 
 
 def report_lines(tables: dict, provenance: dict, out: str) -> list[str]:
@@ -159,7 +174,8 @@ def report_lines(tables: dict, provenance: dict, out: str) -> list[str]:
             lines.append(f"  no bound: {skip}")
     lines.append(f"wrote {out} (trained in the {provenance['world']!r} world)")
     lines.append(f"use it: ei-forage sim --selector acim --set acim.thresholds_file={out}"
-                 " (also in a config file's [acim] thresholds_file, or sweep's --set)")
+                 " (also a config file's [acim] thresholds_file, or a sweep spec's"
+                 f" [config.acim] thresholds_file = \"{out}\")")
     return lines
 
 

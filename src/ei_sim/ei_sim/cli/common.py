@@ -25,7 +25,8 @@ def add_trial_arguments(p: argparse.ArgumentParser, *, default_robots: int = 5,
     p.add_argument("--robots", type=int, default=None, metavar="N",
                    help=f"group size (default {default_robots})")
     p.add_argument("--selector", default=None, metavar="NAME",
-                   help=f"coordination-method selector: {', '.join(selector_names())} (default repel)")
+                   help=f"coordination-method selector: {', '.join(selector_names())}, or a fixed "
+                        "mix of methods, mix:METHOD=P,... (e.g. mix:repel=0.9,noise=0.1) (default repel)")
     p.add_argument("--cost", default=None, metavar="SCENARIO",
                    help="fuel-cost scenario: none, known, unknown (default none)")
     p.add_argument("--duration", type=float, default=None, metavar="SECONDS",

@@ -327,6 +327,8 @@ def analyse_events(args: argparse.Namespace) -> tuple[dict, dict]:
         "pairing": eg.pairing.to_json(),
         "methods": list(eg.labels),
         "dropped_methods": [m.label for m in eg.dropped],
+        # every method the robots used, in any valid event: one not in the game is said
+        "methods_used": sorted({e.method.label for t in trials for e in t.events}),
         "cells": [c.to_json() for c in eg.cell_rows()],
         "game": game.to_json(),
         "symmetric": True,
@@ -614,6 +616,12 @@ def sample_size_warnings(report: dict) -> list[str]:
                       if thin else "")
                    + "; read the payoffs and equilibria as indicative (more or longer runs: "
                      "docs/game.md)")
+    kept = report.get("methods") or []
+    dropped = list(report.get("dropped_methods") or [])
+    dropped += [m for m in report.get("methods_used") or [] if m not in kept and m not in dropped]
+    if dropped:  # a method the robots used is not in the game: say so where it is seen
+        out.append(f"the game is {len(kept)}x{len(kept)}: {', '.join(dropped)} left out "
+                   "(the robots used it, but no paired conflict observed every cell it needs)")
     return out
 
 
@@ -621,7 +629,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m ei_sim.cli.game ...``: the same as ``ei-forage game ...``."""
     parser = argparse.ArgumentParser(prog="ei-forage game", description=__doc__.split("\n")[0])
     add_arguments(parser)
-    return run(parser.parse_args(argv))
+    try:
+        return run(parser.parse_args(argv))
+    except BrokenPipeError:  # `... | head`: as ei-forage's own main
+        return 0
 
 
 if __name__ == "__main__":

@@ -35,7 +35,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="step at a fixed wall rate (dt); late commands are dropped "
                         "(default: lockstep, reproducible, as fast as possible)")
     p.add_argument("--record", metavar="FILE.mcap", default=None,
-                   help="record every topic to a rosbag2-compatible MCAP file")
+                   help="record every topic to a rosbag2-compatible MCAP file (an existing "
+                        "file is refused unless --force)")
+    p.add_argument("--force", action="store_true",
+                   help="with --record: replace an existing file of that name")
     p.add_argument("--recorder", choices=("composed", "process"), default="composed",
                    help="with --record: composed (default): the bag made from the messages the "
                         "simulator's process sends and gets, by a writer process they are piped "
@@ -123,6 +126,7 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
     record = None
     if args.record is not None:
         record = str(check_record_path(args.record))
+        _refuse_to_replace(record, getattr(args, "force", False))
     if remote:  # last: every other mistake is named first
         from ei_sim.auth import key_for_run
 
@@ -219,8 +223,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_summary(result.summary))
         extra = f", late commands dropped: {result.late_commands}" if mode == "realtime" else ""
-        print(f"  ROS 2 graph: {mode}, {processes} robot processes and {sim_robots} robots in "
-              f"the simulator's, {result.wall_s:.2f} s wall "
+        print(f"  ROS 2 graph: {mode}, {_placement(cfg.robots, processes, sim_robots, args._remote)}, "
+              f"{result.wall_s:.2f} s wall "
               f"({result.real_time_factor:.1f}x real time){extra}"
               + (f"\n  recorded to {record}" if record else ""))
     if result.recording_incomplete:
@@ -229,6 +233,38 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_RECORDING_INCOMPLETE
     return 0
+
+
+def _placement(robots: int, processes: int, sim_robots: int, remote) -> str:
+    """Where the trial's robots ran, in words: '5 robots: 3 in the simulator's process,
+    2 in 1 robot process'."""
+    def n(k: int, one: str, many: str) -> str:
+        return f"{k} {one if k == 1 else many}"
+
+    remote_n = len(remote) if remote else 0
+    parts = [f"{sim_robots} in the simulator's process"]
+    in_containers = robots - sim_robots - remote_n
+    if processes or in_containers:
+        parts.append(f"{in_containers} in {n(processes, 'robot process', 'robot processes')}")
+    if remote_n:
+        parts.append(f"{remote_n} on other hosts")
+    return f"{n(robots, 'robot', 'robots')}: " + ", ".join(parts)
+
+
+def _refuse_to_replace(record: str, force: bool) -> None:
+    """A finished bag is never replaced by accident (docs/researcher.md): an existing
+    regular file of the recording's name is refused unless ``--force``.  A device
+    (/dev/null) is written in place, as before."""
+    import os
+    import stat
+
+    try:
+        st = os.stat(record)
+    except OSError:
+        return
+    if stat.S_ISREG(st.st_mode) and st.st_size > 0 and not force:
+        raise ConfigError(f"--record {record!r}: the file exists (a finished bag is never "
+                          "replaced by accident); give another name, or --force to replace it")
 
 
 #: the trial ran to its end and its summary was printed, but the recorder died during it

@@ -82,6 +82,28 @@ def cut_short(rec) -> str | None:
             "checkpoints after that are unknown (?)")
 
 
+def _summary_text(summary, rec) -> str:
+    """The summary's JSON (``sim --json``'s, for a whole bag); for a bag that holds less
+    than the trial (cut, damaged, or ending before the trial did) also ``truncated: true``
+    and ``recorded_s`` (the sim time it covers), with ``duration_s`` that time and
+    ``planned_duration_s`` the trial's length."""
+    import json
+
+    from ei_sim.world.summary import to_json
+
+    text = to_json(summary)
+    if rec.truncation is None and rec.complete:
+        return text
+    data = json.loads(text)
+    recorded = round(max(rec.last_tick, 0) * rec.dt, 6)
+    data["truncated"] = True
+    data["recorded_s"] = recorded
+    if data.get("duration_s") is not None and recorded < data["duration_s"]:
+        data["planned_duration_s"] = data["duration_s"]
+        data["duration_s"] = recorded
+    return json.dumps(data, sort_keys=True)
+
+
 def _staged(out: Path, write) -> list[Path]:
     """``write(folder)`` into a temporary folder inside ``out``, whose files are then
     renamed into ``out``: a picture appears whole or not at all (OutputError)."""
@@ -147,13 +169,14 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out_dir(bag)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        write_text(out / "summary.json", to_json(summary) + "\n", "the report's summary")
+        text = _summary_text(summary, rec)
+        write_text(out / "summary.json", text + "\n", "the report's summary")
     except OSError as e:
         return fail(f"cannot write to {out}: {e.strerror or e}")
     except OutputError as e:
         print(f"ei-forage: error: {e}", file=sys.stderr)
         return 1
-    print(to_json(summary) if args.json else format_summary(summary, unknown="?"))
+    print(text if args.json else format_summary(summary, unknown="?"))
 
     said = describe_diagnostics(rec.diagnostics)
     if said:

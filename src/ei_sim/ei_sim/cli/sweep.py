@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ei_coordination.config import ConfigError
 
-from ei_sim.experiments.spec import SweepSpec, load_spec
+from ei_sim.experiments.spec import SweepSpec, load_spec, preset_names
 from ei_sim.experiments.sweep import (
     CONNECT_TIMEOUT_S,
     FAILURES,
@@ -27,7 +27,8 @@ from ei_sim.experiments.sweep import (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", metavar="SPEC",
-                   help="sweep spec file (TOML or YAML), or a shipped preset: fig2a, fig2b, fig2c, quick")
+                   help="sweep spec file (TOML or YAML), or a shipped preset: "
+                        f"{', '.join(preset_names())} (docs/experiments.md)")
     p.add_argument("--workers", type=int, default=None, metavar="W",
                    help="worker processes (default: all cores); with --scheduler local, Dask workers")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -79,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         print(estimate_line(todo, args.workers or os.cpu_count() or 1))
         return 0
     try:
+        _say_length(spec, out, args)
         result = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, progress=args.progress,
                            command=command_line(args, out), connect_timeout_s=args.connect_timeout)
@@ -105,6 +107,22 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(e))
         print(f"ei-forage sweep: analysis in {res.report}", file=sys.stderr)
     return 1 if result.failed else 0
+
+
+#: a sweep of more trials than this says how long it will take before it starts
+LONG_SWEEP_TRIALS = 50
+
+
+def _say_length(spec: SweepSpec, out: Path, args: argparse.Namespace) -> None:
+    """One line on stderr before a long sweep starts: its trials and the measured estimate
+    that ``--dry-run`` prints (a few seconds of short trials)."""
+    todo, done_before, _extra = plan(spec, out, args.resume)
+    if len(todo) <= LONG_SWEEP_TRIALS or args.scheduler:
+        return
+    workers = args.workers or os.cpu_count() or 1
+    print(f"ei-forage sweep: {len(todo)} trials to run ({done_before} done before); "
+          + estimate_line(todo, workers).strip() + "; Ctrl-C stops it, --resume carries on",
+          file=sys.stderr, flush=True)
 
 
 ESTIMATE_S = 10.0  # simulated seconds of the trial measured per group size

@@ -157,6 +157,15 @@ def describe(values: Sequence[float]) -> Stat:
     return Stat(n, mean, sd, half)
 
 
+def _cell(st: Stat, values: Sequence[float]) -> str:
+    """A report cell: the interval the plot's error bar draws (``mean_interval``), as
+    mean ± half-width for a t interval, mean [low, high] for a bootstrap one."""
+    lo, hi, kind = mean_interval(values)
+    if kind == "bootstrap":
+        return f"{_f(st.mean, 1)} [{_f(lo, 1)}, {_f(hi, 1)}] ({st.n})"
+    return f"{_f(st.mean, 1)} ± {_f(st.half, 1)} ({st.n})"
+
+
 def welch(a: Sequence[float], b: Sequence[float], alternative: str) -> float:
     """One-tailed Welch t-test p-value of H1 "mean(a) {greater|less} mean(b)".
 
@@ -229,6 +238,35 @@ CLAIMS = (
 MIN_TRIALS = 10
 #: the equivalence margin of an "as good as" claim: this share of the better mean
 EQUIVALENCE_MARGIN = 0.10
+#: a cell (cost, group size, checkpoint) where the best fixed method delivers at least
+#: this share of the arena's pucks (38 of 40) is a ceiling: nothing can be told apart
+#: there, so every table and figure marks it and no claim is counted for or against there
+CEILING_SHARE = 0.95
+#: the fixed methods whose best mean decides a ceiling
+FIXED = ("noise", "aggression", "repel")
+
+
+def ceilings(groups: dict, checkpoints: Sequence[str]) -> dict[tuple[str, int, str], tuple[str, float]]:
+    """The ceiling cells: (cost, robots, checkpoint) -> (the best fixed method, its mean
+    deliveries) where that mean reaches :data:`CEILING_SHARE` of the arena's pucks.  In a
+    cost scenario with no fixed method among its selectors (the paper's panels (b) and
+    (c)) the best selector of the cell stands in for it: where even that one is below the
+    ceiling no fixed method is known to reach it."""
+    out: dict[tuple[str, int, str], tuple[str, float]] = {}
+    for cost in {c for (c, _, _) in groups}:
+        total = _total_pucks(groups, cost)
+        if not total:
+            continue
+        present = {s for (c, s, _) in groups if c == cost}
+        judges = [s for s in FIXED if s in present] or sorted(present)
+        for r in {n for (c, _, n) in groups if c == cost}:
+            for cp in checkpoints:
+                means = [(_mean(_values(groups[(cost, s, r)], cp)), s) for s in judges
+                         if (cost, s, r) in groups and _values(groups[(cost, s, r)], cp)]
+                if means and max(means)[0] >= CEILING_SHARE * total:
+                    m, sel = max(means)
+                    out[(cost, r, cp)] = (sel, m)
+    return out
 
 
 @dataclass(frozen=True)
@@ -249,6 +287,7 @@ class Test:
 
 def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Test]:
     out: list[Test] = []
+    ceiling = ceilings(groups, checkpoints)
     for claim in CLAIMS:
         sizes = sorted({r for (c, s, r) in groups if c == claim.cost and s == claim.a})
         for cp in checkpoints:
@@ -264,6 +303,11 @@ def run_tests(groups: dict, checkpoints: Sequence[str], alpha: float) -> list[Te
                 bsel = max(cands, key=lambda s: (_mean(_values(groups[(claim.cost, s, r)], cp)),
                                                  -claim.b.index(s)))
                 b = _values(groups[(claim.cost, bsel, r)], cp)
+                # a ceiling is counted neither way, nor pooled (too few or constant trials
+                # say so first: a ceiling read from them is no better than a verdict)
+                if (claim.cost, r, cp) in ceiling and untestable(a, b) is None:
+                    out.append(_ceiling_test(claim, cp, str(r), bsel, a, b, ceiling[(claim.cost, r, cp)]))
+                    continue
                 out.append(_test(claim, cp, str(r), bsel, a, b, alpha))
                 pooled_a += a
                 pooled_b += b
@@ -315,6 +359,15 @@ def _test(claim: Claim, cp: str, robots: str, bsel: str, a: list[float], b: list
     return Test(claim, cp, robots, bsel, sa, sb, p, verdict, tp, margin, equivalence)
 
 
+def _ceiling_test(claim: Claim, cp: str, robots: str, bsel: str, a: list[float], b: list[float],
+                  best: tuple[str, float]) -> Test:
+    """A claim at a ceiling cell: no test, the verdict says why."""
+    verdict = (f"ceiling: {selector_label(best[0], best[0])} delivers {_f(best[1], 1)}; "
+               "counted neither way")
+    return Test(claim, cp, robots, bsel, describe(a), describe(b), float("nan"), verdict,
+                equivalence="ceiling" if claim.kind == "not-worse" else "")
+
+
 def _values(rows: list[dict[str, str]], cp: str) -> list[float]:
     return [float(r[DELIVERED + cp]) for r in rows if r.get(DELIVERED + cp, "") != ""]
 
@@ -356,6 +409,7 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
         ax.set_visible(False)
     axes = [list(grid.flat[:len(checkpoints)])]
     span = (max(sizes) - min(sizes)) if len(sizes) > 1 else 1.0
+    ceiling = ceilings(groups, checkpoints)
     for ax, cp in zip(axes[0], checkpoints):
         for i, sel in enumerate(selectors):
             xs, ys, es = [], [], []
@@ -374,6 +428,11 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
                 es.append((0.0, 0.0) if math.isnan(lo) else (st.mean - lo, hi - st.mean))
             ax.errorbar(xs, ys, yerr=list(zip(*es)) if es else None, marker="o", markersize=4, capsize=3, linewidth=1.3,
                         label=selector_label(sel, sel), color=selector_color(sel))
+        marked = [r for r in sizes if (cost, r, cp) in ceiling]
+        for k, r in enumerate(marked):  # ceiling cells: shaded, counted for no claim
+            ax.axvspan(r - span * 0.03, r + span * 0.03, color="0.85", zorder=0,
+                       label=f"ceiling: best fixed method >= {CEILING_SHARE:.0%} of the pucks"
+                       if k == 0 else None)
         ax.set_title(f"({letter}) {title}: {cp_name(cp)}")
         ax.set_xlabel("group size (robots)")
         ax.set_xticks(sizes)
@@ -385,7 +444,11 @@ def plot_panel(groups: dict, cost: str, checkpoints: Sequence[str], path: Path) 
         ax.set_ylim(bottom=0)
     for row in grid:
         row[0].set_ylabel("pucks delivered (mean, 95% CI)" + (f"; dashed: all {total}" if total else ""))
-    axes[0][-1].legend(fontsize=8, loc="best")
+    legend: dict[str, object] = {}  # every panel's entries (a ceiling may shade only some)
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(lab, h)
+    axes[0][-1].legend(list(legend.values()), list(legend), fontsize=8, loc="best")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -417,7 +480,9 @@ def write_points(groups: dict, checkpoints: Sequence[str], path: Path) -> None:
     with open(path, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(["cost", "selector", "robots", "checkpoint_s", "n", "mean", "sd",
-                    "ci95_low", "ci95_high", "conflicts_mean", "fuel_spent_mean", "dead_robots_mean"])
+                    "ci95_low", "ci95_high", "conflicts_mean", "fuel_spent_mean", "dead_robots_mean",
+                    "ceiling"])
+        ceiling = ceilings(groups, checkpoints)
         for (c, s, r) in sorted(groups, key=lambda k: (k[0], _sel_rank(k[1]), k[2])):
             rows = groups[(c, s, r)]
             extra = [describe([float(x[m]) for x in rows]).mean
@@ -427,12 +492,14 @@ def write_points(groups: dict, checkpoints: Sequence[str], path: Path) -> None:
                 st = describe(vals)
                 lo, hi, _ = mean_interval(vals)
                 w.writerow([c, s, r, cp, st.n, _f(st.mean, 4), _f(st.sd, 4),
-                            _f(lo, 4), _f(hi, 4), *(_f(e, 4) for e in extra)])
+                            _f(lo, 4), _f(hi, 4), *(_f(e, 4) for e in extra),
+                            int((c, r, cp) in ceiling)])
 
 
 def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, Path], out: Path,
                 command: str, alpha: float) -> str:
     lines: list[str] = []
+    ceiling = ceilings(groups, data.checkpoints)
     names = [m.get("name", "?") for m in data.metas] or [str(d) for d in data.sources]
     lines += [f"# Figure 2 reproduction: {', '.join(names)}", ""]
     lines += ["Produced by:", "", "```"]
@@ -468,8 +535,15 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
         sizes = sorted({r for (c, _, r) in groups if c == cost})
         sels = sorted({s for (c, s, _) in groups if c == cost}, key=_sel_rank)
         for cp in data.checkpoints:
-            lines += [f"Pucks delivered by {cp_name(cp)} ({cp} s): mean ± 95% CI half-width (n)", ""]
-            lines.append("| selector | " + " | ".join(f"{r} robots" for r in sizes) + " |")
+            marked = [r for r in sizes if (cost, r, cp) in ceiling]
+            lines += [f"Pucks delivered by {cp_name(cp)} ({cp} s): mean ± 95% CI half-width (n); "
+                      "mean [low, high] (n) where that interval would reach below 0 (the "
+                      "bootstrap interval, the one the plot draws)"
+                      + (f"; **ceiling** marks a group size where the best fixed method (in a "
+                         f"panel without one, the best selector) delivers {CEILING_SHARE:.0%} of "
+                         f"the pucks or more (counted for no claim)" if marked else ""), ""]
+            lines.append("| selector | " + " | ".join(f"{r} robots" + (" (**ceiling**)" if r in marked else "")
+                                                     for r in sizes) + " |")
             lines.append("| --- |" + " ---: |" * len(sizes))
             for s in sels:
                 cells = []
@@ -478,7 +552,7 @@ def report_text(data: Data, groups: dict, tests: list[Test], figures: dict[str, 
                     if st.n == 0:
                         cells.append("")
                         continue
-                    cells.append(f"{_f(st.mean, 1)} ± {_f(st.half, 1)} ({st.n})")
+                    cells.append(_cell(st, _values(groups.get((cost, s, r), []), cp)))
                 lines.append(f"| {selector_label(s, s)} | " + " | ".join(cells) + " |")
             lines.append("")
         for beyond in (False, True):
@@ -527,8 +601,10 @@ def _claims_text(ctests: list[Test], alpha: float, beyond: bool) -> list[str]:
         ts = [t for t in ctests if t.claim.cid == cid and t.robots != "all"]
         held = sum(t.verdict == "holds" for t in ts)
         untested = sum(t.verdict.startswith("not tested") for t in ts)
+        at_ceiling = sum(t.verdict.startswith("ceiling") for t in ts)
         kind = "A > B" if c.kind == "better" else "A not significantly < B"
         extra = f"; {untested} not tested" if untested else ""
+        extra += f"; {at_ceiling} at the ceiling, counted neither way" if at_ceiling else ""
         if c.kind == "not-worse":
             eq = sum(t.equivalence == "equivalent" for t in ts)
             extra += (f"; equivalent within ±{EQUIVALENCE_MARGIN:.0%} of the better mean "

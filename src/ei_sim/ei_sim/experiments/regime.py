@@ -3,8 +3,9 @@
 The paper is about loosely coordinated tasks ("only occasional need for spatial
 coordination").  Every results row carries the trial's ``coordination_share`` (the
 robots' summed active time over robots x duration), ``reconflict_share`` (events followed
-at once by another, I_passive = 0) and ``timeout_share`` (events whose method reached its
-timeout); ``ei-forage analyze`` tabulates their means here (``regime.csv``, a section of
+at once by another, I_passive = 0), ``timeout_share`` (events whose method reached its
+timeout) and the lock-in's ``decisions_per_robot_min``, ``longest_event_s`` and
+``long_event_share``; ``ei-forage analyze`` tabulates their means here (``regime.csv``, a section of
 ``report.md``) and plots ``coordination_share`` against group size
 (``figures/coordination_share.png``).  Rows of sweeps made before these columns existed
 are left out, with a note.
@@ -60,7 +61,8 @@ def write_csv(rows: list[dict], path: Path) -> None:
 
 def markdown(rows: list[dict], label) -> list[str]:
     """The report's section: mean coordination_share by selector (rows) and size
-    (columns), one table per cost scenario; then the other two shares in one line each."""
+    (columns), one table per cost scenario; then, where the rows have them, the lock-in's
+    decisions per robot-minute the same way."""
     have = [r for r in rows if r["coordination_share"] is not None]
     if not have:
         return ["## The regime", "", "The results have no `coordination_share` column (a sweep made "
@@ -70,6 +72,23 @@ def markdown(rows: list[dict], label) -> list[str]:
              "the paper's loose coordination is well below 1), then in brackets the share of "
              "events whose method timed out; `regime.csv` has every mean and "
              "`reconflict_share` (events followed at once by another).", ""]
+    lines += _tables(have, label, lambda r: f"{r['coordination_share']:.2f} ({r['timeout_share']:.2f})")
+    locked = [r for r in have if r["decisions_per_robot_min"] is not None]
+    if locked:
+        lines += ["## The lock-in: how often the robots decide", "",
+                  "Mean `decisions_per_robot_min` (selections, one an event, per robot per "
+                  "simulated minute), then in brackets `long_event_share` (the share of "
+                  "robot-time inside active intervals over 60 s); `regime.csv` has "
+                  "`longest_event_s` too.", ""]
+        lines += _tables(locked, label,
+                         lambda r: f"{r['decisions_per_robot_min']:.2f} ({r['long_event_share']:.2f})")
+    return lines
+
+
+def _tables(have: list[dict], label, cell) -> list[str]:
+    """One Markdown table per cost scenario: selectors by rows, sizes by columns, each
+    point's ``cell(row)``."""
+    lines = []
     for cost in sorted({r["cost"] for r in have}):
         sizes = sorted({r["robots"] for r in have if r["cost"] == cost})
         sels = list(dict.fromkeys(r["selector"] for r in have if r["cost"] == cost))
@@ -79,8 +98,7 @@ def markdown(rows: list[dict], label) -> list[str]:
             cells = []
             for n in sizes:
                 r = next((x for x in have if (x["cost"], x["selector"], x["robots"]) == (cost, s, n)), None)
-                cells.append("" if r is None else
-                             f"{r['coordination_share']:.2f} ({r['timeout_share']:.2f})")
+                cells.append("" if r is None else cell(r))
             lines.append(f"| {label(s, s)} | " + " | ".join(cells) + " |")
         lines.append("")
     return lines

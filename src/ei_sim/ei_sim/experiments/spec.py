@@ -38,6 +38,7 @@ from typing import Any
 
 from ei_coordination.config import (
     DENSITY_FIELDS,
+    HASH_NEUTRAL,
     ConfigError,
     TrialConfig,
     at_density,
@@ -62,7 +63,7 @@ COST_SCENARIOS = ("none", "known", "unknown")
 #: Keys allowed at the top level of a spec, and in a ``[[grid]]`` block.
 GRID_KEYS = ("robots", "selectors", "costs")
 TOP_KEYS = ("name", "description", *GRID_KEYS, "trials", "seed_base", "seeds", "duration_s",
-            "checkpoints_s", "world", "config_file", "config", "vary", "grid", "density")
+            "checkpoints_s", "world", "config_file", "config", "vary", "variants", "grid", "density")
 
 #: Config fields a sweep sets itself; a ``[config]`` table may not set them.
 _RESERVED = {"robots": "list group sizes in 'robots'", "selector": "list them in 'selectors'",
@@ -230,6 +231,9 @@ def config_hash(cfg: TrialConfig, thresholds_digest: str = "", density: float | 
     flat: dict[str, Any] = flatten(cfg)
     for k in ("robots", "selector", "cost.scenario"):
         flat.pop(k, None)
+    for k, neutral in HASH_NEUTRAL.items():  # a field added since, at its old behaviour
+        if flat.get(k) == neutral:
+            flat.pop(k)
     if density is not None:  # the arena, pucks and homes follow the group size
         for k in DENSITY_FIELDS:
             flat.pop(k, None)
@@ -356,7 +360,8 @@ def parse_spec(text: str, *, fmt: str = "toml", source: str = "<spec>",
             raise SpecError(f"{where}: {e}") from None
         sized = [k for k in DENSITY_FIELDS
                  if k.split(".")[1] in (data.get("config", {}).get("world", {}) or {})
-                 or k in (data.get("vary") or {})]
+                 or k in (data.get("vary") or {})
+                 or any(k in b for b in (data.get("variants") or []) if isinstance(b, dict))]
         if sized:
             raise SpecError(f"{where}: density sizes the world itself; it cannot be combined "
                             f"with setting {sized[0]}")
@@ -396,33 +401,22 @@ MAX_TRIALS = 1_000_000
 
 
 def _vary(data: dict, base: TrialConfig, where: str) -> list[tuple[dict[str, Any], TrialConfig]]:
-    """The ``[vary]`` table: dotted config field -> list of values; every combination
-    (in the order written, the last field varying fastest) on top of ``base``."""
-    if "vary" not in data:
+    """The sweep's variants of its base config: the ``[vary]`` table (dotted config field
+    -> list of values; every combination, in the order written, the last field varying
+    fastest), or ``[[variants]]`` blocks (each a table of dotted config fields -> one value:
+    a designed experiment's points, e.g. docs/where_ei_works.md), each on top of ``base``."""
+    if "vary" in data and "variants" in data:
+        raise SpecError(f"{where}: [vary] and [[variants]] cannot both be given")
+    if "vary" in data:
+        combos = _vary_product(data["vary"], where)
+    elif "variants" in data:
+        combos = _variant_blocks(data["variants"], where)
+    else:
         return []
-    vary = data["vary"]
-    if not isinstance(vary, dict) or not vary:
-        raise SpecError(f"{where}: [vary] must be a table of dotted config fields, each a list of values")
-    axes: list[tuple[str, list]] = []
-    for key, values in vary.items():
-        section, dot, name = str(key).partition(".")
-        if not dot or section not in ("world", "robot", "cost", "learning", "acim"):
-            raise SpecError(f"{where}: [vary] key {key!r} must be SECTION.FIELD of a config section")
-        if key == "cost.scenario":
-            raise SpecError(f"{where}: [vary] must not set cost.scenario: list scenarios in 'costs'")
-        if not isinstance(values, list) or not values:
-            raise SpecError(f"{where}: [vary] {key} must be a non-empty list of values")
-        axes.append((key, values))
-    n = 1
-    for _, values in axes:
-        n *= len(values)
-    if n > MAX_VARIANTS:
-        raise SpecError(f"{where}: [vary] makes {n} combinations; at most {MAX_VARIANTS}")
-    import itertools
-
-    out = []
-    for combo in itertools.product(*(values for _, values in axes)):
-        values = dict(zip((k for k, _ in axes), combo))
+    if len(combos) > MAX_VARIANTS:
+        raise SpecError(f"{where}: {len(combos)} variants; at most {MAX_VARIANTS}")
+    out: list[tuple[dict[str, Any], TrialConfig]] = []
+    for values in combos:
         mapping: dict[str, dict[str, Any]] = {}
         for k, v in values.items():
             section, _, name = k.partition(".")
@@ -432,9 +426,46 @@ def _vary(data: dict, base: TrialConfig, where: str) -> list[tuple[dict[str, Any
         except ConfigError as e:
             raise SpecError(str(e)) from None
         if any(vbase == b for _, b in out):
-            raise SpecError(f"{where}: [vary] lists the same combination twice")
+            raise SpecError(f"{where}: the sweep lists the same variant twice")
         out.append((values, vbase))
     return out
+
+
+def _vary_key(key: Any, where: str) -> str:
+    section, dot, _ = str(key).partition(".")
+    if not dot or section not in ("world", "robot", "cost", "learning", "acim"):
+        raise SpecError(f"{where}: [vary] key {key!r} must be SECTION.FIELD of a config section")
+    if key == "cost.scenario":
+        raise SpecError(f"{where}: [vary] must not set cost.scenario: list scenarios in 'costs'")
+    return str(key)
+
+
+def _vary_product(vary: Any, where: str) -> list[dict[str, Any]]:
+    import itertools
+
+    if not isinstance(vary, dict) or not vary:
+        raise SpecError(f"{where}: [vary] must be a table of dotted config fields, each a list of values")
+    axes: list[tuple[str, list]] = []
+    for key, values in vary.items():
+        _vary_key(key, where)
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"{where}: [vary] {key} must be a non-empty list of values")
+        axes.append((str(key), values))
+    n = 1
+    for _, values in axes:
+        n *= len(values)
+    if n > MAX_VARIANTS:
+        raise SpecError(f"{where}: [vary] makes {n} combinations; at most {MAX_VARIANTS}")
+    return [dict(zip((k for k, _ in axes), combo)) for combo in itertools.product(*(v for _, v in axes))]
+
+
+def _variant_blocks(blocks: Any, where: str) -> list[dict[str, Any]]:
+    if not isinstance(blocks, list) or not blocks or not all(isinstance(b, dict) for b in blocks):
+        raise SpecError(f"{where}: 'variants' must be a non-empty list of tables ([[variants]] blocks)")
+    if len(blocks) > MAX_VARIANTS:
+        raise SpecError(f"{where}: {len(blocks)} variants; at most {MAX_VARIANTS}")
+    return [{_vary_key(k, f"{where} [[variants]] block {i}"): v for k, v in b.items()}
+            for i, b in enumerate(blocks, 1)]
 
 
 def _default_name(source: str) -> str:

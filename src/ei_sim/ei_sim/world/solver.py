@@ -231,11 +231,36 @@ class World:
                     placed.append(p)
                     cells.setdefault((int(p[0] // min_d), int(p[1] // min_d)), []).append(p)
                     break
-            else:
-                raise ConfigError(f"could not place {self.n} robots without overlap in a "
-                                  f"{c.arena_size} m arena (placed {i})")
+            else:  # random placement jammed: the lattice that WorldConfig.max_robots counts
+                placed = self._lattice_start_positions()
+                break
         thetas = self.rng.uniform(-math.pi, math.pi, self.n)
         return list(zip(placed, thetas))
+
+    def _lattice_start_positions(self) -> list[np.ndarray]:
+        """Start positions on the square lattice whose size ``WorldConfig.max_robots`` is
+        (k x k sites at a pitch of at least one robot diameter plus the clearance): the
+        robots take ``n`` sites drawn at random, each moved by a random jitter that keeps
+        every pair and every wall clear.  Used only when random sequential placement jams
+        (about 49 robots in the 5 m arena), so every group size up to ``max_robots`` fits
+        and the runs that placed at random are unchanged."""
+        c = self.cfg
+        lo = c.robot_radius + c.start_clearance
+        hi = c.arena_size - lo
+        pitch = 2 * c.robot_radius + c.start_clearance
+        k = int((hi - lo) // pitch) + 1
+        if self.n > k * k:
+            raise ConfigError(f"{self.n} robots do not fit in a {c.arena_size:g} m arena "
+                              f"(at most {k * k})")
+        step = (hi - lo) / (k - 1) if k > 1 else 0.0
+        jitter = max(0.0, (step - pitch) / 2) if k > 1 else 0.0
+        sites = self.rng.choice(k * k, size=self.n, replace=False)
+        out = []
+        for s in sites:
+            base = np.array([lo + (s % k) * step, lo + (s // k) * step]) if k > 1 \
+                else np.array([(lo + hi) / 2, (lo + hi) / 2])
+            out.append(np.clip(base + self.rng.uniform(-jitter, jitter, 2), lo, hi))
+        return out
 
     def _random_puck_positions(self, m: int) -> np.ndarray:
         """Pucks anywhere in the arena but within ``puck_clearance`` of home."""

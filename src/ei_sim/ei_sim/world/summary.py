@@ -43,6 +43,11 @@ class TrialSummary:
     coordination_share: float | None = None
     reconflict_share: float | None = None
     timeout_share: float | None = None
+    # the lock-in (docs/world.md): selections (one an event) per robot per minute; the
+    # longest active interval; the share of robot-time inside active intervals over 60 s
+    decisions_per_robot_min: float | None = None
+    longest_event_s: float | None = None
+    long_event_share: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -58,9 +63,13 @@ FIELDS = tuple(f.name for f in fields(TrialSummary))
 #: the recorded summary (the rest describe the trial, not what happened in it)
 RECOMPUTED_FIELDS = ("pucks_delivered", "delivered_at", "conflicts", "fuel_spent",
                      "method_uses", "dead_robots", "events_digest", "coordination_share",
-                     "reconflict_share", "timeout_share")
-#: the regime's fields, as :func:`regime` computes them
-REGIME_FIELDS = ("coordination_share", "reconflict_share", "timeout_share")
+                     "reconflict_share", "timeout_share", "decisions_per_robot_min",
+                     "longest_event_s", "long_event_share")
+#: the regime's and the lock-in's fields, as :func:`regime` computes them
+REGIME_FIELDS = ("coordination_share", "reconflict_share", "timeout_share",
+                 "decisions_per_robot_min", "longest_event_s", "long_event_share")
+#: an event whose active interval is longer than this (s) counts in ``long_event_share``
+LONG_EVENT_S = 60.0
 
 
 def events_digest(events: Iterable[ConflictEvent]) -> str:
@@ -78,25 +87,38 @@ def method_uses(events: Iterable[ConflictEvent]) -> dict[str, int]:
     return uses
 
 
-def regime(events: list[ConflictEvent], robots: int, ticks: int) -> dict[str, float]:
-    """How much the robots coordinate, from a trial's closed events (``ticks``: its
-    length; an event whose next start is the trial's end is its robot's last):
+def regime(events: list[ConflictEvent], robots: int, ticks: int, dt: float) -> dict[str, float]:
+    """How much the robots coordinate, and how locked in they are, from a trial's closed
+    events (``ticks``: its length, of ``dt`` s each; an event whose next start is the
+    trial's end is its robot's last):
 
     * ``coordination_share``: the active intervals summed over every robot, over
       robots x ticks (the paper's loose coordination: well below 1);
     * ``reconflict_share``: of all events, those followed by another of the same robot
       that starts the tick the first one ended (I_passive = 0, so EI = 1 exactly);
     * ``timeout_share``: of all events, those whose method reached its timeout
-      (``robot.max_coordination_s``) at least once.
+      (``robot.max_coordination_s``) at least once;
+    * ``decisions_per_robot_min``: events (each begins with a selection) per robot per
+      simulated minute;
+    * ``longest_event_s``: the longest active interval of any robot, in s;
+    * ``long_event_share``: the active intervals longer than :data:`LONG_EVENT_S`
+      summed over every robot, over robots x ticks.
 
     Each is rounded to 6 decimals; a trial without events has 0.0 for each."""
     n = len(events)
-    active = sum(e.active_end_tick - e.start_tick for e in events)
+    spans = [e.active_end_tick - e.start_tick for e in events]
+    active = sum(spans)
     again = sum(1 for e in events if e.next_start_tick == e.active_end_tick and e.next_start_tick < ticks)
     timed = sum(1 for e in events if e.timeouts > 0)
-    return {"coordination_share": round(active / (robots * ticks), 6) if robots and ticks else 0.0,
+    long_ticks = LONG_EVENT_S / dt
+    robot_ticks = robots * ticks
+    return {"coordination_share": round(active / robot_ticks, 6) if robot_ticks else 0.0,
             "reconflict_share": round(again / n, 6) if n else 0.0,
-            "timeout_share": round(timed / n, 6) if n else 0.0}
+            "timeout_share": round(timed / n, 6) if n else 0.0,
+            "decisions_per_robot_min": round(n / (robot_ticks * dt / 60.0), 6) if robot_ticks else 0.0,
+            "longest_event_s": round(max(spans, default=0) * dt, 6),
+            "long_event_share": (round(sum(t for t in spans if t > long_ticks) / robot_ticks, 6)
+                                 if robot_ticks else 0.0)}
 
 
 def reported_checkpoints(cfg: TrialConfig) -> dict[str, int]:
@@ -126,7 +148,7 @@ def summarize(cfg: TrialConfig, seed: int, delivery_ticks: list[int],
         method_uses=method_uses(events),
         dead_robots=dead_robots,
         events_digest=events_digest(events),
-        **regime(events, cfg.robots, cfg.ticks),
+        **regime(events, cfg.robots, cfg.ticks, cfg.world.dt),
     )
 
 
@@ -154,5 +176,8 @@ def format_summary(s: TrialSummary, *, unknown: str | None = None) -> str:
             + (f"  coordinating: {100 * s.coordination_share:.1f} % of robot-time; events with "
                f"no passive interval {100 * s.reconflict_share:.1f} %, timed out "
                f"{100 * s.timeout_share:.1f} %\n" if s.coordination_share is not None else "") +
+            (f"  decisions: {s.decisions_per_robot_min:.2f} a robot-minute; longest event "
+             f"{s.longest_event_s:.1f} s; {100 * s.long_event_share:.1f} % of robot-time in "
+             f"events over {LONG_EVENT_S:g} s\n" if s.decisions_per_robot_min is not None else "") +
             f"  fuel spent: {s.fuel_spent:.1f}, robots out of fuel: {s.dead_robots}\n"
             f"  events digest: {s.events_digest[:16]}...")

@@ -489,7 +489,7 @@ class HalvesDrift:
     diff: float  # late - early
     diff_lo: float
     diff_hi: float
-    relative: float  # (late - early) / |overall mean|
+    relative: float  # (late - early) / |early mean|: the change against the early half
     p_value: float  # Welch's t-test of equal means
 
     def to_json(self) -> dict:
@@ -543,8 +543,9 @@ def halves_drift(trial: TrialEvents, split: float = 0.5) -> list[HalvesDrift]:
             values = _event_values(evs, q)  # one pass over the events per quantity
             a, b = values[is_early], values[~is_early]
             diff, lo, hi, p = _welch(a, b)
-            overall = float(np.mean(values))
-            rel = diff / abs(overall) if overall != 0 and math.isfinite(diff) else float("nan")
+            base = float(np.mean(a)) if a.size else float("nan")  # the early half's mean
+            rel = diff / abs(base) if base != 0 and math.isfinite(diff) and math.isfinite(base) \
+                else float("nan")
             out.append(HalvesDrift(m, q, estimate(a), estimate(b), diff, lo, hi, rel, p))
     return out
 

@@ -137,12 +137,9 @@ def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "")
         rows = {d.method: d for d in drift if d.quantity == q}
         xs = np.arange(len(methods))
         for k, (half, off) in enumerate((("early", -0.18), ("late", 0.18))):
-            means, errs = [], []
-            for m in methods:
-                e = getattr(rows[m], half)
-                means.append(e.mean)
-                errs.append(0.0 if not np.isfinite(e.hi) else e.hi - e.mean)
-            ax.bar(xs + off, means, width=0.36, yerr=errs, capsize=3, label=half, color=f"C{k}")
+            ests = [getattr(rows[m], half) for m in methods]
+            ax.bar(xs + off, [e.mean for e in ests], width=0.36, yerr=_yerr(ests), capsize=3,
+                   label=half, color=f"C{k}")
         ax.set_xticks(xs, [m.label for m in methods])
         ax.set_title(_LABEL[q], fontsize=9)
     axes[0].legend(fontsize=8)
@@ -151,6 +148,15 @@ def plot_halves(drift: Sequence[HalvesDrift], path: str | Path, title: str = "")
                  + (f" ({', '.join(left_out)}: 0 in every event, not drawn)" if left_out else ""),
                  fontsize=9)
     return _save(plt, fig, path)
+
+
+def _yerr(estimates) -> np.ndarray:
+    """Error bars from each estimate's own interval, asymmetric (2, n): a bootstrap interval
+    that keeps a duration's bound at 0 is drawn as it is, never mirrored below 0; no bar
+    where there is no interval."""
+    lo = [e.mean - e.lo if np.isfinite(e.lo) and np.isfinite(e.mean) else 0.0 for e in estimates]
+    hi = [e.hi - e.mean if np.isfinite(e.hi) and np.isfinite(e.mean) else 0.0 for e in estimates]
+    return np.array([lo, hi])
 
 
 def _varying_quantities(drift: Sequence[HalvesDrift]) -> list[str]:
@@ -170,8 +176,7 @@ def plot_group_size(drift: Sequence[GroupSizeDrift], path: str | Path, title: st
     for ax, q in zip(axes, QUANTITIES):
         for k, d in enumerate(x for x in drift if x.quantity == q):
             means = [e.mean for e in d.estimates]
-            errs = [0.0 if not np.isfinite(e.hi) else e.hi - e.mean for e in d.estimates]
-            ax.errorbar(d.group_sizes, means, yerr=errs, marker="o", capsize=3,
+            ax.errorbar(d.group_sizes, means, yerr=_yerr(d.estimates), marker="o", capsize=3,
                         label=d.method.label, color=method_color(d.method))
         ax.set_xlabel("group size")
         ax.set_title(_LABEL[q], fontsize=9)

@@ -1,0 +1,126 @@
+"""Compile every numba kernel a user can reach, once, into the on-disk cache
+(:mod:`ei_coordination.kernel_cache`): ``python -m ei_sim.world.warmup``, which
+``make`` runs at the end of the install (issue 32, item 9).
+
+Which kernels a run compiles depends on the path it takes: the headless runner's
+one-pass loop (``sim``, sweeps, ``acim-train``), the dense observation and the batch
+step of the ROS graph (``launch``, ``demo``: the simulator node senses for all robots at
+once, each robot node steps a batch of one), the neighbour grid and several homes (a
+world at a density), the solver world's bodies, the fuel paths of the cost scenarios and
+the selectors' own kernels.  A newcomer's first commands compiled them one path at a
+time, about four minutes in all; here they compile in one process, each once: a short
+trial of every world on each path, with every selector family and cost scenario.  Core
+code: no rclpy, so it runs where the ROS graph does not.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from ei_coordination.config import TrialConfig, at_density, world_config
+
+#: (world, robots, selector, cost, density): the paths and shapes a user can reach
+TRIALS = (
+    ("teambots", 5, "ei", "known", None),
+    ("teambots", 5, "ei", "none", None),
+    ("teambots", 5, "ei", "none", "paper"),
+    ("teambots", 5, "acim", "unknown", None),
+    ("teambots", 5, "aei", "none", None),
+    ("teambots", 5, "rnd", "none", None),
+    ("teambots", 100, "ei", "known", "paper"),
+    ("teambots", 100, "ei", "none", "paper"),
+    ("resolved", 5, "ei", "none", None),
+    ("centre", 5, "acim", "none", None),
+    ("direct", 5, "ei", "known", None),
+    ("direct", 5, "ei", "none", None),
+    ("solver", 5, "ei", "known", None),
+    ("solver", 5, "ei", "none", None),
+    ("solver", 100, "ei", "none", "paper"),
+)
+TICKS = 20
+
+
+def _config(world: str, robots: int, selector: str, cost: str, density: str | None) -> TrialConfig:
+    from dataclasses import replace
+
+    from ei_coordination.config import parse_density
+
+    cfg = world_config(world, TrialConfig(robots=robots, selector=selector))
+    cfg = replace(cfg, cost=replace(cfg.cost, scenario=cost))
+    cfg = replace(cfg, duration_s=TICKS * cfg.world.dt, checkpoints_s=(TICKS * cfg.world.dt,))
+    return at_density(cfg, parse_density(density)) if density else cfg.validate()
+
+
+def _headless(cfg: TrialConfig) -> None:
+    from ei_coordination.selectors import load_needs
+
+    from ei_sim.world.runner import run_trial
+
+    run_trial(cfg, 0, thresholds=load_needs(cfg))
+
+
+def _dense(cfg: TrialConfig) -> None:
+    """The ROS graph's path without ROS: the simulator's dense observation of every robot
+    and the controller's batch step (a robot node runs it on a batch of one)."""
+    from ei_coordination.selectors import load_needs
+
+    from ei_sim.world.runner import build
+
+    import numpy as np
+
+    from ei_coordination.controller import Controller, RobotBatch
+    from ei_msgs_py import codecs
+    from ei_msgs_py.records import Command
+
+    needs = load_needs(cfg)
+    world, sensors, ctrl, batch = build(cfg, 0, needs)
+    # a robot node: its observation message decoded into values, stepped as a batch of one
+    node_ctrl = Controller(cfg)
+    node_batch = RobotBatch.create(cfg, [0], [np.random.default_rng(12345)], needs)
+    node_out = Command.zeros(1)
+    for _ in range(TICKS):
+        obs = sensors.observe(world)
+        d, k, l = codecs.observation_values(codecs.encode_observations(obs, rows=[0])[0])
+        codecs.encode_command(node_ctrl.step_values(d, k, l, node_batch, node_out)[0], 0, 0, "warm_up")
+        cmd, _closed = ctrl.step(obs, batch)
+        world.step(cmd)
+    obs = sensors.observe(world)
+    ctrl.finish(obs.tick, obs.fuel, batch)
+    node_ctrl.finish(obs.tick, obs.fuel[:1], node_batch)
+
+
+def warm(out=sys.stderr) -> float:
+    """Compile (or load) every kernel; the seconds it took."""
+    t0 = time.perf_counter()
+    for world, robots, selector, cost, density in TRIALS:
+        cfg = _config(world, robots, selector, cost, density)
+        _headless(cfg)
+        _dense(cfg)
+        print(f"  {world}, {robots} robots, {selector}, cost {cost}"
+              f"{f', density {density}' if density else ''}: {time.perf_counter() - t0:.0f} s",
+              file=out, flush=True)
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    from numba.core import event
+
+    compiled = []
+
+    class _Count(event.Listener):
+        def on_start(self, e):
+            compiled.append(e)
+
+        def on_end(self, e):
+            pass
+
+    event.register("numba:compile", _Count())
+    seconds = warm()
+    print(f"ei-forage: every kernel is in the cache ({len(compiled)} functions compiled, "
+          f"{seconds:.0f} s)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
