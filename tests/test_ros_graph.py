@@ -244,7 +244,11 @@ def test_a_stranger_with_malformed_messages_changes_nothing(ros_domain):
     from ei_msgs_py.qos import COMMAND, STREAM, to_rclpy
     from ei_sim.world.runner import build
 
-    cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
+    # 60 s of sim time: the lockstep graph runs a 3-robot tick in about a millisecond, so
+    # the trial is open for about half a second of wall time, some 25 of the stranger's
+    # 20 ms rounds (it needs 2-4); 6 s gave it 3 rounds on an idle machine, some before
+    # the run started
+    cfg = TrialConfig(robots=3, selector="ei", duration_s=60.0).validate()
     with InProcessRun(cfg, 4, domain_id=ros_domain) as run:
         stranger = rclpy.create_node("stranger", context=run.context)
         cmd_pub = stranger.create_publisher(topics.message_class(topics.TWIST_TYPE),
@@ -299,7 +303,11 @@ def test_a_stranger_with_well_formed_messages_changes_nothing(ros_domain, tmp_pa
     from ei_msgs_py.records import Command, ConflictEvent, Method
     from ei_sim.world.runner import build
 
-    cfg = TrialConfig(robots=3, selector="ei", duration_s=6.0).validate()
+    # 60 s of sim time: the lockstep graph runs a 3-robot tick in about a millisecond, so
+    # the trial is open for about half a second of wall time, some 25 of the stranger's
+    # 20 ms rounds (it needs 2-4); 6 s gave it 3 rounds on an idle machine, some before
+    # the run started
+    cfg = TrialConfig(robots=3, selector="ei", duration_s=60.0).validate()
     bag = tmp_path / "stranger.mcap"
     with InProcessRun(cfg, 4, domain_id=ros_domain, record=str(bag)) as run:
         assert run.run_token != 0
