@@ -86,6 +86,36 @@ def test_observation_is_a_standard_float64multiarray():
     assert list(decoded.data) == list(msg.data)
 
 
+def test_an_observation_names_its_fields():
+    """issue 32 item 10: ``layout.dim[1]`` names the values a reader meets (the fixed
+    fields one by one, then the blocks), so a bag in Foxglove explains itself; and a
+    message of the old one-dimension layout (bags recorded before) decodes the same."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    obs = next(iter(_observations(n=3, ticks=1)))
+    data = codecs.encode_observations(obs, token=12345)[0]
+    msg = deserialize_message(data, Float64MultiArray)
+    assert len(msg.layout.dim) == 2
+    fixed, blocks = msg.layout.dim[1].label.split(";", 1)
+    names = fixed.split(",")
+    assert len(names) == msg.layout.dim[1].size == msg.layout.dim[1].stride == 15
+    values = dict(zip(names, msg.data[:15]))
+    want = obs.row(0)
+    assert values["robot_id"] == 0 and values["tick"] == obs.tick
+    assert (values["x"], values["y"], values["theta"]) == tuple(want.pose[0])
+    assert values["fuel"] == want.fuel[0] and int(values["flags"]) >> 1 == 12345
+    assert values["K"] == want.puck_mask.sum() and values["L"] == want.robot_mask.sum()
+    assert blocks.split(";")[0] == "K*(puck_dx,puck_dy)" and blocks.endswith("L*robot_id")
+    # the layout before dim[1]: one dimension, the same values
+    old = Float64MultiArray(data=list(msg.data))
+    old.layout.dim = [MultiArrayDimension(label=codecs.OBSERVATION_LABEL, size=len(msg.data),
+                                          stride=len(msg.data))]
+    got, _ = codecs.decode_observation(serialize_message(old))
+    ours, _ = codecs.decode_observation(data)
+    assert all(_same(getattr(got, f), getattr(ours, f)) for f in FIELDS)
+    assert codecs.observation_token(serialize_message(old)) == 12345
+
+
 def test_command_round_trip_and_twist_semantics():
     from geometry_msgs.msg import TwistStamped
 

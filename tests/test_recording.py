@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from support.bagmaker import make_bag, small_config
-from ei_msgs_py import topics
+from ei_msgs_py import codecs, topics
 from ei_msgs_py.bag import open_bag
 
 from ei_sim.ros.run_bag import COMPRESSION, RunBagWriter, open_run_bag, partial_path
@@ -108,3 +108,20 @@ def test_run_bags_are_compressed_and_read_back_by_mcap_and_rosbags(good, tmp_pat
         (_, _, raw), = list(r.messages(connections=conn))
         msg = r.deserialize(raw, conn[0].msgtype)
     assert json.loads(msg.data)["pucks_delivered"] == summary["pucks_delivered"]
+
+
+def test_a_bag_names_the_numbers_it_holds(good, tmp_path):
+    """issue 32 item 10: the bag's custom data says what a command's axes carry (a Twist
+    cannot label them: linear.y is the run token, angular.z the turn rate asked for, before
+    the clamp) and what the observation's values and the pucks' z are; and every
+    observation in it names its fields in ``layout.dim[1]``."""
+    source, cfg, _ = good
+    bag = _record(source, tmp_path / "named.mcap", cfg, until_s=None)
+    reader = open_bag(bag.path)
+    custom = reader.metadata()["custom_data"]
+    assert "twist.linear.y = the run token" in custom["ei.fields.command"]
+    assert "before the simulator clamps" in custom["ei.fields.command"]
+    assert custom["ei.fields.observation"].endswith(codecs.OBS_FIELDS)
+    assert "1 carried" in custom["ei.fields.pucks"]
+    # the same in the rosbag2 metadata record a finished bag ends with
+    assert reader.rosbag2_metadata()["custom_data"]["ei.fields.command"] == custom["ei.fields.command"]

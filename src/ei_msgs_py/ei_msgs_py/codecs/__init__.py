@@ -37,8 +37,10 @@ from ei_msgs_py.codecs.cdr import (
     tick_to_ns,
 )
 from ei_msgs_py.codecs.robot import (
+    BAG_FIELDS,
     FINAL_FLAG,
     OBSERVATION_LABEL,
+    OBS_FIELDS,
     MAX_RUN_TOKEN,
     OBS_DATA_OFFSET,
     OBS_FUEL,
@@ -90,6 +92,8 @@ __all__ = [
     "FORAGING_RGBA",
     "method_rgba",
     "OBSERVATION_LABEL",
+    "OBS_FIELDS",
+    "BAG_FIELDS",
     "MAX_RUN_TOKEN",
     "OBS_DATA_OFFSET",
     "OBS_FUEL",

@@ -2,8 +2,10 @@
 -------------------------------------
 
 **Observation** (``/robot_<i>/observation``, ``std_msgs/msg/Float64MultiArray``).
-``layout.dim`` = one dimension, label ``ei_observation.v1``, size = stride = number of
-values; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact)::
+``layout.dim[0]``: label ``ei_observation.v1``, size = stride = number of values;
+``layout.dim[1]``: label = the fields' names (:data:`OBS_FIELDS`, so that a reader who
+meets the numbers in Foxglove or a bag meets their names too), size = stride = 15, the
+fixed fields; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact)::
 
     [0] tick       [1] flags (bit 0: final observation, the trial has ended;
                               the bits above: the run token, ``flags >> 1``)
@@ -18,7 +20,9 @@ values; ``layout.data_offset`` = 0.  ``data`` (all float64; integers are exact):
     then L             their robot ids
 
 That is :meth:`Observation.row` of the simulator's batch, padding dropped, column
-order kept; :func:`decode_observation` rebuilds exactly that batch of one.
+order kept; :func:`decode_observation` rebuilds exactly that batch of one.  Messages of one
+dimension (the layout before ``dim[1]`` was added, in bags recorded before) decode the
+same.
 
 **Command** (``/robot_<i>/command``, ``geometry_msgs/msg/TwistStamped``).
 ``header.stamp`` = the sim time of the observation it answers (tick x dt: the
@@ -76,6 +80,11 @@ from ei_msgs_py.records import Command, ConflictEvent, Method, Observation
 OBSERVATION_LABEL = "ei_observation.v1"
 TELEMETRY_LABEL = "ei_telemetry.v1"
 OBS_HEAD = 15  # fixed fields before the variable blocks
+#: ``layout.dim[1]``'s label: the fixed fields' names, then the variable blocks' (a count
+#: times a group); the flags are bit 0 final, the bits above the run token
+OBS_FIELDS = ("tick,flags,robot_id,K,L,x,y,theta,vx,vy,omega,fuel,carrying,home_dx,home_dy;"
+              "K*(puck_dx,puck_dy);L*(robot_dx,robot_dy);L*(robot_vx,robot_vy);"
+              "L*robot_signal;L*robot_id")
 #: indices of the fixed fields of an observation's values (the layout above)
 OBS_TICK, OBS_FLAGS, OBS_ROBOT_ID, OBS_K, OBS_L = 0, 1, 2, 3, 4
 OBS_POSE, OBS_VELOCITY, OBS_FUEL, OBS_CARRYING, OBS_HOME = 5, 8, 11, 12, 13
@@ -88,6 +97,19 @@ FINAL_TELEMETRY_PREAMBLE = 6
 EVENT_COLUMNS = ("robot", "index", "method", "other", "start_tick", "active_end_tick",
                  "next_start_tick", "fuel", "c", "dt", "ei", "reward")
 GRASP_BIT, DROP_BIT = 1, 2
+#: what a bag's custom data says of the numbers a reader meets in it (``ei.fields.*``):
+#: the command's axes, which a Twist cannot label, and the pucks' z
+BAG_FIELDS = {
+    "ei.fields.command": (
+        "geometry_msgs/TwistStamped: twist.linear.x = forward speed asked for (m/s); "
+        "twist.angular.z = turn rate asked for (rad/s), before the simulator clamps it to "
+        "world.max_turn_rate (the motion made is the next observation's omega); "
+        "twist.linear.y = the run token; twist.linear.z = gripper (bit 0 grasp, bit 1 drop); "
+        "twist.angular.x = displayed signal (aggression level, 0 none); twist.angular.y = "
+        "coordination method (-1 none, 0 noise, 1 aggression, 2 repel)"),
+    "ei.fields.observation": "std_msgs/Float64MultiArray data: " + OBS_FIELDS,
+    "ei.fields.pucks": "/world/pucks position.z = puck state (0 free, 1 carried, 2 delivered)",
+}
 FINAL_FLAG = 1
 #: a run's token (``run_token``) is below this: it rides in the flags above bit 0 (an
 #: integer-valued float64 stays exact below 2**53) and in a command's ``linear.y``
@@ -96,22 +118,28 @@ MAX_RUN_TOKEN = 2 ** 51
 
 def _flags(final: bool, token: int) -> int:
     return (FINAL_FLAG if final else 0) | (int(token) << 1)
+
+
+#: an observation's ``layout.dim[1]`` as bytes (label block, size, stride): the same in every message
+_OBS_DIM1 = _label_block(OBS_FIELDS) + struct.pack("<II", OBS_HEAD, OBS_HEAD)
+
+
 class _ObsPrefix:
     """Cached byte prefix of an observation message of n values (everything before data)."""
 
     def __init__(self) -> None:
         self._label = _label_block(OBSERVATION_LABEL)
-        # after the encapsulation: dim count (4) + label block + size, stride (8)
-        # + data_offset (4) + data length (4), then padding to 8.
-        head = 4 + len(self._label) + 8 + 4 + 4
+        # after the encapsulation: dim count (4) + dim[0] (label block, size, stride)
+        # + dim[1] (fixed) + data_offset (4) + data length (4), then padding to 8.
+        head = 4 + len(self._label) + 8 + len(_OBS_DIM1) + 4 + 4
         self._pad = b"\x00" * ((-head) % 8)
         self._cache: dict[int, bytes] = {}
 
     def __call__(self, n: int) -> bytes:
         p = self._cache.get(n)
         if p is None:
-            p = (ENCAPSULATION + struct.pack("<I", 1) + self._label
-                 + struct.pack("<IIII", n, n, 0, n) + self._pad)
+            p = (ENCAPSULATION + struct.pack("<I", 2) + self._label + struct.pack("<II", n, n)
+                 + _OBS_DIM1 + struct.pack("<II", 0, n) + self._pad)
             self._cache[n] = p
         return p
 
@@ -169,9 +197,11 @@ def encode_observations(obs: Observation, final: bool = False,
     return [_obs_prefix(size_[i]) + data[start8[i]:start8[i] + 8 * size_[i]] for i in idx]
 
 
-_OBS_MAGIC = ENCAPSULATION + struct.pack("<I", 1) + _label_block(OBSERVATION_LABEL)
-#: byte offset of data[0] in an observation from our encoder (magic, size, stride, data_offset, length)
-OBS_DATA_OFFSET = len(_OBS_MAGIC) + 16
+_OBS_MAGIC = ENCAPSULATION + struct.pack("<I", 2) + _label_block(OBSERVATION_LABEL)
+_OBS_TAIL = len(_OBS_MAGIC) + 8 + len(_OBS_DIM1)  # where data_offset is, in our encoder's layout
+#: byte offset of data[0] in an observation from our encoder (magic, size, stride, dim[1],
+#: data_offset, length)
+OBS_DATA_OFFSET = _OBS_TAIL + 8
 OBS_DATA_OFFSET += (-(OBS_DATA_OFFSET - 4)) % 8
 _TRUE_ROWS: dict[int, np.ndarray] = {}
 
@@ -185,8 +215,10 @@ def _ones(k: int) -> np.ndarray:
 
 
 def _obs_values(data: bytes) -> np.ndarray:
-    if data.startswith(_OBS_MAGIC) and len(data) >= OBS_DATA_OFFSET:  # our own encoder's layout
-        size, _, offset, n = struct.unpack_from("<IIII", data, len(_OBS_MAGIC))
+    if (data.startswith(_OBS_MAGIC) and len(data) >= OBS_DATA_OFFSET  # our own encoder's layout
+            and data[_OBS_TAIL - len(_OBS_DIM1):_OBS_TAIL] == _OBS_DIM1):
+        size, _ = struct.unpack_from("<II", data, len(_OBS_MAGIC))
+        offset, n = struct.unpack_from("<II", data, _OBS_TAIL)
         if offset == 0 and size == n and len(data) == OBS_DATA_OFFSET + 8 * n:
             return np.frombuffer(data, dtype="<f8", count=n, offset=OBS_DATA_OFFSET)
     dims, _, values = decode_float64_array(data)  # any other valid encoding of it

@@ -89,7 +89,8 @@ def open_run_bag(path: str, config_text: str, seed: int, robots: int, marker_eve
     ConfigError (one line) when it cannot be written."""
     try:
         bag = RunBagWriter(path, compression=COMPRESSION,
-                           custom_data={"ei.config": config_text, "ei.seed": str(seed)})
+                           custom_data={"ei.config": config_text, "ei.seed": str(seed),
+                                        **codecs.BAG_FIELDS})
     except OSError as e:
         # the name the user gave, not the partial one it is written under; a write has
         # none (a full disk)
