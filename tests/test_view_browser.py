@@ -115,7 +115,13 @@ def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, brows
     n = 12
     make_bag(bag, small_config(robots=n, duration_s=40.0, cost="none"), seed=3)
     recorded = read_run(bag)
-    ticks = range(50, 300, 5)  # pause where the bag has robots in a method
+    puck_ticks = np.rint(recorded.pucks.stamps_ns / codecs.dt_ns(0.1)).astype(int)
+
+    def carried_at(tick: int) -> int:
+        return int((recorded.pucks.poses[np.searchsorted(puck_ticks, tick), :, 2] == 1).sum())
+
+    # pause where the bag has robots in a method and a puck carried
+    ticks = [k for k in range(50, 300, 5) if carried_at(k) > 0]
     target = max(ticks, key=lambda k: int((method_at(recorded, k) >= 0).sum()))
     run = LiveRun(["replay", str(bag), "--rate", "1", "--delay", "0", "--foxglove", "0",
                    "--view", "0"], secrets.token_hex(6))
@@ -159,6 +165,15 @@ def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, brows
         assert len(rows) == 4 and sum(int(r.find_elements("tag name", "td")[1].text)
                                       for r in rows) == n
         assert browser.find_element("id", "pause").text == "resume"
+        # the carried pucks are drawn (on their robots) and counted (issue 32 item 16)
+        pucks_tick = round(joined["simTime"] / 0.1)
+        assert joined["carried"] == joined["carriedDrawn"] == carried_at(pucks_tick) >= 1
+        assert int(browser.find_element("id", "carried").text) == joined["carried"]
+        # each colour is named once on the page: the shares table is the robots' key
+        panel = browser.find_element("id", "panel").text.lower().split()
+        for name in ("foraging", "noise", "aggression", "repel"):
+            assert panel.count(name) == 1, (name, panel)
+        assert browser.find_element("id", "panel").text.count("out of fuel") == 1
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         browser.save_screenshot(str(ARTIFACTS / "view_joined.png"))
         (ARTIFACTS / "view_joined.json").write_text(json.dumps(

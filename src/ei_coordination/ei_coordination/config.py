@@ -386,7 +386,8 @@ class TrialConfig:
         fit = self.world.max_robots()
         if self.robots > fit:
             raise ConfigError(f"{self.robots} robots do not fit in a {self.world.arena_size:g} m arena "
-                              f"(at most {fit} at random start poses)")
+                              f"(at most {fit}: robots start world.start_clearance = "
+                              f"{self.world.start_clearance:g} m apart)")
         return self
 
     def check_dense(self) -> "TrialConfig":
@@ -472,7 +473,8 @@ def at_density(cfg: TrialConfig, density: float) -> TrialConfig:
     fit = world.max_robots() if side > 2 * (w.robot_radius + w.start_clearance) else 0
     if n > fit:
         raise ConfigError(f"{n} robots at {density:g} per m^2 leave no room: a {side:.3g} m arena "
-                          f"holds at most {fit} at random start poses")
+                          f"holds at most {fit} (robots start world.start_clearance = "
+                          f"{w.start_clearance:g} m apart)")
     return out.validate()
 
 

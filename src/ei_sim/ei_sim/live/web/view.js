@@ -73,8 +73,8 @@ function decodeString(bytes) { return new Cdr(bytes).string(); }
 
 // ---------------------------------------------------------------- state and drawing
 const state = {
-  connected: false, robots: [], pucks: [], markers: {}, delivered: 0, simTime: 0,
-  summary: null, robotsDrawn: 0, frames: 0, missed: 0, lastStamp: null, period: null,
+  connected: false, robots: [], pucks: [], markers: {}, delivered: 0, carried: 0, simTime: 0,
+  summary: null, robotsDrawn: 0, carriedDrawn: 0, frames: 0, missed: 0, lastStamp: null, period: null,
   messages: 0, errors: 0, channels: 0, run: null, progress: null, markersStamp: null,
   playback: null, // {paused, speed} once the server offers playback control (replay)
 };
@@ -83,12 +83,28 @@ window.eiView = state; // read by the browser test
 let palette = { foraging: "rgba(51,115,230,1)", puck: "rgba(255,140,0,1)", dead: "rgba(38,38,38,1)",
                 methods: {} };
 
+// The robots' colours are the rows of the shares table (one row a colour: its name, how
+// many robots show it, their share), so the key below it holds only what the table does
+// not: a robot out of fuel, a free puck, a carried one (drawn on its robot, ringed).
 function drawKey() {
-  const rows = [["foraging", palette.foraging]];
-  for (const [name, c] of Object.entries(palette.methods)) rows.push([name[0].toUpperCase() + name.slice(1), c]);
-  rows.push(["out of fuel", palette.dead], ["puck", palette.puck]);
+  const rows = [["out of fuel", palette.dead, ""], ["puck", palette.puck, ""],
+                ["puck carried", palette.puck, "ring"]];
   document.getElementById("key").innerHTML =
-    rows.map(([n, c]) => `<p><span style="background:${c}"></span>${n}</p>`).join("");
+    rows.map(([n, c, cls]) => `<p><span class="${cls}" style="background:${c}"></span>${n}</p>`).join("");
+}
+
+function robotColour(method) {
+  return method === "foraging" ? palette.foraging : (palette.methods[method] || "#999");
+}
+
+function drawShares() {
+  const prog = state.progress;
+  const rows = prog && prog.shares ? prog.shares
+    : ["foraging", ...Object.keys(palette.methods)].map(method => ({ method, robots: null, share: null }));
+  document.getElementById("shares").innerHTML = rows.map(r =>
+    `<tr><td><span class="dot" style="background:${robotColour(r.method)}"></span>${r.method}</td>` +
+    `<td>${r.robots ?? "-"}</td><td>${r.share === null ? "" : Math.round(100 * r.share) + "%"}</td></tr>`).join("");
+  if (prog) document.getElementById("sharesTick").textContent = `at ${prog.sim_time_s.toFixed(1)} s`;
 }
 
 function css(c) {
@@ -118,7 +134,7 @@ function draw() {
   const pr = pm ? pm.scale[0] / 2 : 0.0762;
   g.fillStyle = palette.puck;
   for (const p of state.pucks) {
-    if (p.z === 2) continue; // delivered
+    if (p.z !== 0) continue; // carried ones are drawn on their robots, delivered ones not at all
     g.beginPath(); g.arc(X(p.x), Y(p.y), Math.max(2, pr * s), 0, 2 * Math.PI); g.fill();
   }
   const rm = state.markers.robots;
@@ -133,8 +149,18 @@ function draw() {
     drawn++;
   });
   state.robotsDrawn = drawn;
+  // carried pucks over the robots that hold them (a carried puck is at its robot's centre), ringed
+  let carried = 0;
+  for (const p of state.pucks) {
+    if (p.z !== 1) continue;
+    g.fillStyle = palette.puck; g.strokeStyle = "#000"; g.lineWidth = 1.5;
+    g.beginPath(); g.arc(X(p.x), Y(p.y), Math.max(3, pr * s), 0, 2 * Math.PI); g.fill(); g.stroke();
+    carried++;
+  }
+  state.carriedDrawn = carried;
   state.frames++;
   document.getElementById("delivered").textContent = String(state.delivered);
+  document.getElementById("carried").textContent = String(state.carried);
   document.getElementById("time").textContent = state.simTime.toFixed(1);
   document.getElementById("robots").textContent = String(drawn);
   document.getElementById("missed").textContent = String(state.missed);
@@ -144,13 +170,7 @@ function draw() {
       `selector ${run.selector ?? "?"}, seed ${run.seed ?? "?"}, ${run.robots ?? "?"} robots, ` +
       `cost ${run.cost ?? "?"}, world ${run.world ?? "?"}` + (run.source === "replay" ? " (replayed)" : "");
   }
-  const prog = state.progress;
-  if (prog && prog.shares) {
-    document.getElementById("shares").innerHTML = prog.shares.map(r =>
-      `<tr><td><span class="dot" style="background:${r.method === "foraging" ? palette.foraging : (palette.methods[r.method] || "#999")}"></span>${r.method}</td>` +
-      `<td>${r.robots}</td><td>${Math.round(100 * r.share)}%</td></tr>`).join("");
-    document.getElementById("sharesTick").textContent = `at ${prog.sim_time_s.toFixed(1)} s`;
-  }
+  drawShares();
   if (state.markersStamp !== null) document.getElementById("colours").textContent = state.markersStamp.toFixed(1);
   if (state.summary) {
     document.getElementById("summary").textContent =
@@ -177,6 +197,7 @@ function onMessageData(topic, payload) {
       const m = decodePoseArray(payload);
       state.pucks = m.poses;
       state.delivered = m.poses.filter(p => p.z === 2).length;
+      state.carried = m.poses.filter(p => p.z === 1).length;
     } else if (topic === "/world/markers") {
       for (const mk of decodeMarkerArray(payload)) { state.markers[mk.ns] = mk; state.markersStamp = mk.stamp; }
     } else if (topic === "/ei/progress") {
