@@ -32,10 +32,22 @@ demo: $(STAMP)
 # compiles the kernels again: one short headless trial and one short ROS graph compile the
 # default world's first, in one process each, before the suite's tests would compile them in
 # several processes at once (docs/benchmarks.md, "The test suite")
+#
+# Two tiers: the tests that start no ROS 2 participant, namespace or browser run on
+# TEST_JOBS pytest-xdist workers (each test in its own temporary folder, nothing shared);
+# the ROS 2, network-namespace and browser tests run serially after them (they time
+# DDS discovery, kill processes and watch /dev/shm, so they get the machine to
+# themselves).  Both tiers always run; `make test` fails if either did.
+TEST_JOBS ?= 2
 test: $(STAMP)
 	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
 	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
-	$(PY) -m pytest -q
+	@rc=0; \
+	echo "pytest, tier 1 of 2: no ROS 2 (-n $(TEST_JOBS))"; \
+	$(PY) -m pytest -q -n $(TEST_JOBS) -m "not (ros or netns or browser)" || rc=$$?; \
+	echo "pytest, tier 2 of 2: ROS 2, network namespaces, browser (serial)"; \
+	$(PY) -m pytest -q -m "ros or netns or browser" || rc=$$?; \
+	exit $$rc
 
 # the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests);
 # `make test` still runs everything
