@@ -122,6 +122,12 @@ def test_messages_round_trip_and_refuse_garbage():
     for text in bad:
         with pytest.raises(ValueError):
             JoinRequest.from_json(text)
+    # nesting too deep for the JSON parser, within the size limit: one line, not a
+    # RecursionError (the protocol's messages and the envelopes share one reader)
+    deep = "[" * 100_000 + "]" * 100_000
+    for parse in (JoinRequest.from_json, TrialAnnouncement.from_json):
+        with pytest.raises(ValueError, match="nested too deep"):
+            parse(deep)
     d = json.loads(a.to_json())
     for key, value in (("seed", -1), ("run_token", 2**60), ("state", "x"), ("replies", [])):
         with pytest.raises(ValueError):

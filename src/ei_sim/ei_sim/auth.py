@@ -137,6 +137,26 @@ def mac(key: bytes, kind: str, sender: str, token: int, counter: int, body: str)
     return hmac.digest(key, msg, "sha256").hex()
 
 
+def json_object(text: object, limit: int, what: str = "") -> dict:
+    """``text`` read as one JSON object: ValueError (one line, after ``what: `` if given)
+    when it is not a string of at most ``limit`` characters holding one, however it fails
+    (bad JSON, nesting too deep for the parser, another JSON value).  Every message from
+    the network is read through it: the envelopes here and the protocol's messages
+    (``ei_sim.hosts``)."""
+    where = f"{what}: " if what else ""
+    if not isinstance(text, str) or len(text) > limit:
+        raise ValueError(f"{where}not a string of at most {limit} bytes")
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{where}not JSON ({e.msg})") from None
+    except RecursionError:
+        raise ValueError(f"{where}not JSON (nested too deep)") from None
+    if not isinstance(d, dict):
+        raise ValueError(f"{where}not a JSON object")
+    return d
+
+
 @dataclass(frozen=True)
 class Envelope:
     kind: str
@@ -154,16 +174,7 @@ class Envelope:
     @classmethod
     def from_json(cls, text: str) -> "Envelope":
         """ValueError when not a well-formed envelope (nothing is verified here)."""
-        if not isinstance(text, str) or len(text) > MAX_ENVELOPE:
-            raise ValueError(f"not a string of at most {MAX_ENVELOPE} bytes")
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise ValueError(f"not JSON ({e.msg})") from None
-        except RecursionError:
-            raise ValueError("not JSON (nested too deep)") from None
-        if not isinstance(d, dict):
-            raise ValueError("not a JSON object")
+        d = json_object(text, MAX_ENVELOPE)
         kind, sender, token, n = d.get("kind"), d.get("from"), d.get("token"), d.get("n")
         body, tag = d.get("body"), d.get("mac", "")
         if kind not in KINDS:

@@ -31,6 +31,8 @@ from enum import Enum
 
 from ei_coordination.config import ConfigError
 
+from ei_sim.auth import json_object
+
 __all__ = ["JoinBook", "MAX_MESSAGE", "PROJECT_VERSION", "TrialAnnouncement", "TrialState",
            "JoinRequest", "check_peers_reachable", "format_ids", "parse_ids", "parse_peers"]
 
@@ -186,15 +188,7 @@ def check_peers_reachable(peers: list[str], domain_id: int) -> None:
 
 
 def _load(text: str, what: str) -> dict:
-    if not isinstance(text, str) or len(text) > MAX_MESSAGE:
-        raise ValueError(f"{what}: not a string of at most {MAX_MESSAGE} bytes")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{what}: not JSON ({e.msg})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{what}: not a JSON object")
-    return data
+    return json_object(text, MAX_MESSAGE, what)
 
 
 def _int_list(v, what: str) -> list[int]:
