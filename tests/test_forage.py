@@ -7,10 +7,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from numba import njit
 
 from ei_coordination.config import world_config
 from ei_coordination.fsm import TaskParams
-from ei_coordination.forage import HUGE, attraction, avoid, forage_vector, noise_one, swirl
+from ei_coordination.forage import HUGE, attraction, avoid, best_turn, forage_vector, noise_one, swirl
 from ei_coordination.params import as_record
 
 from support.helpers import polar
@@ -78,6 +79,55 @@ def test_swirl_ignores_obstacles_more_than_90_deg_off_the_goal_and_saturates_at_
     off, mask = robots(polar(0.3 + R, 10))  # rim within R + 0.22: magnitude 1, not huge
     x, y = swirl(off, mask, R, 2.0, R + 0.22, 0.0)
     assert math.hypot(x, y) == pytest.approx(1.0)
+
+
+@njit
+def _swirl_every_atan2(robot_offset, robot_mask, radius, sphere, safety, ref):
+    """v_Swirl_vav as written before the behind test (issue 33): every obstacle in the
+    sphere through atan2 and best_turn; the reference the fast one must equal bit for bit."""
+    sx, sy, s_max = 0.0, 0.0, 0.0
+    for j in range(robot_offset.shape[0]):
+        if not robot_mask[j]:
+            continue
+        ox, oy = robot_offset[j, 0], robot_offset[j, 1]
+        d = math.sqrt(ox * ox + oy * oy)
+        r = d - radius if d >= radius else 0.0
+        if r < sphere:
+            t = math.atan2(oy, ox)
+            turn = -best_turn(ref, t)
+            if abs(turn) < math.pi / 2:
+                side = t - math.pi / 2 if turn < 0 else t + math.pi / 2
+                mag = 1.0 if r < safety else (sphere - r) / (sphere - safety)
+                sx += mag * math.cos(side)
+                sy += mag * math.sin(side)
+                s_max = max(s_max, mag)
+    n = math.sqrt(sx * sx + sy * sy)
+    if n > 0.0:
+        sx, sy = sx * s_max / n, sy * s_max / n
+    return sx, sy
+
+
+def test_the_behind_test_leaves_the_swirl_the_same_bit_for_bit():
+    """Random scenes, and obstacles at and within a few ulps of 90 deg off the goal (where
+    the behind test and the exact one meet, and an ulp either side): the same two floats."""
+    rng = np.random.default_rng(33)
+    scenes = 0
+    for _ in range(3000):
+        ref = rng.uniform(-4 * math.pi, 4 * math.pi)
+        off = rng.uniform(-3.0, 3.0, (rng.integers(1, 30), 2))
+        # some obstacles on the 90 deg lines, some nudged by an ulp
+        k = rng.integers(0, 4)
+        for j in range(min(k, off.shape[0])):
+            a = ref + rng.choice([-1.0, 1.0]) * math.pi / 2
+            d = rng.uniform(0.3, 2.2)
+            x, y = d * math.cos(a), d * math.sin(a)
+            off[j] = (np.nextafter(x, x + rng.choice([-1, 1]) * rng.integers(0, 4)), y)
+        mask = np.ones(off.shape[0], dtype=np.bool_)
+        want = _swirl_every_atan2(off, mask, R, 2.0, R + 0.22, ref)
+        got = swirl(off, mask, R, 2.0, R + 0.22, ref)
+        assert np.array(got).tobytes() == np.array(want).tobytes(), (ref, off)
+        scenes += want != (0.0, 0.0)
+    assert scenes > 1000  # the scenes swirl
 
 
 # -- v_LinearAttraction_v(0.4, 0.0) and v_Noise_(5) -------------------------------------------

@@ -54,8 +54,10 @@ def test_sensing_through_the_grid_equals_all_pairs(seed, cell_scale):
     for i in range(n):
         a = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n, dtype=np.int64))
         b = (np.zeros((m, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n, dtype=np.int64))
-        ka, na = sense_one(i, pose, signal, puck, state, vision ** 2, cos_half, sense ** 2, *a)
-        kb, nb = sense_one_grid(i, pose, signal, puck, vision ** 2, cos_half, sense ** 2, rg, pg,
+        ka, na = sense_one(i, pose, signal, puck, state, vision ** 2, cos_half, sense ** 2,
+                           sense ** 2, -1, *a)
+        kb, nb = sense_one_grid(i, pose, signal, puck, vision ** 2, cos_half, sense ** 2,
+                                sense ** 2, -1, rg, pg,
                                 *b, np.zeros(m, dtype=np.int64))
         assert (ka, na) == (kb, nb)
         assert np.array_equal(a[0][:ka], b[0][:kb]) and np.array_equal(a[1][:na], b[1][:nb])

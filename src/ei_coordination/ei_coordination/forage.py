@@ -32,6 +32,9 @@ from numba import njit
 
 #: ``Units.HUGE``: v_Avoid_va's magnitude inside the safety zone
 HUGE = 99999999999999.0
+#: an obstacle whose direction's cosine with the goal's is below -BEHIND_MARGIN is behind
+#: it (more than 90 deg off) beyond any rounding of ``atan2`` and ``best_turn``
+BEHIND_MARGIN = 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -60,10 +63,15 @@ def avoid_and_swirl(robot_offset, robot_mask, radius, a_sphere, a_safety, s_sphe
       linearly to 0 at the sphere; the sum is set to the largest single magnitude.
 
     An obstacle beyond both spheres, which adds nothing to either, is skipped before any
-    square root."""
+    square root; and one clearly behind the goal direction (more than 90 deg off it by a
+    margin of 1e-9 in the cosine, a million times the rounding of either test) is left out
+    of the swirl before its ``atan2``: the exact test would leave it out too, so the sums
+    are the same numbers bit for bit (``tests/test_forage.py``), at about half the swirl's
+    arc tangents."""
     ax, ay, a_max, sx, sy, s_max = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     reach = max(a_sphere, s_sphere)
     far2 = (reach + radius) * (reach + radius)  # beyond both spheres: no sqrt needed
+    rx, ry = math.cos(ref), math.sin(ref)  # the goal direction, for the behind test
     for j in range(robot_offset.shape[0]):
         if not robot_mask[j]:
             continue
@@ -81,7 +89,7 @@ def avoid_and_swirl(robot_offset, robot_mask, radius, a_sphere, a_safety, s_sphe
             ax -= mag * ux
             ay -= mag * uy
             a_max = max(a_max, mag)
-        if r < s_sphere:
+        if r < s_sphere and ox * rx + oy * ry >= -BEHIND_MARGIN * d:
             t = math.atan2(oy, ox)
             turn = -best_turn(ref, t)
             if abs(turn) < math.pi / 2:

@@ -214,6 +214,8 @@ class ConflictEvent:
     weight (0 for selectors that ignore fuel).
     """
 
+    # (`duplicates` pairs this field list with experiments.analyze.Test's by shape alone:
+    # two different records whose fields happen to line up, nothing to share)
     robot: int
     index: int
     method: Method

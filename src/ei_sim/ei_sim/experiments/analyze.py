@@ -271,6 +271,7 @@ def ceilings(groups: dict, checkpoints: Sequence[str]) -> dict[tuple[str, int, s
 
 @dataclass(frozen=True)
 class Test:
+    # (the same shape as records.ConflictEvent's fields to `duplicates`: unrelated records)
     claim: Claim
     checkpoint: str
     robots: str  # a group size, or "all" for the pooled test

@@ -34,6 +34,7 @@ from ei_coordination.controller import (
     P_W,
     Controller,
     RobotBatch,
+    contacts_read,
     perceive_one,
 )
 from ei_coordination.methods.core import write_command
@@ -53,6 +54,7 @@ from ei_sim.world.sensing import (
     Sensors,
     cone_window,
     puck_in_view,
+    robot_kept,
     sense_one,
     sort_ids,
 )
@@ -104,8 +106,11 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
                                              p_cidx), p_xy)
     n_starts = 0
     for i in range(pose.shape[0]):
+        near2, keep = contacts_read(records[i], params, sense_range2)
         if grids is not None:
-            # sensing.sense_one_grid, written out: numba counts a reference for every array
+            # sensing.sense_one_grid, written out (kept twice on purpose: that one is the
+            # reference tests/test_grid.py holds the scan to, this one the fast path; folding
+            # them costs the refcounts below): numba counts a reference for every array
             # handed to an inlined function, each call (14 arrays: 0.07 us a robot, a
             # quarter of the grid's sensing at 1,000 robots); tests/test_grid.py holds
             # sense_one_grid to the scan and this loop's trial to the scans' trial
@@ -123,9 +128,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
             for row in range(y0 * r_nc, y1 * r_nc, r_nc):
                 for t in range(r_start[row + x0], r_start[row + x1]):
                     j = r_items[t]
-                    ox, oy = r_xy[t, 0] - x, r_xy[t, 1] - y
                     robot_ids[n] = j
-                    n += (j != i) & (ox * ox + oy * oy <= sense_range2)
+                    n += robot_kept(i, j, r_xy[t, 0] - x, r_xy[t, 1] - y, sense_range2, near2, keep)
             sort_ids(puck_ids, k)
             sort_ids(robot_ids, n)
             for c in range(k):
@@ -137,7 +141,8 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
                 robot_signal[c] = signal[j]
         else:
             k, n = sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov,
-                             sense_range2, puck_offset, robot_offset, robot_signal, robot_ids)
+                             sense_range2, near2, keep, puck_offset, robot_offset, robot_signal,
+                             robot_ids)
         h = nearest(pose[i, 0], pose[i, 1], homes)
         home_i[0], home_i[1] = home_pts[h, 0] - pose[i, 0], home_pts[h, 1] - pose[i, 1]
         if perceive_one(i, tick, pose[i], carrying[i] >= 0, home_i, fuel[i], puck_offset[:k],

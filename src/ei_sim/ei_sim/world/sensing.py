@@ -42,6 +42,15 @@ def robot_sensed(i, j, ox, oy, sense_range2):
     return j != i and ox * ox + oy * oy <= sense_range2
 
 
+@njit(cache=True, inline="always")
+def robot_kept(i, j, ox, oy, sense_range2, near2, keep):
+    """Robot j at offset (ox, oy), sensed by robot i, and one its controller reads
+    (``controller.contacts_read``: within ``near2``, or robot ``keep`` anywhere in range)?
+    Without branches (bitwise on the three tests)."""
+    d2 = ox * ox + oy * oy
+    return (j != i) & ((d2 <= near2) | ((j == keep) & (d2 <= sense_range2)))
+
+
 @njit(cache=True)
 def _sense_kernel(pose, vel, signal, puck_pos, puck_state, vision_range, cos_half_fov, sense_range):
     """Every robot's observation, dense: one column per puck and per robot, masked."""
@@ -71,11 +80,12 @@ def _sense_kernel(pose, vel, signal, puck_pos, puck_state, vision_range, cos_hal
 
 @njit(cache=True, inline="always")
 def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov, sense_range2,
-              puck_offset, robot_offset, robot_signal, robot_ids):
+              near2, keep, puck_offset, robot_offset, robot_signal, robot_ids):
     """Robot i's contacts, compacted: the offsets of the pucks it sees, and the offsets,
-    signals and ids of the robots it senses, in object-index order (the dense
-    observation's columns with the masked ones dropped), written to the first rows of
-    the out arrays.  Returns their numbers (K, L)."""
+    signals and ids of the robots it senses and its controller reads (:func:`robot_kept`;
+    ``near2 = sense_range2``, ``keep = -1``: every robot it senses), in object-index order
+    (the dense observation's columns with the masked and unread ones dropped), written to
+    the first rows of the out arrays.  Returns their numbers (K, L)."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
     n_pucks = n_robots = 0
@@ -86,7 +96,7 @@ def sense_one(i, pose, signal, puck_pos, puck_state, vision_range2, cos_half_fov
             n_pucks += 1
     for j in range(pose.shape[0]):
         ox, oy = pose[j, 0] - x, pose[j, 1] - y
-        if robot_sensed(i, j, ox, oy, sense_range2):
+        if robot_kept(i, j, ox, oy, sense_range2, near2, keep):
             robot_offset[n_robots, 0], robot_offset[n_robots, 1] = ox, oy
             robot_signal[n_robots] = signal[j]
             robot_ids[n_robots] = j
@@ -142,8 +152,8 @@ def sort_ids(ids, n):
 
 @njit(cache=True, inline="always")
 def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense_range2,
-                   robot_grid, puck_grid, puck_offset, robot_offset, robot_signal, robot_ids,
-                   puck_ids):
+                   near2, keep, robot_grid, puck_grid, puck_offset, robot_offset, robot_signal,
+                   robot_ids, puck_ids):
     """``sense_one`` through the neighbour grids (:mod:`ei_sim.world.grid`): the same
     rows in the same (index) order.  ``robot_grid`` and ``puck_grid`` are (start, items,
     xy, cell, nc, reach), ``xy`` the objects' positions in ``items`` order
@@ -151,7 +161,8 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     ``puck_ids`` is scratch.  The candidates are tested on ``xy`` (the same numbers as
     ``pose``'s and ``puck_pos``'s, read in order), the contacts' indices collected, sorted
     into ascending order, then their rows written (the same subtractions as the
-    scan's)."""
+    scan's).  The headless runner has this loop written out (``runner._sense_and_perceive``,
+    which says why); this function is the reference the tests hold it to."""
     x, y = pose[i, 0], pose[i, 1]
     hx, hy = math.cos(pose[i, 2]), math.sin(pose[i, 2])
     start, items, xy, cell, nc, reach = puck_grid
@@ -170,9 +181,8 @@ def sense_one_grid(i, pose, signal, puck_pos, vision_range2, cos_half_fov, sense
     for row in range(y0 * nc, y1 * nc, nc):
         for t in range(start[row + x0], start[row + x1]):
             k = items[t]
-            ox, oy = xy[t, 0] - x, xy[t, 1] - y
             robot_ids[n_robots] = k
-            n_robots += (k != i) & (ox * ox + oy * oy <= sense_range2)
+            n_robots += robot_kept(i, k, xy[t, 0] - x, xy[t, 1] - y, sense_range2, near2, keep)
     sort_ids(puck_ids, n_pucks)
     sort_ids(robot_ids, n_robots)
     for j in range(n_pucks):
