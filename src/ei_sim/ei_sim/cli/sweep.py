@@ -174,7 +174,9 @@ def describe_plan(spec: SweepSpec, out: Path, todo: int, done_before: int) -> st
              + f" = {len(spec)} trials of "
              f"{spec.duration_s:g} s (checkpoints {', '.join(f'{c:g}' for c in spec.checkpoints_s)} s)",
              f"  group sizes {sizes}; config hash {spec.config_hash}",
-             *([f"  [vary] {', '.join(spec.variants[0].values)}"] if spec.variants else []),
+             # every field some variant sets ([[variants]] blocks may set different ones)
+             *([f"  [vary] {', '.join(dict.fromkeys(k for v in spec.variants for k in v.values))}"]
+               if spec.variants else []),
              f"  output {out / RESULTS}: {done_before} done, {todo} to run"]
     by_cost: dict[str, list[str]] = {}
     for p in spec.points:
