@@ -121,3 +121,40 @@ def test_a_report_of_no_sweep_is_one_line_and_exit_2(tmp_path):
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "where_ei_works.py"), "--report", str(tmp_path)],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "results.csv" in out.stderr
+
+
+def test_the_proposal_runs_on_seeds_the_map_never_used(tmp_path):
+    """Item 3: the proposal's spec (seeds 100-109, every group size of Figure 2, the
+    default world and the centre home, each as shipped and as proposed) and its table on
+    synthetic rows: EI as proposed as good as Repel, as shipped at 60 %."""
+    import csv
+
+    from ei_sim.experiments.spec import parse_spec
+
+    spec = parse_spec(wew.proposal_spec_text(), source="t")
+    map_seeds = set(parse_spec(wew.spec_text(), source="t").seeds)
+    assert set(spec.seeds) == set(range(100, 110)) and not set(spec.seeds) & map_seeds
+    assert sorted({p.robots for p in spec.points}) == [3, 5, 15, 25, 35, 39]
+    homes = [v.base.world.home_at for v in spec.variants]
+    assert [tuple(h[0]) if h and isinstance(h[0], (list, tuple)) else tuple(h) for h in homes] == \
+        [(0.12, 0.12), (0.12, 0.12), (0.5, 0.5), (0.5, 0.5)]
+    for (name, values), v in zip(wew.proposal_points(), spec.variants):
+        assert ("proposed" in name) == all(v.values.get(k) == x for k, x in wew.PROPOSAL.items())
+    rows = []
+    for (name, values), v in zip(wew.proposal_points(), spec.variants):
+        for n in (3, 39):
+            for seed in range(100, 104):
+                best = 20 + seed % 5
+                ei = best if "proposed" in name else round(0.6 * best)
+                for sel, d in (("noise", 5), ("aggression", 6), ("repel", best), ("ei", ei), ("aei", ei)):
+                    rows.append({"config_hash": v.config_hash, "robots": str(n), "seed": str(seed),
+                                 "selector": sel, "delivered_at_600": str(d // 2),
+                                 "delivered_at_1200": str(d)})
+    with (tmp_path / "results.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    text = wew.proposal_report(tmp_path)
+    assert "| default world, proposed | 39 | repel 21.5 | ei | 21.5 | 1.00 [1.00, 1.00] |" in text
+    assert "| centre home, as shipped | 3 | repel 21.5 | aei | 13.0 | 0.60" in text
+    assert text.count("| yes |") == 8 and text.count("| no |") == 8
