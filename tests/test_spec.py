@@ -155,7 +155,7 @@ def test_a_file_wins_over_a_preset_and_unknown_names_list_presets(tmp_path: Path
     monkeypatch.chdir(tmp_path)
     (tmp_path / "quick").write_text(TINY)
     assert locate("quick")[2] == "quick"
-    with pytest.raises(SpecError, match="presets: calibrate, fig2a, fig2b, fig2c, quick"):
+    with pytest.raises(SpecError, match="presets: calibrate, fig2a, fig2b, fig2c, quick, where-ei-works"):
         locate("no-such-sweep")
 
 

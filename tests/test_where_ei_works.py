@@ -39,6 +39,10 @@ def test_the_committed_spec_is_the_script_s_and_loads():
     assert path.read_text() == wew.spec_text()
     spec = load_spec(str(path))
     assert len(spec.variants) == 48 and len(spec.seeds) == 10 and len(spec.points) == 18
+    # and the shipped preset (`ei-forage sweep where-ei-works`) is the same design
+    preset = ROOT / "src" / "ei_sim" / "ei_sim" / "presets" / "where-ei-works.toml"
+    assert preset.read_text() == wew.spec_text()
+    assert [v.config_hash for v in load_spec("where-ei-works").variants] == [v.config_hash for v in spec.variants]
 
 
 BASE = 'name = "t"\nrobots = [3]\nselectors = ["ei"]\ncosts = ["none"]\ntrials = 1\n'
