@@ -260,9 +260,13 @@ def test_a_late_robot_host_is_refused_with_one_line(ros_domain, shared_key):
     running is refused at once (the book is closed), one line, exit 2 (today's main
     waited and exited 1; after the end it took the "over" announcement for garbage)."""
     pytest.importorskip("rclpy")
-    sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "300", "--remote-robots",
-                                  "2", "--domain-id", str(ros_domain), "--peers", "127.0.0.1",
-                                  "--join-timeout", "60", "-v"],
+    # the trial on its own clock (--realtime: 15 s of wall time, however fast the machine),
+    # so the late host, a new process that takes a few seconds to start and discover, asks
+    # while it runs; a 300 s lockstep trial was over in about 3 s on an idle machine and the
+    # late host then heard no simulator at all (exit 1)
+    sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "15", "--realtime",
+                                  "--remote-robots", "2", "--domain-id", str(ros_domain),
+                                  "--peers", "127.0.0.1", "--join-timeout", "60", "-v"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         first = _robots(ros_domain, "2")
