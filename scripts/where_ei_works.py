@@ -91,11 +91,17 @@ def spec_text() -> str:
              'robots = [15, 25, 39]',
              'selectors = ["noise", "aggression", "repel", "ei", "rnd", "aei"]',
              'costs = ["none"]', 'trials = 10', 'duration_s = 1200', 'checkpoints_s = [600, 1200]', '']
-    for label, values in design():
+    return "\n".join(lines + _variant_blocks(design()))
+
+
+def _variant_blocks(points: list[tuple[str, dict]]) -> list[str]:
+    """The spec's ``[[variants]]`` blocks, one a point, each headed by its label."""
+    lines = []
+    for label, values in points:
         lines.append(f"[[variants]]  # {label}")
         lines += [f'"{k}" = {_toml(v)}' for k, v in values.items()]
         lines.append("")
-    return "\n".join(lines)
+    return lines
 
 
 FIXED = ("noise", "aggression", "repel")
@@ -212,11 +218,12 @@ def report(d: Path) -> tuple[str, list[dict], list[tuple[str, float]]]:
 
     table = read_table(d / "results.csv")
     rows = [dict(zip(table.header, r)) for r in table.rows]
-    recs = cells(rows)
+    label = labels_of(spec_text(), design())
+    recs = cells(rows, label)
     eff = effects(recs)
     rank = ranking(eff)
     # beside EI, the other two learners' R (reported, not part of the rules)
-    other = {s: {(r["point"], r["robots"]): r for r in cells(rows, learner=s)} for s in ("aei", "rnd")}
+    other = {s: {(r["point"], r["robots"]): r for r in cells(rows, label, learner=s)} for s in ("aei", "rnd")}
     lines = ["# Where EI works: the map", "",
              f"From `{d / 'results.csv'}` ({len(rows)} trials) by `scripts/where_ei_works.py --report "
              f"{d}`, by the rules of docs/where_ei_works.md.  R = EI's deliveries at 20 minutes over the "
@@ -326,11 +333,7 @@ def proposal_spec_text() -> str:
              'selectors = ["noise", "aggression", "repel", "ei", "aei"]',
              'costs = ["none"]', 'trials = 10', f'seed_base = {PROPOSAL_SEED_BASE}', 'duration_s = 1200',
              'checkpoints_s = [600, 1200]', '']
-    for label, values in proposal_points():
-        lines.append(f"[[variants]]  # {label}")
-        lines += [f'"{k}" = {_toml(v)}' for k, v in values.items()]
-        lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines + _variant_blocks(proposal_points()))
 
 
 def proposal_report(d: Path) -> str:
@@ -347,9 +350,9 @@ def proposal_report(d: Path) -> str:
              "| world, rule | robots | best fixed | learner | mean | R [95 %] | TOST p | works | 10 min: learner / best |",
              "| --- | ---: | --- | --- | ---: | --- | ---: | --- | --- |"]
     recs = {s: cells(rows, label, learner=s) for s in PROPOSAL_LEARNERS}
+    order = [p for p, _ in proposal_points()]
     for r in sorted((r | {"learner": s} for s, rs in recs.items() for r in rs),
-                    key=lambda r: ([p for p, _ in proposal_points()].index(r["point"]), r["robots"],
-                                   PROPOSAL_LEARNERS.index(r["learner"]))):
+                    key=lambda r: (order.index(r["point"]), r["robots"], PROPOSAL_LEARNERS.index(r["learner"]))):
         works = "ceiling" if r["ceiling"] else ("yes" if r["works"] else "no")
         lines.append(f"| {r['point']} | {r['robots']} | {r['best']} {r['best_mean']:.1f} | {r['learner']} | "
                      f"{r['ei']:.1f} | {r['r']:.2f} [{r['r_low']:.2f}, {r['r_high']:.2f}] | "
