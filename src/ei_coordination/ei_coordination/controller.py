@@ -149,21 +149,30 @@ class RobotBatch:
 
 
 @njit(cache=True, inline="always")
-def contacts_read(r, params, sense_range2):
+def near_range2(params, sense_range2):
+    """The range (squared, centre to centre) within which :func:`perceive_one` reads every
+    robot it senses: the control system's spheres (the avoid and swirl schemas skip an
+    obstacle whose rim is beyond both, ``forage.avoid_and_swirl``) or the detector's range,
+    whichever is larger, and no more than the sensing range.  The same for every robot of
+    a batch: computed once a tick."""
+    tp, dp = params[K_TASK][0], params[K_DETECT][0]
+    reach = max(tp.avoid_sphere, tp.swirl_sphere) + tp.grip_offset  # avoid_and_swirl's far2
+    return min(sense_range2, max(reach * reach, dp.range2))
+
+
+@njit(cache=True, inline="always")
+def contacts_read(r, near2, sense_range2):
     """Which of the robots within ``sense_range2`` (squared) :func:`perceive_one` reads for
     the robot of memory record ``r``, so that a sensor may hand it those and no more and
-    give the same numbers (issue 33): every robot within the control system's spheres (the
-    avoid and swirl schemas skip an obstacle whose rim is beyond both, ``forage.avoid_and_swirl``)
-    or the detector's range, and also, to the whole sensing range, the robot a running
-    method is in conflict with (``methods.advance_one`` reads the level it displays) and,
-    while the aligned EI's tracker runs, every robot (``aligned.track_one`` looks for the
-    one it tracks and for the robots round it).  Returns (the range squared that holds for
-    every robot, the one robot kept to ``sense_range2``, or -1)."""
-    tp, dp = params[K_TASK][0], params[K_DETECT][0]
+    give the same numbers (issue 33): every robot within ``near2`` (:func:`near_range2`),
+    and also, to the whole sensing range, the robot a running method is in conflict with
+    (``methods.advance_one`` reads the level it displays) and, while the aligned EI's
+    tracker runs, every robot (``aligned.track_one`` looks for the one it tracks and for
+    the robots round it).  Returns (the range squared that holds for every robot, the one
+    robot kept to ``sense_range2``, or -1)."""
     if r.tr_phase == aligned.ACTIVE or r.tr_phase == aligned.PASSIVE:
         return sense_range2, -1
-    reach = max(tp.avoid_sphere, tp.swirl_sphere) + tp.grip_offset  # avoid_and_swirl's far2
-    return min(sense_range2, max(reach * reach, dp.range2)), (r.other if r.method >= 0 else -1)
+    return near2, (r.other if r.method >= 0 else -1)
 
 
 @njit(cache=True, inline="always")

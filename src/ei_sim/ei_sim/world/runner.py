@@ -35,6 +35,7 @@ from ei_coordination.controller import (
     Controller,
     RobotBatch,
     contacts_read,
+    near_range2,
     perceive_one,
 )
 from ei_coordination.methods.core import write_command
@@ -104,9 +105,10 @@ def _sense_and_perceive(tick, pose, signal, puck_pos, puck_state, fuel, carrying
         gather(pose, r_items, build_grid(pose, carrying, -1, r_cell, r_nc, r_start, r_items, r_cidx), r_xy)
         gather(puck_pos, p_items, build_grid(puck_pos, puck_state, _FREE, p_cell, p_nc, p_start, p_items,
                                              p_cidx), p_xy)
+    read2 = near_range2(params, sense_range2)  # what every robot's controller reads
     n_starts = 0
     for i in range(pose.shape[0]):
-        near2, keep = contacts_read(records[i], params, sense_range2)
+        near2, keep = contacts_read(records[i], read2, sense_range2)
         if grids is not None:
             # sensing.sense_one_grid, written out (kept twice on purpose: that one is the
             # reference tests/test_grid.py holds the scan to, this one the fast path; folding
