@@ -118,11 +118,12 @@ def test_the_report_writes_the_map(tmp_path):
     assert (tmp_path / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_a_report_of_no_sweep_is_one_line_and_exit_2(tmp_path):
+@pytest.mark.parametrize("flag", ["--report", "--proposal"])
+def test_a_report_of_no_sweep_is_one_line_and_exit_2(tmp_path, flag):
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "where_ei_works.py"), "--report", str(tmp_path)],
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "where_ei_works.py"), flag, str(tmp_path)],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "results.csv" in out.stderr
 
@@ -162,3 +163,18 @@ def test_the_proposal_runs_on_seeds_the_map_never_used(tmp_path):
     assert "| default world, proposed | 39 | repel 21.5 | ei | 21.5 | 1.00 [1.00, 1.00] |" in text
     assert "| centre home, as shipped | 3 | repel 21.5 | aei | 13.0 | 0.60" in text
     assert text.count("| yes |") == 8 and text.count("| no |") == 8
+
+
+def test_the_committed_specs_are_not_rewritten(tmp_path):
+    """--write-spec and --write-proposal-spec refuse an existing file: one line, exit 2
+    (the design is committed before its runs; a rewrite would hide a change)."""
+    import subprocess
+    import sys
+
+    for flag in ("--write-spec", "--write-proposal-spec"):
+        target = tmp_path / "spec.toml"
+        target.write_text("the committed one")
+        out = subprocess.run([sys.executable, str(ROOT / "scripts" / "where_ei_works.py"), flag, str(target)],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and "not rewritten" in out.stderr, flag
+        assert target.read_text() == "the committed one"
