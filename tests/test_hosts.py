@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
@@ -134,17 +135,22 @@ def test_messages_round_trip_and_refuse_garbage():
             TrialAnnouncement.from_json(json.dumps(dict(d, **{key: value})))
 
 
-def test_network_env():
+def test_network_env(tmp_path):
     from ei_ros.dds import HOSTS_PROFILE, network_env
 
-    base = {"PATH": "/bin", "ROS_LOCALHOST_ONLY": "1"}
+    base = {"PATH": "/bin", "ROS_LOCALHOST_ONLY": "1", "ROS_LOG_DIR": str(tmp_path)}
     e = network_env(9, None, base)
     assert e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and "ROS_STATIC_PEERS" not in e
-    assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == str(HOSTS_PROFILE) and HOSTS_PROFILE.exists()
+    # the hosts' profile: HOSTS_PROFILE's writer times, and Fast DDS's log in ROS's log dir
+    profile = Path(e["FASTDDS_DEFAULT_PROFILES_FILE"])
+    assert profile.parent == tmp_path and HOSTS_PROFILE.exists()
+    text = profile.read_text()
+    assert "<heartbeat_period><sec>0</sec><nanosec>50000000</nanosec>" in text
+    assert f"<value>{tmp_path / 'fastdds.log'}</value>" in text
     e = network_env(9, ["10.0.0.2", "b"], dict(base, FASTDDS_DEFAULT_PROFILES_FILE="/mine.xml"))
     assert e["ROS_STATIC_PEERS"] == "10.0.0.2;b" and e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == "/mine.xml" and "ROS_LOCALHOST_ONLY" not in e
-    assert os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") != str(HOSTS_PROFILE)  # no side effect
+    assert os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") != str(profile)  # no side effect
 
 
 # ------------------------------------------------------------------ bad input

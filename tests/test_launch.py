@@ -499,6 +499,39 @@ def test_remove_stale_segments_keeps_files_in_use():
         stale.unlink(missing_ok=True)
 
 
+_FAST_DDS_ERROR = """
+import rclpy
+rclpy.init()
+try:
+    rclpy.create_node("x")  # domain 240: Fast DDS logs "Calculated port number is too high"
+except Exception:
+    pass
+"""
+
+
+@pytest.mark.parametrize("ours", [True, False])
+def test_fast_dds_logs_to_ros_log_dir_not_to_stderr(tmp_path, ours):
+    """A process of our runs (isolated_env's environment) has Fast DDS's own errors in
+    ROS 2's log directory, fastdds.log, and none on its stderr, where our commands print
+    their one line; without our profile the same error is on stderr (Fast DDS's default:
+    what one of four robot hosts started at once printed before its refusal)."""
+    from ei_ros.dds import isolated_env
+
+    base = dict(os.environ, ROS_LOG_DIR=str(tmp_path))
+    base.pop("FASTDDS_DEFAULT_PROFILES_FILE", None)
+    env = isolated_env(240, base) if ours else dict(base, ROS_DOMAIN_ID="240")
+    r = subprocess.run([sys.executable, "-c", _FAST_DDS_ERROR], env=env, capture_output=True,
+                       text=True, timeout=60)
+    log = tmp_path / "fastdds.log"
+    words = "Calculated port number is too high"
+    if ours:
+        assert words not in r.stderr and "Error]" not in r.stderr, r.stderr
+        assert words in log.read_text()
+    else:
+        assert words in r.stderr
+        assert not log.exists()
+
+
 def test_the_composed_recorder_writes_the_recorder_process_bag(token, tmp_path):
     """``--recorder composed`` (the bag written in the simulator's process from what its
     node sends and gets): the same topics, counts, log times and messages as the bag of

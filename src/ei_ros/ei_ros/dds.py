@@ -15,8 +15,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "fastdds_segments", "isolated_env", "network_env", "pick_domain_id",
-           "remove_segments", "remove_stale_segments", "shm_cleanup"]
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "FASTDDS_LOG", "HOSTS_PROFILE", "adopt_profile",
+           "domain_in_use", "fastdds_profile", "fastdds_segments", "isolated_env", "network_env",
+           "pick_domain_id", "remove_segments", "remove_stale_segments", "ros_log_dir",
+           "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
 DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
@@ -25,6 +27,11 @@ DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS
 #: loss makes a lockstep run some 50 times faster (docs/hosts.md)
 HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
+#: the file, in ROS 2's log directory, that Fast DDS's own log of our runs goes to
+#: (docs/ros.md, "Fast DDS's own log"): its errors, such as the shared-memory port races of
+#: many participants starting at once, which it recovers from, stay off the user's stderr
+FASTDDS_LOG = "fastdds.log"
+_PROFILE_VARIABLE = "FASTDDS_DEFAULT_PROFILES_FILE"
 
 
 # ------------------------------------------------------------------ isolation
@@ -70,13 +77,20 @@ def pick_domain_id(lo: int = DOMAIN_RANGE[0], hi: int = DOMAIN_RANGE[1],
     return rng.choice(candidates)
 
 
-def isolated_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
-    """An environment for a child process of a run isolated in ``domain_id``."""
+def isolated_env(domain_id: int, base: dict[str, str] | None = None, *,
+                 hosts: bool = False) -> dict[str, str]:
+    """An environment for a child process of a run isolated in ``domain_id``; its Fast DDS
+    profile is :func:`fastdds_profile`'s (``hosts``: with :data:`HOSTS_PROFILE`'s settings)
+    unless ``FASTDDS_DEFAULT_PROFILES_FILE`` names one already."""
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
+    if _PROFILE_VARIABLE not in env:
+        profile = fastdds_profile(env, hosts=hosts)
+        if profile is not None:
+            env[_PROFILE_VARIABLE] = str(profile)
     return env
 
 
@@ -89,8 +103,7 @@ def network_env(domain_id: int, peers: list[str] | None = None,
     multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through; the
     writers' heartbeat comes from :data:`HOSTS_PROFILE` unless
     ``FASTDDS_DEFAULT_PROFILES_FILE`` names a profile already."""
-    env = isolated_env(domain_id, base)
-    env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(HOSTS_PROFILE))
+    env = isolated_env(domain_id, base, hosts=True)
     if peers:
         env["ROS_STATIC_PEERS"] = ";".join(peers)
     else:
@@ -99,11 +112,62 @@ def network_env(domain_id: int, peers: list[str] | None = None,
 
 
 def adopt_profile(env: dict[str, str]) -> None:
-    """Give this process the Fast DDS profile of ``env`` (a :func:`network_env`) for good:
-    Fast DDS reads it when the process's first participant is made (at its first node,
-    after rclpy.init), so it cannot be set only around init like the discovery variables."""
-    if "FASTDDS_DEFAULT_PROFILES_FILE" in env:
-        os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", env["FASTDDS_DEFAULT_PROFILES_FILE"])
+    """Give this process the Fast DDS profile of ``env`` (an :func:`isolated_env` or
+    :func:`network_env`) for good: Fast DDS reads it when the process's first participant is
+    made (at its first node, after rclpy.init), so it cannot be set only around init like
+    the discovery variables."""
+    if _PROFILE_VARIABLE in env:
+        os.environ.setdefault(_PROFILE_VARIABLE, env[_PROFILE_VARIABLE])
+
+
+# ------------------------------------------------------------ Fast DDS's own log
+
+
+def ros_log_dir(env: dict[str, str] | None = None) -> Path:
+    """ROS 2's log directory, by rcl's own rule: ``ROS_LOG_DIR``, else ``ROS_HOME``/log,
+    else ~/.ros/log."""
+    env = os.environ if env is None else env
+    if env.get("ROS_LOG_DIR"):
+        return Path(env["ROS_LOG_DIR"]).expanduser()
+    home = Path(env["ROS_HOME"]).expanduser() if env.get("ROS_HOME") else Path.home() / ".ros"
+    return home / "log"
+
+
+def _profile_text(log: Path, hosts: bool) -> str:
+    from xml.sax.saxutils import escape
+
+    body = HOSTS_PROFILE.read_text() if hosts else (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<dds xmlns="http://www.eprosima.com">\n</dds>\n')
+    section = ("  <!-- written by ei_ros.dds (docs/ros.md, \"Fast DDS's own log\"): Fast DDS's"
+               " log goes to a file, not to stderr -->\n"
+               "  <log>\n    <use_default>FALSE</use_default>\n    <consumer>\n"
+               "      <class>FileConsumer</class>\n"
+               f"      <property><name>filename</name><value>{escape(str(log))}</value></property>\n"
+               "      <property><name>append</name><value>TRUE</value></property>\n"
+               "    </consumer>\n  </log>\n")
+    head, tail = body.rsplit("</dds>", 1)
+    return head + section + "</dds>" + tail
+
+
+def fastdds_profile(env: dict[str, str] | None = None, *, hosts: bool = False) -> Path | None:
+    """The Fast DDS profile of our runs' processes, written once into ROS 2's log directory
+    (:func:`ros_log_dir`): Fast DDS's log goes to :data:`FASTDDS_LOG` beside it, appended,
+    instead of stderr, where our commands print one line for what went wrong; ``hosts``
+    adds :data:`HOSTS_PROFILE`'s reliable-writer times.  None if the directory cannot be
+    written (Fast DDS then logs to stderr, as by default)."""
+    folder = ros_log_dir(env)
+    path = folder / ("ei_fastdds_hosts.xml" if hosts else "ei_fastdds.xml")
+    text = _profile_text(folder / FASTDDS_LOG, hosts)
+    try:
+        if path.is_file() and path.read_text() == text:
+            return path
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(text)
+        os.replace(tmp, path)  # another process writing the same text at once is harmless
+    except OSError:
+        return None
+    return path
 
 
 # ------------------------------------------------- Fast DDS shared memory files
@@ -126,14 +190,9 @@ def _open_shm_files() -> set[str]:
     for pid in os.listdir("/proc"):
         if not pid.isdigit():
             continue
-        try:
-            with open(f"/proc/{pid}/maps") as f:
-                for line in f:
-                    i = line.find("/dev/shm/")
-                    if i >= 0:
-                        used.add(line[i + 9:].split()[0])
-        except OSError:
-            pass
+        # the open files first, then the mappings: a process starting now opens a segment,
+        # maps it and closes it, so a file that is no longer open was mapped before the
+        # second read (maps first could miss one opened before it and closed after it)
         try:
             for fd in os.listdir(f"/proc/{pid}/fd"):
                 try:
@@ -142,6 +201,14 @@ def _open_shm_files() -> set[str]:
                     continue
                 if target.startswith("/dev/shm/"):
                     used.add(target[9:])
+        except OSError:
+            pass
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                for line in f:
+                    i = line.find("/dev/shm/")
+                    if i >= 0:
+                        used.add(line[i + 9:].split()[0])
         except OSError:
             pass
     return used

@@ -358,8 +358,7 @@ class _Launch:
         self.t_start = time.monotonic()
         self.domain = pick_domain_id() if domain_id is None else domain_id
         env = network_env(self.domain, opts.peers) if self.remote else isolated_env(self.domain)
-        if self.remote:
-            adopt_profile(env)
+        adopt_profile(env)  # this process's participant too: Fast DDS's log off stderr
         env.setdefault("EI_LAUNCH_ID", secrets.token_hex(8))
         self.env = env
         self.run_token = secrets.randbelow(MAX_RUN_TOKEN)  # the run's messages carry it (codecs.robot)
