@@ -140,6 +140,35 @@ def all_blocks() -> list[Block]:
     return blocks
 
 
+#: the subcommands that start ROS 2 participants: a page with one of them runs in the
+#: test suite's serial ROS tier, the other pages in its parallel tier
+ROS_SUBCOMMANDS = ("launch", "robots", "replay", "demo")
+
+
+def _starts_ros(command: str) -> bool:
+    try:
+        words = shlex.split(command, comments=True)
+    except ValueError:
+        words = command.split()
+    return (len(words) > 1 and words[0] == "ei-forage" and words[1] in ROS_SUBCOMMANDS) or \
+        "--foxglove" in words
+
+
+def page_of(b: Block) -> str:
+    return b.source.partition(":")[0]
+
+
+def runnable_pages() -> dict[str, bool]:
+    """The pages with runnable blocks, in order, each with whether one of its commands
+    starts ROS 2 (``--only PAGE:`` runs one page's blocks)."""
+    pages: dict[str, bool] = {}
+    for b in all_blocks():
+        if b.mode.startswith("run"):
+            page = page_of(b)
+            pages[page] = pages.get(page, False) or any(_starts_ros(c) for c in b.commands)
+    return pages
+
+
 def shorten(command: str, short: float) -> str:
     """``ei-forage sim|launch|demo`` with ``--duration`` at most ``short`` seconds."""
     try:
@@ -210,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         with tempfile.TemporaryDirectory(prefix="ei_check_docs_") as tmp:
             for b in runnable:  # one scratch folder a page: its blocks run in order there
-                work = Path(tmp) / b.source.partition(":")[0].replace("/", "_")
+                work = Path(tmp) / page_of(b).replace("/", "_")
                 if not work.exists():
                     work.mkdir()
                     for name in (".venv", "scripts"):

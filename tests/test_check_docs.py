@@ -53,11 +53,28 @@ def test_durations_are_shortened_unless_run_as_written(check_docs):
     assert s("ei-forage report run.mcap", 10) == "ei-forage report run.mcap"
 
 
+def _pages():
+    """The pages to run, one test each: those that start ROS 2 in the serial ROS tier, the
+    others in the parallel tier (about half of the whole check's 77 s)."""
+    return [pytest.param(page, marks=[pytest.mark.ros] if ros else [], id=page)
+            for page, ros in load_script("check_docs").runnable_pages().items()]
+
+
+def test_pages_that_start_ros_are_told_apart(check_docs):
+    pages = check_docs.runnable_pages()
+    assert pages["docs/ros.md"] and pages["docs/replay.md"] and pages["README.md"]
+    assert not pages["docs/configuration.md"] and not pages["docs/game.md"]
+    assert check_docs._starts_ros("ei-forage replay run.mcap --rate 2")
+    assert not check_docs._starts_ros("ei-forage report run.mcap --out run_report")
+
+
 @pytest.mark.slow
-@pytest.mark.ros
-def test_the_documented_commands_run(ros_domain):
-    """The whole check (about 3 minutes with the kernels cached): every runnable block."""
-    r = subprocess.run([sys.executable, str(SCRIPT), "--short", "5"], capture_output=True,
-                       text=True, timeout=1500)
+@pytest.mark.parametrize("page", _pages())
+def test_the_documented_commands_run(page, request):
+    """Every runnable block of the page, in order, in a scratch folder of the page's own."""
+    if request.node.get_closest_marker("ros"):
+        request.getfixturevalue("ros_domain")  # its own ROS domain, /dev/shm cleaned after
+    r = subprocess.run([sys.executable, str(SCRIPT), "--short", "5", "--only", f"{page}:"],
+                       capture_output=True, text=True, timeout=1500)
     assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
-    assert "check_docs: ok" in r.stdout
+    assert "check_docs: ok" in r.stdout and not r.stdout.startswith("check_docs: 0 blocks")

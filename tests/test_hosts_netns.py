@@ -256,7 +256,11 @@ def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
     hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "-v"], env)
              for h, ids in SPLIT.items()}
     code, out, err = finish(sim, 120)
-    sent = finish(evil, 60)[1]
+    ended = {h: finish(p, 30) for h, p in hosts.items()}
+    # the stranger was at it the whole run; SIGTERM: it stops and prints what it sent
+    # (it ran out its 60 s before, 40 s after everyone else had finished)
+    evil.terminate()
+    sent = finish(evil, 30)[1]
     assert code == 0, err
     assert out == _headless("20")
     assert "joined with robots 2" in err and "joined with robots 3" in err
@@ -266,8 +270,7 @@ def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
         assert f"/trial/join ({why})" in warning, warning
     replays = ["/trial/join (replayed)" in warning]
     assert json.loads(sent)["replayed"] > 0 and json.loads(sent)["forged"] > 0
-    for h, p in hosts.items():
-        rc, _, herr = finish(p, 30)
+    for h, (rc, _, herr) in ended.items():
         assert rc == 0, herr
         assert f"running robots {SPLIT[h]}" in herr and "the trial is over" in herr
         drops = host_drops_line(herr)

@@ -112,6 +112,10 @@ def test_replay_republishes_every_message_in_order(recorded, domain):
         _, err = proc.communicate()
         assert proc.returncode == 0, err
         assert "Traceback" not in err
+        # the bag's channels with no message (no robot died: /trial/dead_telemetry) have no
+        # subscriber here, and --wait-for-subscribers does not wait for them (it waited 20 s)
+        assert set(open_bag(recorded).topics()) - set(expected)
+        assert "no subscriber after" not in err, err
         for topic, msgs in expected.items():
             got = listener.received[topic]
             assert len(got) == len(msgs), (topic, len(got), len(msgs))

@@ -257,8 +257,9 @@ def play(p: Plan, options: Options, clock, live=None) -> ReplayStats:
                 print(f"replay: {p.reader.path}: {p.total} messages on {len(p.wanted)} topics, "
                       f"{p.span_s:.1f} s recorded, rate {options.rate:g}"
                       + (" (looping)" if options.loop else ""), file=sys.stderr)
-            if options.wait_subscribers is not None:
-                _wait_for_subscribers(pubs, options.wait_subscribers, options.quiet)
+            if options.wait_subscribers is not None:  # a topic with nothing to play: no wait
+                _wait_for_subscribers({t: pub for t, pub in pubs.items() if p.info[t].message_count},
+                                      options.wait_subscribers, options.quiet)
             _sleep_until(time.monotonic() + options.delay)
             if options.wait_viewer and live is not None:
                 _wait_for_viewer(live, options.quiet)
