@@ -49,10 +49,10 @@ test: $(STAMP)
 	$(PY) -m pytest -q -m "ros or netns or browser" || rc=$$?; \
 	exit $$rc
 
-# the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests);
-# `make test` still runs everything
+# the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests), on
+# TEST_JOBS workers like tier 1; `make test` still runs everything
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not (ros or netns or browser or fuzz or slow)"
+	$(PY) -m pytest -q -n $(TEST_JOBS) -m "not (ros or netns or browser or fuzz or slow)"
 
 bench: $(STAMP)
 	$(PY) scripts/bench_headless.py

@@ -29,11 +29,29 @@ from ei_sim.experiments.spec import load_spec
 from ei_sim.experiments.sweep import RESULTS, read_table, run_sweep
 
 PRESETS = ("fig2a", "fig2b", "fig2c")
-TARGET_S = 15 * 60
+TARGET_S = 10 * 60  # issue 33 (issue 23 had 15 min for 2,160 trials)
 
 
 def loadavg() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def rows_equal(new, committed) -> tuple[bool, list[str]]:
+    """Whether today's rows equal the committed ones (as sets) on every committed column,
+    and the columns today's rows add: a config field added since the rows were made, at
+    the default that reproduces them, is one more column, not a difference (what
+    scripts/check_results.py compares too)."""
+    from ei_coordination.config import HASH_NEUTRAL
+    from ei_sim.experiments.sweep import cell
+
+    added = [c for c in new.header if c not in committed.header]
+    if any(c not in new.header for c in committed.header) or any(
+            c not in HASH_NEUTRAL or {r[new.header.index(c)] for r in new.rows} != {cell(HASH_NEUTRAL[c])}
+            for c in added):
+        return False, added
+    at = [new.header.index(c) for c in committed.header]
+    mine = sorted([row[i] for i in at] for row in new.rows)
+    return mine == sorted(committed.rows), added
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,10 +83,11 @@ def main(argv: list[str] | None = None) -> int:
             if args.compare:
                 ref = Path(args.compare) / name / RESULTS
                 if ref.exists():
-                    a, b = read_table(out / RESULTS), read_table(ref)
-                    equal = a.header == b.header and sorted(a.rows) == sorted(b.rows)
+                    equal, added = rows_equal(read_table(out / RESULTS), read_table(ref))
                     same &= equal
                     line += f"; rows equal to {ref}: {'yes' if equal else 'NO'}"
+                    if added:  # a config field added since, at its neutral default
+                        line += f" (today's rows add the column(s) {', '.join(added)})"
                 else:
                     line += f"; no {ref} to compare with"
             print(line, flush=True)
