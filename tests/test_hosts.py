@@ -136,7 +136,7 @@ def test_messages_round_trip_and_refuse_garbage():
 
 
 def test_network_env(tmp_path):
-    from ei_ros.dds import HOSTS_PROFILE, network_env
+    from ei_ros.dds import HOSTS_PROFILE, isolated_env, network_env
 
     base = {"PATH": "/bin", "ROS_LOCALHOST_ONLY": "1", "ROS_LOG_DIR": str(tmp_path)}
     e = network_env(9, None, base)
@@ -151,6 +151,11 @@ def test_network_env(tmp_path):
     assert e["ROS_STATIC_PEERS"] == "10.0.0.2;b" and e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == "/mine.xml" and "ROS_LOCALHOST_ONLY" not in e
     assert os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") != str(profile)  # no side effect
+    # an environment holding our own local profile (a test's, a launcher's) gets the hosts'
+    local = isolated_env(9, base)["FASTDDS_DEFAULT_PROFILES_FILE"]
+    assert Path(local).name == "ei_fastdds.xml"
+    e = network_env(9, None, dict(base, FASTDDS_DEFAULT_PROFILES_FILE=local))
+    assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == str(profile)
 
 
 # ------------------------------------------------------------------ bad input
@@ -210,24 +215,25 @@ def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return p.returncode, err
 
 
-def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
+def test_refusals_on_both_sides(ros_domain, shared_key):
     """Robots 1-2 are expected from other hosts.  A host of another version, one asking
     for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one
     asking for robot 1 after another host got it are each refused: one line on the robot
-    host (exit 2) and one on the simulator's host.  Robot 2 never comes: the launcher
-    gives up after --join-timeout with one line, exit 2, and the waiting host hears it."""
+    host (exit 2) and one on the simulator's host; then robot 2's host joins and the trial
+    runs.  The join window is long (120 s) so that the refused hosts, four processes
+    started at once, are heard however loaded the machine is: with 20 s, at a load of 4-5,
+    one of them once started after the launcher had given up (the join timeout's own test
+    is the next one)."""
     pytest.importorskip("rclpy")
     domain = ros_domain
     sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10", "--remote-robots",
                                   "1-2", "--domain-id", str(domain), "--peers", "127.0.0.1",
-                                  "--join-timeout", "20"],
+                                  "--join-timeout", "120"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    first, refused = None, {}
+    first, second, refused = None, None, {}
     try:
-        # the four refused hosts start together once robot 1's host has joined (one after
-        # another, on a loaded machine the last one once came after the join timeout)
         first = follow(_robots(domain, "1", "-v"))
-        wait_line(first, "joined: running robots 1", 40)
+        wait_line(first, "joined: running robots 1", 60)
         refused = {"version": _robots(domain, "2", version=False), "ours": _robots(domain, "0"),
                    "absent": _robots(domain, "5"), "taken": _robots(domain, "1")}
         results = {k: _done(p) for k, p in refused.items()}
@@ -238,19 +244,44 @@ def test_refusals_on_both_sides_and_the_join_timeout(ros_domain, shared_key):
             code, err = results[what]
             assert code == 2, (what, err)
             assert err.count("\n") == 1 and "refused" in err and words in err, (what, err)
-        code, _, err = finish(first, 60)
-        assert code == 1 and "gave up before every robot host joined" in err, err
+        second = _robots(domain, "2")
+        assert _done(second, 120)[0] == 0
+        assert finish(first, 60)[0] == 0
         code, err = _done(sim)
     finally:
-        for p in [sim, first, *refused.values()]:
+        for p in [sim, first, second, *refused.values()]:
             if p is not None and p.poll() is None:
                 p.kill()
                 p.wait()
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert sum("warning: refused robot host" in line for line in lines) == 4, err
-    assert lines[-1].startswith("ei-forage: error: robots 2 did not join within 20 s"), err
-    assert "4 robot host(s) refused" in lines[-1]
+    assert code == 0, err
+    assert sum("warning: refused robot host" in line for line in err.splitlines()) == 4, err
+
+
+def test_the_join_timeout_is_one_line_and_the_waiting_host_hears_it(ros_domain, shared_key):
+    """Robot 1's host is up before the launcher (so its join needs only discovery); robot
+    2's never comes: the launcher gives up after --join-timeout with one line, exit 2, and
+    the waiting host hears it and exits 1."""
+    pytest.importorskip("rclpy")
+    domain = ros_domain
+    first = follow(_robots(domain, "1", "-v", "--sim-timeout", "120"))
+    sim = None
+    try:
+        wait_line(first, "waiting for the simulator", 60)
+        sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10",
+                                      "--remote-robots", "1-2", "--domain-id", str(domain),
+                                      "--peers", "127.0.0.1", "--join-timeout", "15"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        code, _, herr = finish(first, 120)
+        assert code == 1 and "gave up before every robot host joined" in herr, herr
+        assert "joined: running robots 1" in herr, herr
+        code, err = _done(sim)
+    finally:
+        for p in [sim, first]:
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith("ei-forage: error: robots 2 did not join within 15 s"), err
 
 
 def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain, shared_key):

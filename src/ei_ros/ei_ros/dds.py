@@ -32,6 +32,7 @@ DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept f
 #: many participants starting at once, which it recovers from, stay off the user's stderr
 FASTDDS_LOG = "fastdds.log"
 _PROFILE_VARIABLE = "FASTDDS_DEFAULT_PROFILES_FILE"
+_OUR_PROFILES = ("ei_fastdds.xml", "ei_fastdds_hosts.xml")  # what fastdds_profile writes
 
 
 # ------------------------------------------------------------------ isolation
@@ -87,7 +88,10 @@ def isolated_env(domain_id: int, base: dict[str, str] | None = None, *,
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; conflicts with the range setting
-    if _PROFILE_VARIABLE not in env:
+    if _PROFILE_VARIABLE not in env or Path(env[_PROFILE_VARIABLE]).name in _OUR_PROFILES:
+        # not the user's: none, or ours of an enclosing run (a test's, a launcher's), which
+        # is the other variant when this run spans hosts and that one did not
+        env.pop(_PROFILE_VARIABLE, None)
         profile = fastdds_profile(env, hosts=hosts)
         if profile is not None:
             env[_PROFILE_VARIABLE] = str(profile)
