@@ -158,6 +158,21 @@ def test_network_env(tmp_path):
     assert e["FASTDDS_DEFAULT_PROFILES_FILE"] == str(profile)
 
 
+def test_adopt_profile_replaces_only_our_own(tmp_path, monkeypatch):
+    """The launcher's and a robot host's own participant take the run's profile, unless the
+    user named one: ours of an enclosing run (a test's local one) gives way to the hosts'."""
+    from ei_ros.dds import adopt_profile, isolated_env, network_env
+
+    base = {"PATH": "/bin", "ROS_LOG_DIR": str(tmp_path)}
+    hosts = network_env(9, None, base)["FASTDDS_DEFAULT_PROFILES_FILE"]
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", isolated_env(9, base)["FASTDDS_DEFAULT_PROFILES_FILE"])
+    adopt_profile({"FASTDDS_DEFAULT_PROFILES_FILE": hosts})
+    assert os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] == hosts
+    monkeypatch.setenv("FASTDDS_DEFAULT_PROFILES_FILE", "/mine.xml")
+    adopt_profile({"FASTDDS_DEFAULT_PROFILES_FILE": hosts})
+    assert os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] == "/mine.xml"
+
+
 # ------------------------------------------------------------------ bad input
 
 

@@ -120,8 +120,9 @@ def adopt_profile(env: dict[str, str]) -> None:
     :func:`network_env`) for good: Fast DDS reads it when the process's first participant is
     made (at its first node, after rclpy.init), so it cannot be set only around init like
     the discovery variables."""
-    if _PROFILE_VARIABLE in env:
-        os.environ.setdefault(_PROFILE_VARIABLE, env[_PROFILE_VARIABLE])
+    mine = os.environ.get(_PROFILE_VARIABLE)
+    if _PROFILE_VARIABLE in env and (mine is None or Path(mine).name in _OUR_PROFILES):
+        os.environ[_PROFILE_VARIABLE] = env[_PROFILE_VARIABLE]  # a user's own stays
 
 
 # ------------------------------------------------------------ Fast DDS's own log
