@@ -46,8 +46,8 @@ def rows_equal(new, committed) -> tuple[bool, list[str]]:
 
     added = [c for c in new.header if c not in committed.header]
     if any(c not in new.header for c in committed.header) or any(
-            c not in HASH_NEUTRAL or {r[new.header.index(c)] for r in new.rows} != {cell(HASH_NEUTRAL[c])}
-            for c in added):
+            c not in HASH_NEUTRAL or {r[i] for r in new.rows} != {cell(HASH_NEUTRAL[c])}
+            for c, i in ((c, new.header.index(c)) for c in added)):
         return False, added
     at = [new.header.index(c) for c in committed.header]
     mine = sorted([row[i] for i in at] for row in new.rows)
