@@ -33,20 +33,24 @@ demo: $(STAMP)
 # default world's first, in one process each, before the suite's tests would compile them in
 # several processes at once (docs/benchmarks.md, "The test suite")
 #
-# Two tiers: the tests that start no ROS 2 participant, namespace or browser run on
+# Three tiers: the tests that start no ROS 2 participant, namespace or browser run on
 # TEST_JOBS pytest-xdist workers (each test in its own temporary folder, nothing shared);
-# the ROS 2, network-namespace and browser tests run serially after them (they time
-# DDS discovery, kill processes and watch /dev/shm, so they get the machine to
-# themselves).  Both tiers always run; `make test` fails if either did.
+# then the ROS 2, network-namespace and browser tests, also on TEST_JOBS workers (each
+# worker picks its ROS domains in a slice of its own, each test's namespaces are its own;
+# a third of the serial tier's time was waiting for timeouts); last, serially, the few
+# marked `alone` (they watch /dev/shm or time the graph, so they get the machine to
+# themselves).  Every tier always runs; `make test` fails if any did.
 TEST_JOBS ?= 2
 test: $(STAMP)
 	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
 	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
 	@rc=0; \
-	echo "pytest, tier 1 of 2: no ROS 2 (-n $(TEST_JOBS))"; \
+	echo "pytest, tier 1 of 3: no ROS 2 (-n $(TEST_JOBS))"; \
 	$(PY) -m pytest -q -n $(TEST_JOBS) -m "not (ros or netns or browser)" || rc=$$?; \
-	echo "pytest, tier 2 of 2: ROS 2, network namespaces, browser (serial)"; \
-	$(PY) -m pytest -q -m "ros or netns or browser" || rc=$$?; \
+	echo "pytest, tier 2 of 3: ROS 2, network namespaces, browser (-n $(TEST_JOBS))"; \
+	$(PY) -m pytest -q -n $(TEST_JOBS) -m "(ros or netns or browser) and not alone" || rc=$$?; \
+	echo "pytest, tier 3 of 3: the tests that need the machine alone (serial)"; \
+	$(PY) -m pytest -q -m "alone" || rc=$$?; \
 	exit $$rc
 
 # the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests), on

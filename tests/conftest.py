@@ -67,11 +67,25 @@ SLOW = {
 
 def pytest_configure(config):
     for name, what in (("ros", "starts ROS 2 participants (rclpy, DDS)"),
+                       ("alone", "needs the machine to itself: it watches machine-wide state "
+                                 "(/dev/shm) or times the graph; run in the serial tier"),
                        ("netns", "runs hosts in network namespaces (root, ip, nft)"),
                        ("browser", "drives headless Chromium"),
                        ("fuzz", "the seeded fuzz suite"),
                        ("slow", "a pure test of more than a few seconds (whole trials, sweeps)")):
         config.addinivalue_line("markers", f"{name}: {what}")
+    # Under pytest-xdist each worker picks ROS domains (its tests' and their launchers') in
+    # a slice of the launcher's range of its own, so that two tests running at once never
+    # pick the same free domain before either has bound a port of it.
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
+    if worker.startswith("gw") and worker[2:].isdigit() and count > 1:
+        from ei_ros.dds import DOMAIN_RANGE, DOMAIN_RANGE_VARIABLE
+
+        lo, hi = DOMAIN_RANGE
+        size = (hi - lo + 1) // count
+        k = int(worker[2:])
+        os.environ[DOMAIN_RANGE_VARIABLE] = f"{lo + k * size}-{lo + (k + 1) * size - 1}"
 
 
 def pytest_collection_modifyitems(config, items):

@@ -147,12 +147,11 @@ _RECORDED: dict[tuple, tuple[Path, dict]] = {}
 
 
 def free_domain() -> int:
-    """A ROS domain id in 160-170 that no participant on this machine uses (this
-    project's test range for the replay/report tests; the launcher's default range is
-    wider)."""
+    """A ROS domain id that no participant on this machine uses, in the launcher's range
+    (this pytest-xdist worker's slice of it: tests/conftest.py)."""
     from ei_ros.dds import pick_domain_id
 
-    return pick_domain_id(160, 170)
+    return pick_domain_id()
 
 
 def recorded_bag(robots: int = 3, duration_s: float = 20.0, seed: int = 1,

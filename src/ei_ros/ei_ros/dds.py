@@ -15,10 +15,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "FASTDDS_LOG", "HOSTS_PROFILE", "adopt_profile",
-           "domain_in_use", "fastdds_profile", "fastdds_segments", "isolated_env", "network_env",
-           "pick_domain_id", "remove_segments", "remove_stale_segments", "ros_log_dir",
-           "shm_cleanup"]
+__all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
+           "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "domain_range", "fastdds_profile",
+           "fastdds_segments", "isolated_env", "network_env", "pick_domain_id", "remove_segments",
+           "remove_stale_segments", "ros_log_dir", "shm_cleanup"]
 
 #: what rcl reads at init to choose how discovery reaches peers (isolated_env sets them)
 DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY")
@@ -27,6 +27,9 @@ DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS
 #: loss makes a lockstep run some 50 times faster (docs/hosts.md)
 HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
+#: narrows the launcher's (and the tests') picks to ``LO-HI`` inside 0-232, e.g. one slice
+#: a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Domains")
+DOMAIN_RANGE_VARIABLE = "EI_FORAGING_DOMAIN_RANGE"
 #: the file, in ROS 2's log directory, that Fast DDS's own log of our runs goes to
 #: (docs/ros.md, "Fast DDS's own log"): its errors, such as the shared-memory port races of
 #: many participants starting at once, which it recovers from, stay off the user's stderr
@@ -67,9 +70,32 @@ def domain_in_use(domain_id: int, bound: set[int] | None = None) -> bool:
     return any(base <= p < base + 250 for p in bound)
 
 
-def pick_domain_id(lo: int = DOMAIN_RANGE[0], hi: int = DOMAIN_RANGE[1],
+def domain_range(env: dict[str, str] | None = None) -> tuple[int, int]:
+    """The range the launcher picks its domain in: :data:`DOMAIN_RANGE_VARIABLE`'s
+    ``LO-HI`` if set, else :data:`DOMAIN_RANGE`; raises ValueError naming the variable for
+    a malformed one."""
+    text = (os.environ if env is None else env).get(DOMAIN_RANGE_VARIABLE)
+    if text is None:
+        return DOMAIN_RANGE
+    lo, sep, hi = text.strip().partition("-")
+    try:
+        if not sep:
+            raise ValueError
+        lo_i, hi_i = int(lo), int(hi)
+    except ValueError:
+        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI (domain ids), got {text!r}") from None
+    if not 0 <= lo_i <= hi_i <= 232:
+        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI with 0 <= LO <= HI <= 232, "
+                         f"got {text!r}")
+    return lo_i, hi_i
+
+
+def pick_domain_id(lo: int | None = None, hi: int | None = None,
                    rng: random.Random | None = None) -> int:
-    """A random domain id in [lo, hi] that no participant on this machine uses."""
+    """A random domain id in [lo, hi] (by default :func:`domain_range`) that no participant
+    on this machine uses."""
+    if lo is None or hi is None:
+        lo, hi = domain_range()
     rng = rng or random.SystemRandom()
     bound = _bound_udp_ports()
     candidates = [d for d in range(lo, hi + 1) if not domain_in_use(d, bound)]

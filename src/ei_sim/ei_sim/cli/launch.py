@@ -118,6 +118,13 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
         raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
+    if args.domain_id is None:
+        from ei_ros.dds import domain_range
+
+        try:
+            domain_range()  # the range its domain is picked in
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
     try:
         load_needs(cfg)  # what the selector reads before its trial (ACIM's thresholds)
     except OSError as e:
