@@ -18,7 +18,6 @@ lengthens every figure here.
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 import tempfile
@@ -28,12 +27,12 @@ from pathlib import Path
 from ei_sim.experiments.spec import load_spec
 from ei_sim.experiments.sweep import RESULTS, read_table, run_sweep
 
+from bench_sweep import loadavg  # scripts/ is on the path of a script run from it
+
 PRESETS = ("fig2a", "fig2b", "fig2c")
 TARGET_S = 10 * 60  # issue 33 (issue 23 had 15 min for 2,160 trials)
 
 
-def loadavg() -> str:
-    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def rows_equal(new, committed) -> tuple[bool, list[str]]:

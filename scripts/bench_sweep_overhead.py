@@ -20,7 +20,6 @@ Three parts, each printed with what it measured:
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import tempfile
@@ -31,6 +30,8 @@ from ei_coordination.config import from_mapping
 from ei_sim.experiments.spec import parse_spec
 from ei_sim.experiments.sweep import ResultsWriter, run_sweep
 from ei_sim.world.runner import run_trial
+
+from bench_sweep import loadavg  # scripts/ is on the path of a script run from it
 
 
 def fixed_cost(robots: int, repeat: int, duration: float) -> tuple[float, float]:
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         print("bench_sweep_overhead: error: counts must be positive and --large > --small",
               file=sys.stderr)
         return 2
-    print(f"bench_sweep_overhead: load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"bench_sweep_overhead: load average before: {loadavg()}")
     for n in (5, 39):
         one, full = fixed_cost(n, args.repeat, args.duration)
         print(f"  trial fixed cost, {n} robots: {one * 1e3:.1f} ms (median of {args.repeat} one-tick "
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  sweep machinery: {per * 1e3:.1f} ms a trial of wall beyond the trial itself; "
           f"start-up and tail {fixed:.2f} s a sweep")
     print(f"  one CSV row appended, flushed, fsync'ed: {row_cost(args.repeat) * 1e3:.2f} ms")
-    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"load average after: {loadavg()}")
     return 0
 
 
