@@ -230,6 +230,8 @@ def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return p.returncode, err
 
 
+@pytest.mark.alone  # six ROS processes at once: at a load above ~5 on 2 cores one host can miss
+# the simulator (docs/benchmarks.md, "The test suite on three tiers"), so not beside another test
 def test_refusals_on_both_sides(ros_domain, shared_key):
     """Robots 1-2 are expected from other hosts.  A host of another version, one asking
     for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one

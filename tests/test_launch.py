@@ -124,7 +124,7 @@ def test_every_robot_in_the_simulators_process_equals_sim(token):
     assert _wait_gone(token) == []
 
 
-@pytest.mark.alone
+@pytest.mark.alone  # compares /dev/shm before and after its run
 def test_launch_text_summary_and_one_process(token):
     from ei_ros.dds import fastdds_segments
 
@@ -333,7 +333,7 @@ def _kill_recorder(token: str) -> None:
     os.kill(recorder[0], signal.SIGKILL)
 
 
-@pytest.mark.alone
+@pytest.mark.alone  # a real-time run: the sim clock against the wall clock
 def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     bag = tmp_path / "cut.mcap"
     run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag),
@@ -463,7 +463,7 @@ def test_two_runs_in_one_domain_are_refused(token):
     assert _wait_gone(token) == []
 
 
-@pytest.mark.alone
+@pytest.mark.alone  # compares /dev/shm before and after its runs
 def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_path):
     from ei_ros.dds import _open_shm_files, fastdds_segments
 

@@ -177,7 +177,7 @@ def test_a_silent_robot_is_declared_dead_and_the_run_goes_on(ros_domain):
         assert 1 not in run.sim.missing_final
 
 
-@pytest.mark.alone
+@pytest.mark.alone  # times the graph against the wall clock
 def test_realtime_mode_runs_at_the_control_rate(ros_domain):
     cfg = TrialConfig(robots=2, selector="ei", duration_s=2.0).validate()
     with InProcessRun(cfg, 1, mode="realtime", domain_id=ros_domain) as run:
