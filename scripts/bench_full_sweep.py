@@ -33,8 +33,6 @@ PRESETS = ("fig2a", "fig2b", "fig2c")
 TARGET_S = 10 * 60  # issue 33 (issue 23 had 15 min for 2,160 trials)
 
 
-
-
 def rows_equal(new, committed) -> tuple[bool, list[str]]:
     """Whether today's rows equal the committed ones (as sets) on every committed column,
     and the columns today's rows add: a config field added since the rows were made, at

@@ -68,7 +68,8 @@ SLOW = {
 def pytest_configure(config):
     for name, what in (("ros", "starts ROS 2 participants (rclpy, DDS)"),
                        ("alone", "needs the machine to itself: it watches machine-wide state "
-                                 "(/dev/shm) or times the graph; run in the serial tier"),
+                                 "(/dev/shm), times the graph or starts many ROS processes at "
+                                 "once; run in the serial tier"),
                        ("netns", "runs hosts in network namespaces (root, ip, nft)"),
                        ("browser", "drives headless Chromium"),
                        ("fuzz", "the seeded fuzz suite"),

@@ -28,7 +28,7 @@ DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS
 HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
 #: narrows the launcher's (and the tests') picks to ``LO-HI`` inside 0-232, e.g. one slice
-#: a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Domains")
+#: a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Launcher": isolation)
 DOMAIN_RANGE_VARIABLE = "EI_FORAGING_DOMAIN_RANGE"
 #: the file, in ROS 2's log directory, that Fast DDS's own log of our runs goes to
 #: (docs/ros.md, "Fast DDS's own log"): its errors, such as the shared-memory port races of
