@@ -81,12 +81,9 @@ def pytest_configure(config):
     worker = os.environ.get("PYTEST_XDIST_WORKER", "")
     count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
     if worker.startswith("gw") and worker[2:].isdigit() and count > 1:
-        from ei_ros.dds import DOMAIN_RANGE, DOMAIN_RANGE_VARIABLE
+        from ei_ros.dds import DOMAIN_RANGE_VARIABLE, domain_slice
 
-        lo, hi = DOMAIN_RANGE
-        size = (hi - lo + 1) // count
-        k = int(worker[2:])
-        os.environ[DOMAIN_RANGE_VARIABLE] = f"{lo + k * size}-{lo + (k + 1) * size - 1}"
+        os.environ[DOMAIN_RANGE_VARIABLE] = domain_slice(int(worker[2:]), count)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -10,7 +10,8 @@ import sys
 
 import pytest
 
-from ei_ros.dds import DOMAIN_RANGE, DOMAIN_RANGE_VARIABLE, domain_range, pick_domain_id
+from ei_ros.dds import (DOMAIN_RANGE, DOMAIN_RANGE_VARIABLE, domain_range, domain_slice,
+                        pick_domain_id)
 
 
 def test_the_range_is_the_variables_else_the_default(monkeypatch):
@@ -41,10 +42,21 @@ def test_this_worker_picks_in_a_slice_of_its_own():
     if worker is None or count < 2:
         assert os.environ.get(DOMAIN_RANGE_VARIABLE) is None
         return
-    lo, hi = domain_range()
-    k = int(worker[2:])
-    size = (DOMAIN_RANGE[1] - DOMAIN_RANGE[0] + 1) // count
-    assert (lo, hi) == (DOMAIN_RANGE[0] + k * size, DOMAIN_RANGE[0] + (k + 1) * size - 1)
+    assert os.environ[DOMAIN_RANGE_VARIABLE] == domain_slice(int(worker[2:]), count)
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 8, 83])
+def test_slices_are_disjoint_non_empty_and_inside_the_range(count):
+    ranges = [domain_range({DOMAIN_RANGE_VARIABLE: domain_slice(k, count)}) for k in range(count)]
+    ids = [d for lo, hi in ranges for d in range(lo, hi + 1)]
+    assert all(lo <= hi for lo, hi in ranges) and len(ids) == len(set(ids))
+    assert DOMAIN_RANGE[0] <= min(ids) and max(ids) <= DOMAIN_RANGE[1]
+
+
+@pytest.mark.parametrize("index,count", [(2, 2), (-1, 2), (0, 84)])
+def test_no_such_slice(index, count):
+    with pytest.raises(ValueError):
+        domain_slice(index, count)
 
 
 def test_the_launcher_says_so_in_one_line_and_exits_2():

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
-           "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "domain_range", "fastdds_profile",
+           "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "domain_range", "domain_slice",
+           "fastdds_profile",
            "fastdds_segments", "isolated_env", "network_env", "pick_domain_id", "remove_segments",
            "remove_stale_segments", "ros_log_dir", "shm_cleanup"]
 
@@ -88,6 +89,17 @@ def domain_range(env: dict[str, str] | None = None) -> tuple[int, int]:
         raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI with 0 <= LO <= HI <= 232, "
                          f"got {text!r}")
     return lo_i, hi_i
+
+
+def domain_slice(index: int, count: int) -> str:
+    """Slice ``index`` of ``count`` disjoint slices of :data:`DOMAIN_RANGE`, as
+    :data:`DOMAIN_RANGE_VARIABLE`'s ``LO-HI`` (one a job of several sharing the machine,
+    e.g. a pytest-xdist worker)."""
+    lo, hi = DOMAIN_RANGE
+    size = (hi - lo + 1) // count
+    if not 0 <= index < count or size < 1:
+        raise ValueError(f"no slice {index} of {count} in {lo}-{hi}")
+    return f"{lo + index * size}-{lo + (index + 1) * size - 1}"
 
 
 def pick_domain_id(lo: int | None = None, hi: int | None = None,
