@@ -78,6 +78,10 @@ def token(ros_domain):
             pass
 
 
+# how long a test waits for "graph up": two attempts of the launcher's 60 s graph timeout
+# (it starts over once in another domain when its graph does not come up) and their start-up
+UP_S = 150
+
 TRIAL = ["--robots", "3", "--selector", "ei", "--duration", "30", "--seed", "5"]
 
 
@@ -276,7 +280,7 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(token, tmp_path):
     bag.write_bytes(b"the bag of an earlier, finished run")
     run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag), "--force"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         time.sleep(1.5)  # a second of data at least
         assert len(_pids_with(token)) >= 3  # the launcher, the bag's writer, a robot container
         run.p.send_signal(signal.SIGINT)
@@ -298,7 +302,7 @@ def test_killed_launcher_leaves_no_orphans(token, tmp_path):
     run = _Run(["--robots", "3", "--duration", "600", "--realtime", "--record", str(bag),
                 "--recorder", "process"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         time.sleep(1.5)
         run.kill()  # SIGKILL: no handler runs; the children get SIGTERM from the kernel
     finally:
@@ -308,12 +312,61 @@ def test_killed_launcher_leaves_no_orphans(token, tmp_path):
     assert reader.indexed
 
 
+def test_a_graph_that_does_not_come_up_starts_over_in_another_domain(token, tmp_path):
+    """The first attempt's robot process is stopped (SIGSTOP) as soon as it exists, so its
+    robots never join: after the graph timeout the launcher says why, stops that attempt's
+    processes (the stopped one too) and runs the trial in another domain, with new ones."""
+    bag = tmp_path / "again.mcap"
+    run = _Run(["--robots", "3", "--processes", "1", "--sim-robots", "0", "--duration", "20",
+                "--graph-timeout", "15", "--record", str(bag), "--json"], token)
+    try:
+        assert _wait_for(lambda: _containers(token), 30), run.err
+        first = _containers(token)
+        for pid in first:
+            os.kill(pid, signal.SIGSTOP)
+        out, err = run.finish(UP_S)
+    finally:
+        run.kill()
+    assert run.p.returncode == 0, err
+    assert "the graph did not come up within 15 s (observation topics matched 0/3" in err
+    assert "; starting over in another domain" in err
+    assert err.count("graph up") == 1, err  # said of the attempt that ran, only
+    domains = [line.split()[2].rstrip(":") for line in err.splitlines() if ": started " in line]
+    assert len(domains) == 2 and domains[0] != domains[1], err
+    assert json.loads(out)["robots"] == 3
+    assert open_bag(bag).indexed and not partial_path(bag).exists()
+    assert not any(Path(f"/proc/{pid}").exists() for pid in first)
+    assert _wait_gone(token) == []
+
+
+def test_with_a_chosen_domain_a_graph_that_does_not_come_up_ends_the_run(token):
+    """--domain-id: the user's domain, so no second attempt; exit 1, one line, nothing left."""
+    from ei_ros.dds import pick_domain_id
+
+    domain = pick_domain_id()
+    run = _Run(["--robots", "2", "--processes", "1", "--sim-robots", "0", "--duration", "20",
+                "--graph-timeout", "5", "--domain-id", str(domain)], token)
+    try:
+        assert _wait_for(lambda: _containers(token), 30), run.err
+        for pid in _containers(token):
+            os.kill(pid, signal.SIGSTOP)
+        _, err = run.finish(60)
+    finally:
+        run.kill()
+    assert run.p.returncode == 1, err
+    errors = [line for line in err.splitlines() if line.startswith("ei-forage: error:")]
+    assert errors == [f"ei-forage: error: ROS domain {domain}: the graph did not come up within "
+                      "5 s (observation topics matched 0/2, command 0/2, telemetry 0/2)"], err
+    assert "starting over" not in err and "graph up" not in err
+    assert _wait_gone(token) == []
+
+
 def test_a_killed_robot_process_is_declared_dead(token):
     # lockstep; one of three robot processes killed while the trial is held mid-run
     run = _Run(["--robots", "3", "--duration", "300", "--processes", "3", "--sim-robots", "0",
                 "--dead-timeout", "1", "--json"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         assert _wait_for(lambda: len(_containers(token)) == 3, 10), run.err
         with _held(run):
             os.kill(min(_containers(token)), signal.SIGKILL)
@@ -339,7 +392,7 @@ def test_a_killed_recorder_loses_at_most_about_a_second(token, tmp_path):
     run = _Run(["--robots", "2", "--duration", "600", "--realtime", "--record", str(bag),
                 "--recorder", "process"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         t_up = time.monotonic()
         time.sleep(4.0)
         _kill_recorder(token)
@@ -369,7 +422,7 @@ def test_a_killed_recorder_does_not_stop_a_lockstep_trial(token, tmp_path):
     trial = ["--robots", "3", "--selector", "rnd", "--duration", "400", "--seed", "2", "--json"]
     run = _Run(trial + ["--processes", "1", "--record", str(bag), "--recorder", "process"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
         with _held(run):
             _kill_recorder(token)
@@ -400,7 +453,7 @@ def test_the_composed_writer_finishes_the_bag_of_a_killed_launcher(token, tmp_pa
     run = _Run(["--robots", "3", "--duration", "1200", "--record", str(bag), "--recorder",
                 "composed"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
         with _held(run):
             _composed_writer(token)
@@ -421,7 +474,7 @@ def test_a_killed_composed_writer_does_not_stop_a_lockstep_trial(token, tmp_path
     trial = ["--robots", "3", "--selector", "rnd", "--duration", "400", "--seed", "2", "--json"]
     run = _Run(trial + ["--record", str(bag), "--recorder", "composed"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         assert _wait_for(lambda: _has_ticks(bag), 30), run.err  # some of the trial recorded
         with _held(run):
             os.kill(_composed_writer(token), signal.SIGKILL)
@@ -470,7 +523,7 @@ def test_the_next_launch_removes_what_a_killed_one_left_in_dev_shm(token, tmp_pa
     before = fastdds_segments()
     run = _Run(["--robots", "3", "--duration", "600", "--realtime"], token)
     try:
-        assert _wait_for(run.running, 60), run.err
+        assert _wait_for(run.running, UP_S), run.err
         time.sleep(1.5)
         run.kill()  # SIGKILL: the launcher cleans nothing
     finally:

@@ -152,6 +152,7 @@ def test_another_run_in_the_domain_fails_the_run_before_and_after_start():
     s.watch(0.0, graph_up=True)
     s.watch(0.1, other_graph="2 robot_0 nodes publishing /robot_0/command")
     assert s.phase is Phase.FAILED and s.collision and "appeared" in s.error
+    assert not s.never_up
     assert d.log[-1][0] == "failed"
 
 
@@ -161,3 +162,4 @@ def test_a_graph_that_never_comes_up_fails_after_its_timeout():
     assert s.phase is Phase.WAITING
     s.watch(5.1, graph_status="command 2/3")
     assert s.phase is Phase.FAILED and not s.collision and "(command 2/3)" in s.error
+    assert s.never_up

@@ -13,7 +13,7 @@ import os
 import random
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Collection, Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
            "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "domain_range", "domain_slice",
@@ -103,9 +103,10 @@ def domain_slice(index: int, count: int) -> str:
 
 
 def pick_domain_id(lo: int | None = None, hi: int | None = None,
-                   rng: random.Random | None = None) -> int:
+                   rng: random.Random | None = None, avoid: Collection[int] = ()) -> int:
     """A random domain id in [lo, hi] (by default :func:`domain_range`) that no participant
-    on this machine uses."""
+    on this machine uses; not one of ``avoid`` (a domain a run just failed in) unless
+    nothing else is free."""
     if lo is None or hi is None:
         lo, hi = domain_range()
     rng = rng or random.SystemRandom()
@@ -113,7 +114,7 @@ def pick_domain_id(lo: int | None = None, hi: int | None = None,
     candidates = [d for d in range(lo, hi + 1) if not domain_in_use(d, bound)]
     if not candidates:
         raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}]")
-    return rng.choice(candidates)
+    return rng.choice([d for d in candidates if d not in avoid] or candidates)
 
 
 def isolated_env(domain_id: int, base: dict[str, str] | None = None, *,

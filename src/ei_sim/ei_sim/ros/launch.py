@@ -230,13 +230,14 @@ class _Children:
         return self.recorder.poll() is not None
 
     def stop(self) -> None:
-        """SIGINT to the recorder (closes the bag), SIGTERM to the robots; then wait,
-        SIGKILL what is left, and reap everything."""
+        """SIGINT to the recorder (closes the bag), SIGTERM to the robots (and SIGCONT, so
+        that a stopped one ends too); then wait, SIGKILL what is left, and reap everything."""
         if self.recorder is not None and self.recorder.poll() is None:
             _signal(self.recorder, signal.SIGINT)
         for p in self.robots:
             if p.poll() is None:
                 _signal(p, signal.SIGTERM)
+                _signal(p, signal.SIGCONT)
         end = time.monotonic() + GRACE_S
         for p in self.all:
             try:
@@ -257,8 +258,13 @@ def _signal(p: subprocess.Popen, sig: int) -> None:
         pass
 
 
-class _DomainCollision(LaunchError):
-    """Another run picked the same domain id at the same moment."""
+class _StartOver(LaunchError):
+    """The attempt failed in a way another domain may mend: another run picked the same
+    domain id at the same moment, or the graph did not come up in time."""
+
+    def __init__(self, domain: int, error: str):
+        super().__init__(f"ROS domain {domain}: {error}")
+        self.domain = domain
 
 
 @dataclass
@@ -303,19 +309,23 @@ def launch_trial(cfg: TrialConfig, seed: int, *, domain_id: int | None = None,
     Validation of the arguments is the caller's job (see :func:`run`); this function
     assumes a valid config and a writable ``record`` path.  Keyword arguments: the
     fields of :class:`LaunchOptions`.  When the domain was picked at random and another
-    run turns out to share it (both picked it at the same moment), the run starts over
-    once in a new domain.
+    run turns out to share it (both picked it at the same moment), or when its graph does
+    not come up within ``graph_timeout_s``, the run starts over once in a new domain, with
+    new processes (docs/ros.md, "Starting over in another domain").
     """
     opts = LaunchOptions(**kwargs)
     try:
         return _Launch(cfg, seed, opts, domain_id).run()
-    except _DomainCollision as e:
+    except _StartOver as e:
         if domain_id is not None:
             raise LaunchError(str(e)) from None
-        print(f"ei-forage: warning: {e}; starting over in another domain", file=sys.stderr)
+        print(f"ei-forage: warning: {e}; starting over in another domain", file=sys.stderr,
+              flush=True)
+        from ei_ros.dds import pick_domain_id
+
         try:
-            return _Launch(cfg, seed, opts, None).run()
-        except _DomainCollision as e2:
+            return _Launch(cfg, seed, opts, pick_domain_id(avoid=(e.domain,))).run()
+        except _StartOver as e2:
             raise LaunchError(str(e2)) from None
 
 
@@ -468,8 +478,8 @@ class _Launch:
         if self.failure is not None:
             raise LaunchError(self.failure)
         if sim.state != DONE:
-            if sim.collision:
-                raise _DomainCollision(f"ROS domain {self.domain}: {sim.error}")
+            if sim.collision or sim.never_up:
+                raise _StartOver(self.domain, sim.error)
             raise LaunchError(sim.error or "the simulator stopped before the trial ended")
         self.say(f"trial done: {sim.world.tick} ticks in {sim.wall_s:.2f} s"
                  + (f" ({sim.throttled_s:.2f} s of it waiting for the recorder)"
@@ -478,7 +488,7 @@ class _Launch:
     def _watch(self) -> None:
         """Between spins: say when the graph is up; twice a second, look at the bag
         writer and the children."""
-        if not self.announced and self.sim.state != "waiting":
+        if not self.announced and self.sim.state != "waiting" and not self.sim.never_up:
             self.announced = True
             self.say(f"graph up after {time.monotonic() - self.t_start:.1f} s; running "
                      f"{self.cfg.ticks} ticks ({self.opts.mode})")

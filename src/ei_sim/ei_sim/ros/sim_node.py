@@ -168,6 +168,7 @@ class SimNode(Node):
     finished = property(lambda self: self.schedule.finished)
     error = property(lambda self: self.schedule.error)
     collision = property(lambda self: self.schedule.collision)  # another graph in our domain
+    never_up = property(lambda self: self.schedule.never_up)  # the graph timed out
     dead = property(lambda self: self.schedule.dead)  # declared unresponsive (lockstep)
     missing_final = property(lambda self: self.schedule.missing_final)
     throttled_s = property(lambda self: self.schedule.throttled_s)  # waiting for the recorder

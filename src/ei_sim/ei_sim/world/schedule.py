@@ -80,6 +80,7 @@ class TickSchedule:
     tick: int = 0
     error: str | None = None
     collision: bool = False  # failed because another run shares the domain
+    never_up: bool = False  # failed because the graph did not come up in time
     dead: set[int] = field(default_factory=set)
     missing_final: set[int] = field(default_factory=set)  # gave no final telemetry in time
     recorder_tick: int = -1  # the last tick the recorder reported written
@@ -114,7 +115,7 @@ class TickSchedule:
                 self._start(now)
             elif now - self.created > self.graph_timeout_s:
                 self._fail(f"the graph did not come up within {self.graph_timeout_s:g} s "
-                           f"({graph_status})")
+                           f"({graph_status})", never_up=True)
         elif self.phase is Phase.RUNNING and other_graph:
             # discovered only after both graphs were up: the two runs would now cross-talk
             self._fail(f"another run appeared in this ROS domain ({other_graph}); "
@@ -222,8 +223,8 @@ class TickSchedule:
         self.driver.complete()
         self.phase = Phase.DONE
 
-    def _fail(self, message: str, collision: bool = False) -> None:
+    def _fail(self, message: str, collision: bool = False, never_up: bool = False) -> None:
         self.error = message
-        self.collision = collision
+        self.collision, self.never_up = collision, never_up
         self.phase = Phase.FAILED
         self.driver.failed(message)
