@@ -275,30 +275,39 @@ def test_refusals_on_both_sides(ros_domain, shared_key):
 
 
 def test_the_join_timeout_is_one_line_and_the_waiting_host_hears_it(ros_domain, shared_key):
-    """Robot 1's host is up before the launcher (so its join needs only discovery); robot
-    2's never comes: the launcher gives up after --join-timeout with one line, exit 2, and
-    the waiting host hears it and exits 1."""
+    """Robot 1's host and a host asking for robot 5 (no such robot) are up before the
+    launcher (so their requests need only discovery); robot 2's never comes: the launcher
+    refuses the second host, gives up after --join-timeout with one line that counts the
+    refused host, exit 2, and the waiting host hears it and exits 1."""
     pytest.importorskip("rclpy")
     domain = ros_domain
     first = follow(_robots(domain, "1", "-v", "--sim-timeout", "120"))
+    absent = follow(_robots(domain, "5", "-v", "--sim-timeout", "120"))
     sim = None
     try:
         wait_line(first, "waiting for the simulator", 60)
+        wait_line(absent, "waiting for the simulator", 60)
         sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10",
                                       "--remote-robots", "1-2", "--domain-id", str(domain),
                                       "--peers", "127.0.0.1", "--join-timeout", "15"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        code, _, herr = finish(absent, 60)
+        assert code == 2 and "outside the trial's robots 0-2" in herr, herr
         code, _, herr = finish(first, 120)
         assert code == 1 and "gave up before every robot host joined" in herr, herr
         assert "joined: running robots 1" in herr, herr
         code, err = _done(sim)
     finally:
-        for p in [sim, first]:
+        for p in [sim, first, absent]:
             if p is not None and p.poll() is None:
                 p.kill()
                 p.wait()
-    assert code == 2 and err.count("\n") == 1, err
-    assert err.startswith("ei-forage: error: robots 2 did not join within 15 s"), err
+    assert code == 2, err
+    errors = [line for line in err.splitlines() if not line.startswith("ei-forage: warning:")]
+    assert len(errors) == 1, err
+    assert errors[0].startswith("ei-forage: error: robots 2 did not join within 15 s"), err
+    assert errors[0].endswith("; 1 robot host(s) refused"), err
+    assert sum("warning: refused robot host" in line for line in err.splitlines()) == 1, err
 
 
 def test_a_robot_host_with_no_simulator_gives_up_bounded(ros_domain, shared_key):
