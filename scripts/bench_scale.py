@@ -7,9 +7,11 @@ about 5 x 5 m, the density of the paper's 39 robots and 40 pucks in 5 x 5 m.  Ea
 is built (timed: the start-up), warmed up (``--warm`` ticks, so numba's kernels are
 loaded and the robots have spread), then ``--ticks`` ticks of the headless loop are
 timed (sensing, controllers, world, physics).  Prints ms per tick, the real-time factor
-(0.1 s of sim per tick), the peak memory the size added per robot, the log-log slope
-fitted over the sizes, the issue's ratios, and draws ``docs/figures/scaling.png`` with
-``--plot``.  The machine's load average is printed first: other work on the machine
+(0.1 s of sim per tick), the peak memory the size added per robot, the mean number of
+other robots within a robot's sensing range (what the sense kernel reads for it; sampled
+after the timed ticks, untimed) and the cost per such robot-neighbour pair, the log-log
+slope fitted over the sizes, the issue's ratios, and draws ``docs/figures/scaling.png``
+with ``--plot``.  The machine's load average is printed first: other work on the machine
 inflates the times.
 
     .venv/bin/python scripts/bench_scale.py                      # 39 ... 10000
@@ -26,11 +28,13 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ei_coordination.config import DENSITIES, ConfigError, TrialConfig, at_density
 from ei_sim.world.runner import HeadlessLoop, build
 
 ROOT = Path(__file__).resolve().parents[1]
+NEIGHBOUR_SAMPLES = 5  # ticks 10 apart after the timed ones
 
 
 def config_for(n: int, base: TrialConfig) -> TrialConfig:
@@ -55,7 +59,15 @@ def measure(n: int, ticks: int, warm: int, seed: int) -> dict:
     for _ in range(ticks):
         loop.tick()
     per_tick = (time.perf_counter() - t) / ticks
-    return {"robots": n, "arena": cfg.world.arena_size, "pucks": cfg.world.stationary_pucks
+    neighbours = []
+    for _ in range(NEIGHBOUR_SAMPLES):  # untimed: the sensing neighbourhood's size
+        for _ in range(10):
+            loop.tick()
+        tree = cKDTree(world.robot_pose[:, :2])
+        neighbours.append((tree.count_neighbors(tree, cfg.world.robot_sense_range) - n) / n)
+    mean_nb = float(np.mean(neighbours))
+    return {"neighbours": mean_nb, "ns_per_pair": per_tick * 1e9 / (n * max(mean_nb, 1e-9)),
+            "robots": n, "arena": cfg.world.arena_size, "pucks": cfg.world.stationary_pucks
             + cfg.world.moving_pucks, "homes": len(cfg.world.homes()), "ms": per_tick * 1e3,
             "rtf": cfg.world.dt / per_tick, "start_s": start_s,
             "kb_per_robot": max(0.0, _rss_mb() - before) * 1024.0 / n}
@@ -78,7 +90,7 @@ def main() -> int:
 
     print("load average %.2f %.2f %.2f" % os.getloadavg())
     print(f"{'robots':>7} {'arena m':>8} {'pucks':>6} {'homes':>5} {'start s':>8} {'ms/tick':>9} "
-          f"{'x real time':>12} {'KB/robot':>9}")
+          f"{'x real time':>12} {'KB/robot':>9} {'neighbours':>10} {'ns/pair':>8}")
     for n in sorted(set(args.robots)):
         try:
             r = measure(n, args.ticks, args.warm, args.seed)
@@ -87,15 +99,18 @@ def main() -> int:
             continue
         rows.append(r)
         print(f"{r['robots']:>7} {r['arena']:>8.1f} {r['pucks']:>6} {r['homes']:>5} {r['start_s']:>8.2f} "
-              f"{r['ms']:>9.3f} {r['rtf']:>12.1f} {r['kb_per_robot']:>9.1f}", flush=True)
+              f"{r['ms']:>9.3f} {r['rtf']:>12.1f} {r['kb_per_robot']:>9.1f} {r['neighbours']:>10.1f} "
+              f"{r['ns_per_pair']:>8.1f}", flush=True)
     if len(rows) >= 2:
         x = np.log([r["robots"] for r in rows])
         y = np.log([r["ms"] for r in rows])
         slope = float(np.polyfit(x, y, 1)[0])
         print(f"log-log slope of ms/tick against robots: {slope:.2f} (1 = linear)")
         by = {r["robots"]: r["ms"] for r in rows}
+        pairs = {r["robots"]: r["robots"] * r["neighbours"] for r in rows}
         if 100 in by and 1000 in by:
-            print(f"100 -> 1000 robots: {by[1000] / by[100]:.1f}x the cost per tick (target: at most 12x)")
+            print(f"100 -> 1000 robots: {by[1000] / by[100]:.1f}x the cost per tick (target: at most 12x); "
+                  f"{pairs[1000] / pairs[100]:.1f}x the robot-neighbour pairs sensed")
         for n, target in ((1000, 10.0), (10000, 100.0)):
             if n in by:
                 print(f"{n} robots: {by[n]:.2f} ms a tick (target: at most {target:g} ms)")
