@@ -48,7 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dead-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="lockstep: a robot silent this long (wall) is declared dead (default 10)")
     p.add_argument("--graph-timeout", type=float, default=60.0, metavar="SECONDS",
-                   help="give up if the graph is not up after this long (default 60)")
+                   help="give up if the graph is not up after this long (default 60); in a "
+                        "random domain, start over once in another first")
     p.add_argument("--domain-id", type=int, default=None, metavar="ID",
                    help="ROS domain id of the run (default: a free one at random in 150-232)")
     p.add_argument("--executor", choices=("events", "single"), default="events",
