@@ -488,7 +488,7 @@ class _Launch:
     def _watch(self) -> None:
         """Between spins: say when the graph is up; twice a second, look at the bag
         writer and the children."""
-        if not self.announced and self.sim.state != "waiting" and not self.sim.never_up:
+        if not self.announced and self.sim.state in ("running", "finishing", "done"):
             self.announced = True
             self.say(f"graph up after {time.monotonic() - self.t_start:.1f} s; running "
                      f"{self.cfg.ticks} ticks ({self.opts.mode})")
