@@ -77,8 +77,12 @@ def _headless(duration: str) -> str:
 
 
 def _start(net: Net, duration: str, *, peers: bool = True, launch: list[str] = (),
-           robots: list[str] = ()) -> tuple[subprocess.Popen, dict[str, subprocess.Popen], int]:
-    """The simulator's host and the two robot hosts, started; (launcher, robot hosts, domain)."""
+           robots: list[str] = (), hosts_after: bool = False
+           ) -> tuple[subprocess.Popen, dict[str, subprocess.Popen], int]:
+    """The simulator's host and the two robot hosts, started; (launcher, robot hosts, domain).
+    ``hosts_after``: the robot hosts only once the launcher waits for them (a host's
+    ``--sim-timeout`` counts from its start, and the launcher's start-up is not what a
+    short one tests)."""
     domain = secrets.randbelow(233)
     env = _env()
     a = net.addr
@@ -86,6 +90,8 @@ def _start(net: Net, duration: str, *, peers: bool = True, launch: list[str] = (
     sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
         "--duration", duration, "--remote-robots", "2-3", "--domain-id", str(domain),
         "--join-timeout", "60", "--json", "-v", *sim_peers, *launch], env)
+    if hosts_after:
+        wait_line(sim, "to join from other hosts", 120)
     hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "-v",
                                     *(["--peers", a["sim"]] if peers else []), *robots], env)
              for h, ids in SPLIT.items()}
@@ -188,7 +194,10 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     ``--sim-timeout`` with one line and leaves no process; the launcher, which sees its
     remote robots go silent, declares them dead and finishes."""
     # long enough (6,000 ticks) that the link goes down mid-run however fast the graph is
-    sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"])
+    # the hosts start once the launcher waits for them: their 3 s would otherwise run out
+    # while a loaded machine still starts the launcher (1 of 3 loaded suite runs)
+    sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"],
+                           hosts_after=True)
     wait_line(sim, "graph up", 60)
     net.link("sim", up=False)
     cut = time.monotonic()
