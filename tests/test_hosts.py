@@ -351,3 +351,42 @@ def test_a_late_robot_host_is_refused_with_one_line(ros_domain, shared_key):
             if p.poll() is None:
                 p.kill()
                 p.communicate()
+
+
+LOSSY = [sys.executable, str(Path(__file__).parent / "support" / "lossy_host.py")]
+
+
+def test_a_robot_host_that_loses_the_announcement_its_request_and_its_answer_still_joins(
+        ros_domain, shared_key):
+    """Once, under load, one of four robot hosts started together never got the
+    announcement that answered it and waited until the test gave up (the launcher sent it
+    once).  A host that loses, once each, the first announcement, its first join request
+    and the first announcement that answers it (tests/support/lossy_host.py) joins all the
+    same: the simulator's host repeats its announcement and the robot host its unanswered
+    request (every 2 s, hosts.REPEAT_S), and the run is the headless one."""
+    pytest.importorskip("rclpy")
+    sim = subprocess.Popen(CLI + ["launch", "--robots", "2", "--duration", "10", "--remote-robots",
+                                  "1", "--domain-id", str(ros_domain), "--peers", "127.0.0.1",
+                                  "--join-timeout", "60", "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    host = None
+    try:
+        host = subprocess.Popen(LOSSY + ["robots", "--ids", "1", "--domain-id", str(ros_domain),
+                                         "--peers", "127.0.0.1", "--sim-timeout", "30", "-v"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        hcode, herr = _done(host, 90)
+        out, err = sim.communicate(timeout=60)
+        code = sim.returncode
+    finally:
+        for p in (sim, host):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.communicate()
+    for what in ("the first announcement", "the first join request",
+                 "the first announcement that answers this host"):
+        assert f"lossy: lost {what}\n" in herr, herr
+    assert hcode == 0 and "joined: running robots 1" in herr and "the trial is over" in herr, herr
+    assert code == 0, err
+    headless = subprocess.run(CLI + ["sim", "--robots", "2", "--duration", "10", "--json"],
+                              capture_output=True, text=True, timeout=120)
+    assert json.loads(out) == json.loads(headless.stdout)

@@ -6,6 +6,11 @@ how to run it: docs/hosts.md).
   ``/trial/config`` (latched), answers the robot hosts' join requests, and beats on
   ``/trial/heartbeat`` twice a second so that a robot host can tell a silent simulator
   from a slow one.  :func:`wait_for_hosts` is the launcher's join phase.
+* Nothing in the protocol hangs on one delivery: the announcement (with every answer so
+  far) is sent again every :data:`REPEAT_S`, and a robot host that asked and has no
+  answer asks again as often (a repeat is answered from the book, never twice).  Once,
+  under load, one of four robot hosts started together never got the announcement that
+  answered it and waited for the join timeout (docs/hosts.md, "Lost messages").
 * :func:`run_robot_host` is ``ei-forage robots``: one process, one executor, the robot
   nodes of the ids it was given, made from the config and seed the simulator announced.
   It exits 0 when the trial is over, 2 when refused (with the reason, on one line), 1
@@ -36,6 +41,7 @@ __all__ = ["HostError", "RobotHostNode", "TrialHostNode", "linger_for_hosts", "r
            "wait_for_hosts"]
 
 HEARTBEAT_S = 0.5
+REPEAT_S = 2.0  # the announcement sent again, an unanswered join request asked again
 LINGER_S = 3.0  # the launcher, after the trial: time the robot hosts get to see its end
 
 
@@ -111,6 +117,8 @@ class TrialHostNode(Node):
         self._beats += 1
         text = self._beat_seal.seal(str(self._beats), self.announcement.run_token)
         self.heartbeat_pub.publish(codecs.encode_string(text))
+        if self._beats % round(REPEAT_S / HEARTBEAT_S) == 0:
+            self._publish()  # for a host that missed the last one (the module's docstring)
 
     def _on_join(self, data: bytes) -> None:
         try:
@@ -231,10 +239,20 @@ class RobotHostNode(Node):
                                                       raw=True)
         self.summary_sub = self.create_subscription(string_t, topics.SUMMARY, self._on_summary,
                                                     to_rclpy(LATCHED), raw=True)
+        self._repeat = self.create_timer(REPEAT_S, self._ask_again, clock=steady_clock())
 
     @property
     def dropped(self) -> int:
         return self.opener.total_dropped + self.malformed
+
+    def _ask_again(self) -> None:
+        """Before an answer: the request again, for every run heard and asked (its
+        announcement verified), in case the first was lost; the simulator's host answers a
+        repeat from its book."""
+        if self.joined is not None:
+            return
+        for token in self.asked & set(self.runs):
+            self._send_request(token)
 
     @property
     def announcement(self) -> proto.TrialAnnouncement | None:
@@ -290,6 +308,9 @@ class RobotHostNode(Node):
         if token in self.asked or len(self.asked) >= MAX_RUNS_HEARD:
             return
         self.asked.add(token)
+        self._send_request(token)
+
+    def _send_request(self, token: int) -> None:
         text = self._join_seal.seal(self.request.to_json(), token)
         self.join_pub.publish(codecs.encode_string(text))
 
