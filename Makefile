@@ -39,18 +39,19 @@ demo: $(STAMP)
 # worker picks its ROS domains in a slice of its own, each test's namespaces are its own;
 # a third of the serial tier's time was waiting for timeouts); last, serially, the few
 # marked `alone` (they watch /dev/shm or time the graph, so they get the machine to
-# themselves).  Every tier always runs; `make test` fails if any did.
+# themselves).  Every tier always runs; `make test` fails if any did.  Each tier ends with
+# its ten slowest tests (--durations), where a suite that got slower shows why.
 TEST_JOBS ?= 2
 test: $(STAMP)
 	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
 	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
 	@rc=0; \
 	echo "pytest, tier 1 of 3: no ROS 2 (-n $(TEST_JOBS))"; \
-	$(PY) -m pytest -q -n $(TEST_JOBS) -m "not (ros or netns or browser)" || rc=$$?; \
+	$(PY) -m pytest -q --durations=10 -n $(TEST_JOBS) -m "not (ros or netns or browser)" || rc=$$?; \
 	echo "pytest, tier 2 of 3: ROS 2, network namespaces, browser (-n $(TEST_JOBS))"; \
-	$(PY) -m pytest -q -n $(TEST_JOBS) -m "(ros or netns or browser) and not alone" || rc=$$?; \
+	$(PY) -m pytest -q --durations=10 -n $(TEST_JOBS) -m "(ros or netns or browser) and not alone" || rc=$$?; \
 	echo "pytest, tier 3 of 3: the tests that need the machine alone (serial)"; \
-	$(PY) -m pytest -q -m "alone" || rc=$$?; \
+	$(PY) -m pytest -q --durations=10 -m "alone" || rc=$$?; \
 	exit $$rc
 
 # the pure tier, the inner loop (no ROS, namespaces, browser, fuzz or whole-trial tests), on

@@ -26,7 +26,7 @@ pytest.importorskip("rclpy")
 
 from support import netns  # noqa: E402
 from support.helpers import host_drops_line  # noqa: E402
-from support.netns import Net, finish, wait_line  # noqa: E402
+from support.netns import Net, finish, stderr, wait_line  # noqa: E402
 
 from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
 
@@ -198,7 +198,10 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     # while a loaded machine still starts the launcher (1 of 3 loaded suite runs)
     sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"],
                            hosts_after=True)
-    wait_line(sim, "graph up", 60)
+    try:
+        wait_line(sim, "graph up", 60)
+    except TimeoutError as e:  # which host did not join, and what it said
+        raise TimeoutError(f"{e}; robot hosts: {[(h, p.poll(), stderr(p)[-400:]) for h, p in hosts.items()]}")
     net.link("sim", up=False)
     cut = time.monotonic()
     for h, p in hosts.items():
