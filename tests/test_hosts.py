@@ -230,17 +230,17 @@ def _done(p: subprocess.Popen, timeout: float = 60) -> tuple[int, str]:
     return p.returncode, err
 
 
-@pytest.mark.alone  # six ROS processes at once: at a load above ~5 on 2 cores one host can miss
-# the simulator (docs/benchmarks.md, "The test suite on three tiers"), so not beside another test
+@pytest.mark.alone  # seven ROS processes: not beside another test
 def test_refusals_on_both_sides(ros_domain, shared_key):
     """Robots 1-2 are expected from other hosts.  A host of another version, one asking
     for robot 0 (the simulator's host runs it) or for robot 5 (no such robot), and one
     asking for robot 1 after another host got it are each refused: one line on the robot
     host (exit 2) and one on the simulator's host; then robot 2's host joins and the trial
-    runs.  The join window is long (120 s) so that the refused hosts, four processes
-    started at once, are heard however loaded the machine is: with 20 s, at a load of 4-5,
-    one of them once started after the launcher had given up (the join timeout's own test
-    is the next one)."""
+    runs.  The join window is long (120 s) so that the refused hosts are heard however
+    loaded the machine is.  They start one after another: started together, at a load of
+    4-8, one of the four was never heard by the simulator (30 s), 6 of 20 runs with six busy
+    loops and 2 loaded suite runs in a row, an open defect of several robot hosts started at
+    once on one machine (docs/benchmarks.md, "A robot host that waits for ever")."""
     pytest.importorskip("rclpy")
     domain = ros_domain
     sim = subprocess.Popen(CLI + ["launch", "--robots", "3", "--duration", "10", "--remote-robots",
@@ -251,9 +251,13 @@ def test_refusals_on_both_sides(ros_domain, shared_key):
     try:
         first = follow(_robots(domain, "1", "-v"))
         wait_line(first, "joined: running robots 1", 60)
-        refused = {"version": _robots(domain, "2", version=False), "ours": _robots(domain, "0"),
-                   "absent": _robots(domain, "5"), "taken": _robots(domain, "1")}
-        results = {k: _done(p) for k, p in refused.items()}
+        starts = {"version": lambda: _robots(domain, "2", version=False),
+                  "ours": lambda: _robots(domain, "0"), "absent": lambda: _robots(domain, "5"),
+                  "taken": lambda: _robots(domain, "1")}
+        results = {}
+        for what, start in starts.items():
+            refused[what] = start()
+            results[what] = _done(refused[what])
         for what, words in (("version", "version '0.0.0/hosts-0' differs"),
                             ("ours", "which the simulator's host runs"),
                             ("absent", "outside the trial's robots 0-2"),

@@ -143,7 +143,9 @@ def network_env(domain_id: int, peers: list[str] | None = None,
     (docs/hosts.md): discovery over the subnet (multicast), or, with ``peers``, exactly
     these hosts (``ROS_STATIC_PEERS``, unicast, besides this host's own processes;
     rmw_fastrtps contacts static peers whatever the range, and ``LOCALHOST`` keeps the
-    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through; the
+    multicast off).  ``FASTDDS_BUILTIN_TRANSPORTS`` (e.g. ``UDPv4``) passes through (it
+    takes effect with subnet discovery only: ``LOCALHOST`` brings rmw_fastrtps's own
+    shared memory and UDP transports, docs/hosts.md, "Discovery"); the
     writers' heartbeat comes from :data:`HOSTS_PROFILE` unless
     ``FASTDDS_DEFAULT_PROFILES_FILE`` names a profile already."""
     env = isolated_env(domain_id, base, hosts=True)
