@@ -194,9 +194,12 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     ``--sim-timeout`` with one line and leaves no process; the launcher, which sees its
     remote robots go silent, declares them dead and finishes."""
     # long enough (6,000 ticks) that the link goes down mid-run however fast the graph is
-    # the hosts start once the launcher waits for them: their 3 s would otherwise run out
-    # while a loaded machine still starts the launcher (1 of 3 loaded suite runs)
-    sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "3"],
+    # the hosts start once the launcher waits for them: their timeout would otherwise run out
+    # while a loaded machine still starts the launcher (1 of 3 loaded suite runs); and it is
+    # 7 s, not 3: with 3 s a robot host once did not join on two workers (cause not shown),
+    # and a host that misses the first discovery burst hears the launcher's next
+    # announcement a Fast DDS announcement period (3 s) later: two periods and a second
+    sim, hosts, _ = _start(net, "600", launch=["--dead-timeout", "2"], robots=["--sim-timeout", "7"],
                            hosts_after=True)
     try:
         wait_line(sim, "graph up", 60)
@@ -207,7 +210,7 @@ def test_a_robot_host_that_loses_the_simulator_gives_up_with_one_line(net):
     for h, p in hosts.items():
         rc, _, herr = finish(p, 30)
         assert rc == 1, herr
-        assert time.monotonic() - cut < 15
+        assert time.monotonic() - cut < 20
         errors = [line for line in herr.splitlines() if "error" in line]
         assert len(errors) == 1 and "lost the simulator" in errors[0], herr
         left = subprocess.run(["ip", "netns", "pids", net.ns[h]], capture_output=True, text=True)
