@@ -251,12 +251,10 @@ def test_refusals_on_both_sides(ros_domain, shared_key):
     try:
         first = follow(_robots(domain, "1", "-v"))
         wait_line(first, "joined: running robots 1", 60)
-        starts = {"version": lambda: _robots(domain, "2", version=False),
-                  "ours": lambda: _robots(domain, "0"), "absent": lambda: _robots(domain, "5"),
-                  "taken": lambda: _robots(domain, "1")}
         results = {}
-        for what, start in starts.items():
-            refused[what] = start()
+        for what, ids, version in (("version", "2", False), ("ours", "0", True),
+                                   ("absent", "5", True), ("taken", "1", True)):
+            refused[what] = _robots(domain, ids, version=version)
             results[what] = _done(refused[what])
         for what, words in (("version", "version '0.0.0/hosts-0' differs"),
                             ("ours", "which the simulator's host runs"),
