@@ -12,6 +12,10 @@ DEMO_ARGS ?=
 LOG    := $(VENV)/install.log
 QUIET  = >>$(LOG) 2>&1 || { tail -n 40 $(LOG); echo "make: failed; the whole log: $(LOG)"; exit 1; }
 
+# Step 4 also writes the project's own modules' bytecode (__pycache__, ignored by git): an
+# editable install has none, and where PYTHONDONTWRITEBYTECODE is set (as on our CI host)
+# every process would compile them from source again, 0.1-0.2 s of each start
+# (docs/benchmarks.md, "Start-up").
 $(STAMP): pyproject.toml
 	@echo "[1/4] creating the virtual environment $(VENV)"
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,6 +25,7 @@ $(STAMP): pyproject.toml
 	@echo "[3/4] installing ei-foraging and its pinned dependencies (a few minutes the first time; log: $(LOG))"
 	@$(PY) -m pip install --quiet -e '.[test]' $(QUIET)
 	@echo "[4/4] compiling the numba kernels of every world and path, once (a few minutes; docs/benchmarks.md)"
+	@$(PY) -m compileall -q src $(QUIET)
 	@$(PY) -m ei_sim.world.warmup $(QUIET)
 	@touch $(STAMP)
 
