@@ -22,7 +22,7 @@ import pytest
 from ei_coordination.config import ConfigError
 from ei_sim import auth
 from ei_sim.auth import ENV_KEY_FILE, Envelope, Opener, Sealer, load_key, write_key_file
-from support.helpers import host_drops_line
+from support.helpers import headless_json, host_drops_line
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
@@ -229,11 +229,6 @@ def _launch_for_hosts_2_3(domain: int, *extra: str, trial: list[str] = TRIAL
                          "--peers", "127.0.0.1", "--join-timeout", "40", "--json", *extra])
 
 
-def _headless_json(trial: list[str] = TRIAL) -> str:
-    return subprocess.run(CLI + ["sim", *trial, "--json"], capture_output=True, text=True,
-                          timeout=60).stdout
-
-
 def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     """A stranger forges join requests for the remote robots (bare, as main took them,
     and sealed under another key), forges announcements and heartbeats and replays
@@ -251,7 +246,7 @@ def test_a_stranger_takes_no_ids_and_the_run_is_exact(ros_domain, key_env):
     finally:
         said = _stop(stranger)
     assert code == 0, err
-    assert out == _headless_json(LONG_TRIAL)
+    assert out == headless_json(LONG_TRIAL)
     assert "evil:1" not in err.replace("claiming to be robot host evil:1", "")
     assert "joined with robots 2" in err and "joined with robots 3" in err
     warning = next((line for line in err.splitlines() if "malformed messages dropped" in line),
@@ -289,7 +284,7 @@ def test_a_strangers_forged_announcements_do_not_end_a_robot_host_waiting_for_th
     finally:
         said = _stop(stranger)
     assert code == 0, (err, said)
-    assert out == _headless_json()
+    assert out == headless_json(TRIAL)
     for rc, _, herr in results:
         assert rc == 0 and "the trial is over" in herr, herr
         drops = host_drops_line(herr)

@@ -20,6 +20,7 @@ from ei_coordination.config import ConfigError
 from ei_sim.auth import ENV_KEY_FILE, write_key_file
 from ei_sim.hosts import (JoinBook, JoinRequest, TrialAnnouncement, TrialState, format_ids,
                           parse_ids, parse_peers)
+from support.helpers import headless_json
 from support.netns import finish, follow, wait_line
 
 CLI = [sys.executable, "-m", "ei_sim.cli.main"]
@@ -389,6 +390,4 @@ def test_a_robot_host_that_loses_the_announcement_its_request_and_its_answer_sti
         assert f"lossy: lost {what}\n" in herr, herr
     assert hcode == 0 and "joined: running robots 1" in herr and "the trial is over" in herr, herr
     assert code == 0, err
-    headless = subprocess.run(CLI + ["sim", "--robots", "2", "--duration", "10", "--json"],
-                              capture_output=True, text=True, timeout=120)
-    assert json.loads(out) == json.loads(headless.stdout)
+    assert json.loads(out) == json.loads(headless_json(["--robots", "2", "--duration", "10"]))

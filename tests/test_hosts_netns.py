@@ -25,7 +25,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from support import netns  # noqa: E402
-from support.helpers import host_drops_line  # noqa: E402
+from support.helpers import headless_json, host_drops_line  # noqa: E402
 from support.netns import Net, finish, stderr, wait_line  # noqa: E402
 
 from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
@@ -70,10 +70,7 @@ def _env() -> dict[str, str]:
 
 
 def _headless(duration: str) -> str:
-    r = subprocess.run(CLI + ["sim"] + TRIAL + ["--duration", duration, "--json"],
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode == 0, r.stderr
-    return r.stdout
+    return headless_json([*TRIAL, "--duration", duration])
 
 
 def _start(net: Net, duration: str, *, peers: bool = True, launch: list[str] = (),

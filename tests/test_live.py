@@ -27,6 +27,7 @@ pytest.importorskip("rclpy")
 
 sys.path.insert(0, str(Path(__file__).parent))
 from support.foxglove_client import FoxgloveClient  # noqa: E402
+from support.helpers import headless_json  # noqa: E402
 
 from ei_coordination.config import ConfigError  # noqa: E402
 from ei_msgs_py import codecs, topics  # noqa: E402
@@ -87,13 +88,6 @@ class LiveRun:
 @pytest.fixture
 def token(ros_domain):
     return secrets.token_hex(6)
-
-
-def _headless(trial: list[str]) -> dict:
-    r = subprocess.run(CLI + ["sim"] + trial + ["--json"], capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout)
 
 
 # ------------------------------------------------------------------ addresses
@@ -177,7 +171,7 @@ def test_websocket_carries_the_bags_bytes_and_the_run_is_unchanged(token, tmp_pa
             client.close()
     assert client.error is None
     assert client.subprotocol == "foxglove.sdk.v1"
-    assert json.loads(out) == _headless(TRIAL)  # a viewer changes nothing
+    assert json.loads(out) == json.loads(headless_json(TRIAL))  # a viewer changes nothing
     assert "1 client(s)" in err and "no client fell behind" in err
 
     reader = open_bag(bag_path)
@@ -246,7 +240,7 @@ def test_slow_and_vanished_clients_neither_stall_nor_change_the_run(token):
         run.kill()
         for c in clients:
             c.close()
-    assert json.loads(out) == _headless(trial)
+    assert json.loads(out) == json.loads(headless_json(trial))
     assert "outbox overflowed" in err, err
     stamps = [codecs.header_stamp_ns(d) for _, d in good.topic(topics.ROBOT_POSES)]
     assert stamps and stamps[-1] == 600 * codecs.dt_ns(0.1)

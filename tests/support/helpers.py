@@ -62,6 +62,18 @@ def polar(r: float, deg: float) -> tuple[float, float]:
     return (r * math.cos(math.radians(deg)), r * math.sin(math.radians(deg)))
 
 
+def headless_json(trial, timeout: float = 120) -> str:
+    """``ei-forage sim <trial> --json``'s stdout: the summary every ROS 2 or multi-host
+    run of the same trial must equal, byte for byte (a failing run fails the test with
+    its stderr)."""
+    import subprocess
+
+    r = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "sim", *trial, "--json"],
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
 def wait_for(pred, timeout: float, what: str, step: float = 0.05):
     """``pred()``'s first truthy value, polled every ``step`` seconds; AssertionError
     naming ``what`` after ``timeout`` seconds."""

@@ -248,8 +248,9 @@ class RobotHostNode(Node):
     def _ask_again(self) -> None:
         """Before an answer: the request again, for every run heard and asked (its
         announcement verified), in case the first was lost; the simulator's host answers a
-        repeat from its book."""
+        repeat from its book.  Once answered, the timer stops itself."""
         if self.joined is not None:
+            self._repeat.cancel()
             return
         for token in self.asked & set(self.runs):
             self._send_request(token)
