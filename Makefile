@@ -14,8 +14,8 @@ QUIET  = >>$(LOG) 2>&1 || { tail -n 40 $(LOG); echo "make: failed; the whole log
 
 # Step 4 also writes the project's own modules' bytecode (__pycache__, ignored by git): an
 # editable install has none, and where PYTHONDONTWRITEBYTECODE is set (as on our CI host)
-# every process would compile them from source again, 0.1-0.2 s of each start
-# (docs/benchmarks.md, "Start-up").
+# every process would compile them from source again, about 0.07 s of each start
+# (docs/benchmarks.md, "Where the suite's time goes on this host").
 $(STAMP): pyproject.toml
 	@echo "[1/4] creating the virtual environment $(VENV)"
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
