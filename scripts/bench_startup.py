@@ -19,6 +19,7 @@ whose TeamBots 2.0 time ``scripts/teambots_check.py`` prints.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import statistics
@@ -29,11 +30,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "ei_sim.cli.main"]
 COMMANDS = {
-    "sim 5 robots 0.1 s": ["sim", "--robots", "5", "--duration", "0.1", "--no-progress"],
-    "launch 3 robots 5 s": ["launch", "--robots", "3", "--duration", "5"],
+    "sim 5 robots 0.1 s": CLI + ["sim", "--robots", "5", "--duration", "0.1", "--no-progress"],
+    "launch 3 robots 5 s": CLI + ["launch", "--robots", "3", "--duration", "5"],
 }
-
+TRIAL_5 = CLI + ["sim", "--robots", "5", "--duration", "1200", "--no-progress"]
 
 #: the floor of any process that runs a numba kernel: numba imported and one cached
 #: kernel loaded (its registries filled), nothing of the project (``--floor``)
@@ -45,57 +47,60 @@ def total(x):
 FLOOR_RUN = "import numpy as np, floor_kernel; floor_kernel.total(np.ones(3))"
 
 
-def _caches() -> list[Path]:
-    return sorted(p for p in (ROOT / "src").rglob("__pycache__") if p.is_dir())
+def _median_wall(cmd: list[str], env: dict | None, runs: int) -> tuple[float, float]:
+    """(median, min) wall seconds of ``runs`` runs of ``cmd``."""
+    walls = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls), min(walls)
 
 
-def _timed(args: list[str], env: dict) -> float:
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "ei_sim.cli.main", *args], env=env, check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+@contextlib.contextmanager
+def _bytecode_aside():
+    """The project's ``__pycache__`` directories moved to a temporary folder, and back
+    afterwards, also when interrupted."""
+    aside = Path(tempfile.mkdtemp(prefix="ei_bytecode_"))
+    moved = []
+    try:
+        for i, cache in enumerate(sorted(p for p in (ROOT / "src").rglob("__pycache__")
+                                         if p.is_dir())):
+            shutil.move(cache, aside / str(i))
+            moved.append((cache, aside / str(i)))
+        yield
+    finally:
+        for cache, there in reversed(moved):
+            shutil.move(there, cache)
+        shutil.rmtree(aside, ignore_errors=True)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--runs", type=int, default=5, help="runs of each command a round")
-    ap.add_argument("--floor", action="store_true",
-                    help="instead: a 20-minute 5-robot trial against a process that only "
-                         "imports numba and runs one cached kernel, and an empty one")
-    a = ap.parse_args()
-    if a.floor:
-        return floor(a.rounds, a.runs)
+def _round(r: int, label: str, cases: dict, runs: int, times: dict) -> None:
+    """One round of every case (name -> (command, environment)), printed as it goes."""
+    for name, (cmd, env) in cases.items():
+        median, best = _median_wall(cmd, env, runs)
+        times.setdefault((name, label), []).append(median)
+        print(f"round {r + 1} {label:8s} {name}: median {median:.3f} s (min {best:.3f})",
+              flush=True)
+
+
+def bytecode(rounds: int, runs: int) -> int:
     subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "src")], check=True,
                    stdout=subprocess.DEVNULL)
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    aside = Path(tempfile.mkdtemp(prefix="ei_bytecode_"))
-    moved: list[tuple[Path, Path]] = []
+    cases = {name: (cmd, env) for name, cmd in COMMANDS.items()}
+    for cmd, _ in cases.values():  # a first run of each, so that no round pays the disk's cold reads
+        _median_wall(cmd, env, 1)
     times: dict[tuple[str, str], list[float]] = {}
-    try:
-        for r in range(a.rounds):
-            for variant in ("bytecode", "source"):
-                if variant == "source":
-                    for i, cache in enumerate(_caches()):
-                        moved.append((cache, aside / str(i)))
-                        shutil.move(cache, aside / str(i))
-                for name, args in COMMANDS.items():
-                    runs = [_timed(args, env) for _ in range(a.runs)]
-                    times.setdefault((name, variant), []).append(statistics.median(runs))
-                    print(f"round {r + 1} {variant:8s} {name}: median {statistics.median(runs):.3f} s"
-                          f" (min {min(runs):.3f})", flush=True)
-                while moved:
-                    cache, there = moved.pop()
-                    shutil.move(there, cache)
-    finally:
-        while moved:
-            cache, there = moved.pop()
-            shutil.move(there, cache)
-        shutil.rmtree(aside, ignore_errors=True)
+    for r in range(rounds):
+        _round(r, "bytecode", cases, runs, times)
+        with _bytecode_aside():
+            _round(r, "source", cases, runs, times)
     for name in COMMANDS:
         b, s = (statistics.median(times[(name, v)]) for v in ("bytecode", "source"))
         print(f"{name}: {b:.3f} s with the bytecode, {s:.3f} s from source "
-              f"({s - b:+.3f} s, the median of {a.rounds} round medians)")
+              f"({s - b:+.3f} s, the median of {rounds} round medians)")
     return 0
 
 
@@ -106,29 +111,31 @@ def floor(rounds: int, runs: int) -> int:
     with tempfile.TemporaryDirectory(prefix="ei_floor_") as tmp:
         Path(tmp, "floor_kernel.py").write_text(FLOOR_KERNEL)
         env = {**os.environ, "PYTHONPATH": tmp, "NUMBA_CACHE_DIR": tmp}
-        kinds = {
-            "python -c pass": [sys.executable, "-c", "pass"],
-            "numba + one cached kernel": [sys.executable, "-c", FLOOR_RUN],
-            "sim 5 robots 1200 s": [sys.executable, "-m", "ei_sim.cli.main", "sim", "--robots",
-                                    "5", "--duration", "1200", "--no-progress"],
-        }
-        subprocess.run(kinds["numba + one cached kernel"], env=env, check=True)  # the cache
-        times: dict[str, list[float]] = {k: [] for k in kinds}
+        cases = {"python -c pass": ([sys.executable, "-c", "pass"], env),
+                 "numba + one cached kernel": ([sys.executable, "-c", FLOOR_RUN], env),
+                 "sim 5 robots 1200 s": (TRIAL_5, None)}
+        _median_wall(cases["numba + one cached kernel"][0], env, 1)  # fills the cache
+        times: dict[tuple[str, str], list[float]] = {}
         for r in range(rounds):
-            for name, cmd in kinds.items():
-                walls = []
-                for _ in range(runs):
-                    t0 = time.perf_counter()
-                    subprocess.run(cmd, env=env if name != "sim 5 robots 1200 s" else None,
-                                   check=True, stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.DEVNULL)
-                    walls.append(time.perf_counter() - t0)
-                times[name].append(statistics.median(walls))
-                print(f"round {r + 1} {name}: median {statistics.median(walls):.3f} s "
-                      f"(min {min(walls):.3f})", flush=True)
-        for name, med in times.items():
-            print(f"{name}: {statistics.median(med):.3f} s (the median of {rounds} round medians)")
+            _round(r, "floor", cases, runs, times)
+        for name in cases:
+            print(f"{name}: {statistics.median(times[(name, 'floor')]):.3f} s "
+                  f"(the median of {rounds} round medians)")
     return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=5, help="runs of each command a round")
+    ap.add_argument("--floor", action="store_true",
+                    help="instead: a 20-minute 5-robot trial against a process that only "
+                         "imports numba and runs one cached kernel, and an empty one")
+    a = ap.parse_args()
+    if not (1 <= a.rounds <= 100 and 1 <= a.runs <= 100):
+        print("bench_startup.py: --rounds and --runs must be in [1, 100]", file=sys.stderr)
+        return 2
+    return floor(a.rounds, a.runs) if a.floor else bytecode(a.rounds, a.runs)
 
 
 if __name__ == "__main__":
