@@ -58,6 +58,71 @@ def test_same_seed_same_run_and_no_global_rng():
     np.testing.assert_array_equal(np.random.get_state()[1], state)
 
 
+def _numpy_matching(game, p, seed, sd_r, sd_c, one):
+    """The matching loop written with numpy, one call per step, as it was before it was
+    compiled (issue 33): the specification the compiled loop must meet number for number,
+    random stream included."""
+    rng = mt.make_rng(seed)
+    big = p.population
+    q0 = max(game.row.max(), game.col.max()) if p.q_init is None else p.q_init
+
+    def choose(q):
+        n, k = q.shape
+        is_max = q >= q.max(axis=1, keepdims=True)
+        greedy = np.argmax(np.where(is_max, rng.random((n, k)), -1.0), axis=1)
+        explore = rng.random(n) < p.beta
+        return np.where(explore, rng.integers(k, size=n), greedy)
+
+    def step(q, who, act, reward):
+        q[who, act] = q[who, act] + p.rho * (reward - p.gamma * q[who, act])
+
+    if one:
+        k = game.shape[0]
+        q = np.full((big, k), float(q0))
+        shares = np.empty((p.rounds, k))
+        for t in range(p.rounds):
+            act = choose(q)
+            perm = rng.permutation(big)
+            a, b = perm[:big // 2], perm[big // 2:]
+            r_a = game.row[act[a], act[b]] + sd_r[act[a], act[b]] * rng.standard_normal(big // 2)
+            r_b = game.row[act[b], act[a]] + sd_r[act[b], act[a]] * rng.standard_normal(big // 2)
+            step(q, a, act[a], r_a)
+            step(q, b, act[b], r_b)
+            shares[t] = np.bincount(act, minlength=k) / big
+        return shares, shares, q, q
+    (m, n), idx = game.shape, np.arange(big)
+    q_r, q_c = np.full((big, m), float(q0)), np.full((big, n), float(q0))
+    rows, cols = np.empty((p.rounds, m)), np.empty((p.rounds, n))
+    for t in range(p.rounds):
+        a_r, a_c = choose(q_r), choose(q_c)
+        partner = rng.permutation(big)
+        opp = a_c[partner]
+        r_r = game.row[a_r, opp] + sd_r[a_r, opp] * rng.standard_normal(big)
+        r_c = game.col[a_r, opp] + sd_c[a_r, opp] * rng.standard_normal(big)
+        step(q_r, idx, a_r, r_r)
+        step(q_c, partner, opp, r_c)
+        rows[t], cols[t] = np.bincount(a_r, minlength=m) / big, np.bincount(a_c, minlength=n) / big
+    return rows, cols, q_r, q_c
+
+
+@pytest.mark.parametrize("game,one", [(MATCHING_PENNIES, False), (PD, True), (PD, False),
+                                      (gm.MatrixGame([[1, 2, 0], [0, 1, 3]], [[2, 0, 1], [1, 3, 0]]), False),
+                                      (gm.MatrixGame.symmetric([[0, -1, 1], [1, 0, -1], [-1, 1, 0]]), True)])
+@pytest.mark.parametrize("p", [mt.MatchingParams(population=30, rounds=300),
+                               mt.MatchingParams(population=8, rounds=200, rho=0.5, gamma=0.7,
+                                                 beta=0.4, noise_sd=0.5, q_init=0.0),
+                               mt.MatchingParams(population=2, rounds=50, rho=1.0, beta=1.0)])
+def test_the_compiled_loop_is_the_numpy_loop_number_for_number(game, one, p):
+    """Every share of every round and every final Q-value equal to the numpy loop's, with
+    per-cell noise that differs between the roles."""
+    sd_r, sd_c = np.full(game.shape, p.noise_sd), np.full(game.shape, p.noise_sd / 3)
+    for seed in (0, 5):
+        got = mt.run_matching(game, p, seed, (sd_r, sd_r.T if one else sd_c), "one" if one else "two")
+        want = _numpy_matching(game, p, seed, sd_r, sd_c, one)
+        for g, w in zip((got.row_shares, got.col_shares, got.q_row, got.q_col), want):
+            np.testing.assert_array_equal(g, w)
+
+
 def test_update_is_the_papers_rule():
     """Q(a) <- Q(a) + rho (R - gamma Q(a)): with a constant payoff R and no noise, after
     t updates Q = (R / gamma) (1 - (1 - rho gamma)^t)."""

@@ -10,11 +10,14 @@ on the outcome).
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import register_jitable
 
 
+@register_jitable
 def q_step(q, reward, rho: float, gamma: float):
-    """The rule itself, Q + rho (R - gamma Q): on floats, or elementwise on arrays (the
-    population of :mod:`ei_sim.experiments.game.matching`)."""
+    """The rule itself, Q + rho (R - gamma Q), on floats: a plain function for the
+    selectors, and callable from a compiled kernel (the population of
+    :mod:`ei_sim.experiments.game.matching`)."""
     return q + rho * (reward - gamma * q)
 
 

@@ -7,7 +7,7 @@ one-pass loop (``sim``, sweeps, ``acim-train``), the dense observation and the b
 step of the ROS graph (``launch``, ``demo``: the simulator node senses for all robots at
 once, each robot node steps a batch of one), the neighbour grid and several homes (a
 world at a density), the solver world's bodies, the fuel paths of the cost scenarios and
-the selectors' own kernels.  A newcomer's first commands compiled them one path at a
+the selectors' own kernels, and the game's anonymous matching.  A newcomer's first commands compiled them one path at a
 time, about four minutes in all; here they compile in one process, each once: a short
 trial of every world on each path, with every selector family and cost scenario.  Core
 code: no rclpy, so it runs where the ROS graph does not.
@@ -90,9 +90,25 @@ def _dense(cfg: TrialConfig) -> None:
     node_ctrl.finish(obs.tick, obs.fuel[:1], node_batch)
 
 
+def _matching() -> None:
+    """``ei-forage game``'s anonymous matching, both designs (one population for a
+    symmetric game, two for any other)."""
+    import numpy as np
+
+    from ei_sim.experiments.game import matching
+    from ei_sim.experiments.game.matrix import MatrixGame
+
+    params = matching.MatchingParams(population=4, rounds=TICKS)
+    symmetric = np.array([[0.0, 1.0], [2.0, 0.5]])
+    matching.run_matching(MatrixGame(symmetric, symmetric.T), params, mode="one")
+    matching.run_matching(MatrixGame(symmetric, -symmetric), params, mode="two")
+
+
 def warm(out=sys.stderr) -> float:
     """Compile (or load) every kernel; the seconds it took."""
     t0 = time.perf_counter()
+    _matching()
+    print(f"  the game's matching: {time.perf_counter() - t0:.0f} s", file=out, flush=True)
     for world, robots, selector, cost, density in TRIALS:
         cfg = _config(world, robots, selector, cost, density)
         _headless(cfg)

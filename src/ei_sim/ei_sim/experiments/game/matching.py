@@ -34,6 +34,12 @@ pure one in particular, is unreachable, which :func:`exploration_floor` quantifi
 
 Randomness: every run takes an explicit seed, turned into a ``numpy.random.Generator``
 through ``numpy.random.SeedSequence``; nothing touches the global RNG.
+
+Speed: the rounds run in a compiled loop (numba, which draws from the same Generator
+with NumPy's own algorithms), number for number the numpy loop it replaced
+(``tests/test_matching.py`` keeps that loop as the specification): one call per round
+per step cost about 50 us of interpreter overhead a round, 3.5 of the 5.8 s of an
+``ei-forage game`` on one 15-robot trial (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from ei_sim.experiments.game.matrix import (
     Equilibrium,
@@ -165,50 +172,101 @@ def _q0(game: MatrixGame, params: MatchingParams) -> float:
     return float(max(game.row.max(), game.col.max()))
 
 
-def _choose(q: np.ndarray, beta: float, rng: np.random.Generator) -> np.ndarray:
-    """Epsilon-greedy actions for every agent: greedy with ties broken at random,
-    a uniformly random action with probability beta."""
+@njit(cache=True)
+def _choose(q, beta, rng, u, explore, pick, out):
+    """Epsilon-greedy actions for every agent into ``out``: greedy with ties broken at
+    random, a uniformly random action with probability beta.  The draws, in this order:
+    a uniform per agent and action (the greedy tie-break), a uniform per agent (explore?),
+    an action per agent (the random one), all of them whatever the outcome."""
     n, k = q.shape
-    is_max = q >= q.max(axis=1, keepdims=True)
-    greedy = np.argmax(np.where(is_max, rng.random((n, k)), -1.0), axis=1)
-    explore = rng.random(n) < beta
-    return np.where(explore, rng.integers(k, size=n), greedy)
+    u[:] = rng.random((n, k))
+    explore[:] = rng.random(n)
+    pick[:] = rng.integers(0, k, size=n)
+    for i in range(n):
+        if explore[i] < beta:
+            out[i] = pick[i]
+            continue
+        top = q[i, 0]
+        for a in range(1, k):
+            top = max(top, q[i, a])
+        best, best_u = 0, -2.0
+        for a in range(k):  # the largest draw among the greedy actions, the first on a tie
+            v = u[i, a] if q[i, a] >= top else -1.0
+            if v > best_u:
+                best, best_u = a, v
+        out[i] = best
 
 
-def _update(q: np.ndarray, agents: np.ndarray, actions: np.ndarray, reward: np.ndarray,
-            params: MatchingParams) -> None:
-    """The paper's stateless rule, Q(a) <- Q(a) + rho (R - gamma Q(a)), in place."""
-    q[agents, actions] = q_step(q[agents, actions], reward, params.rho, params.gamma)
+@njit(cache=True)
+def _shares(actions, k, out):
+    """Each action's share of ``actions`` into ``out``."""
+    out[:] = 0.0
+    for a in actions:
+        out[a] += 1.0
+    out /= actions.size
 
 
-def _shares(actions: np.ndarray, k: int) -> np.ndarray:
-    return np.bincount(actions, minlength=k) / actions.size
+@njit(cache=True)
+def _two_population(row, col, sd_r, sd_c, q_r, q_c, rounds, beta, rho, gamma, rng):
+    """The two-population loop (:func:`run_two_population`), compiled: (row shares,
+    column shares) per round; ``q_r``, ``q_c`` are updated in place."""
+    big, m = q_r.shape
+    n = q_c.shape[1]
+    rows, cols = np.empty((rounds, m)), np.empty((rounds, n))
+    a_r, a_c = np.empty(big, np.int64), np.empty(big, np.int64)
+    u_r, u_c = np.empty((big, m)), np.empty((big, n))
+    explore, pick = np.empty(big), np.empty(big, np.int64)
+    for t in range(rounds):
+        _choose(q_r, beta, rng, u_r, explore, pick, a_r)
+        _choose(q_c, beta, rng, u_c, explore, pick, a_c)
+        partner = rng.permutation(big)  # row agent i meets column agent partner[i]
+        z_r = rng.standard_normal(big)
+        z_c = rng.standard_normal(big)
+        for i in range(big):
+            j = partner[i]
+            a, b = a_r[i], a_c[j]
+            q_r[i, a] = q_step(q_r[i, a], row[a, b] + sd_r[a, b] * z_r[i], rho, gamma)
+            q_c[j, b] = q_step(q_c[j, b], col[a, b] + sd_c[a, b] * z_c[i], rho, gamma)
+        _shares(a_r, m, rows[t])
+        _shares(a_c, n, cols[t])
+    return rows, cols
+
+
+@njit(cache=True)
+def _one_population(row, sd, q, rounds, beta, rho, gamma, rng):
+    """The one-population loop (:func:`run_one_population`), compiled: the shares per
+    round; ``q`` is updated in place."""
+    big, k = q.shape
+    half = big // 2
+    shares = np.empty((rounds, k))
+    act = np.empty(big, np.int64)
+    u, explore, pick = np.empty((big, k)), np.empty(big), np.empty(big, np.int64)
+    for t in range(rounds):
+        _choose(q, beta, rng, u, explore, pick, act)
+        perm = rng.permutation(big)  # perm[i] meets perm[half + i]
+        z_a = rng.standard_normal(half)
+        z_b = rng.standard_normal(half)
+        for i in range(half):
+            ia, ib = perm[i], perm[half + i]
+            a, b = act[ia], act[ib]
+            q[ia, a] = q_step(q[ia, a], row[a, b] + sd[a, b] * z_a[i], rho, gamma)
+            q[ib, b] = q_step(q[ib, b], row[b, a] + sd[b, a] * z_b[i], rho, gamma)
+        _shares(act, k, shares[t])
+    return shares
 
 
 def run_two_population(game: MatrixGame, params: MatchingParams = MatchingParams(),
                        seed: int = 0, noise=None) -> MatchingResult:
     """Row-role and column-role populations of ``params.population`` agents each; every
     round each row agent meets one column agent drawn by a random permutation."""
-    rng = make_rng(seed)
     m, n = game.shape
     big = params.population
     sd_r, sd_c = _noise_matrices(game, noise, params)
     q_r = np.full((big, m), _q0(game, params))
     q_c = np.full((big, n), _q0(game, params))
-    rows = np.empty((params.rounds, m))
-    cols = np.empty((params.rounds, n))
-    idx = np.arange(big)
-    for t in range(params.rounds):
-        a_r = _choose(q_r, params.beta, rng)
-        a_c = _choose(q_c, params.beta, rng)
-        partner = rng.permutation(big)  # row agent k meets column agent partner[k]
-        opp = a_c[partner]
-        r_r = game.row[a_r, opp] + sd_r[a_r, opp] * rng.standard_normal(big)
-        r_c = game.col[a_r, opp] + sd_c[a_r, opp] * rng.standard_normal(big)
-        _update(q_r, idx, a_r, r_r, params)
-        _update(q_c, partner, opp, r_c, params)
-        rows[t] = _shares(a_r, m)
-        cols[t] = _shares(a_c, n)
+    rows, cols = _two_population(_f64(game.row), _f64(game.col), _f64(sd_r), _f64(sd_c), q_r,
+                                 q_c, params.rounds, float(params.beta), float(params.rho),
+                                 float(params.gamma), make_rng(seed))
     return MatchingResult("two-population", rows, cols, q_r, q_c, params, int(seed))
 
 
@@ -223,23 +281,17 @@ def run_one_population(game: MatrixGame, params: MatchingParams = MatchingParams
     if params.population % 2:
         raise GameError(f"one-population matching pairs everyone: population must be even, "
                         f"got {params.population}")
-    rng = make_rng(seed)
     k = game.shape[0]
-    big = params.population
     sd, _ = _noise_matrices(game, noise, params)
-    q = np.full((big, k), _q0(game, params))
-    shares = np.empty((params.rounds, k))
-    half = big // 2
-    for t in range(params.rounds):
-        act = _choose(q, params.beta, rng)
-        perm = rng.permutation(big)
-        a, b = perm[:half], perm[half:]
-        r_a = game.row[act[a], act[b]] + sd[act[a], act[b]] * rng.standard_normal(half)
-        r_b = game.row[act[b], act[a]] + sd[act[b], act[a]] * rng.standard_normal(half)
-        _update(q, a, act[a], r_a, params)
-        _update(q, b, act[b], r_b, params)
-        shares[t] = _shares(act, k)
+    q = np.full((params.population, k), _q0(game, params))
+    shares = _one_population(_f64(game.row), _f64(sd), q, params.rounds, float(params.beta),
+                             float(params.rho), float(params.gamma), make_rng(seed))
     return MatchingResult("one-population", shares, shares, q, q, params, int(seed))
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous float64 copy of a payoff or noise matrix: one compiled signature."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def run_matching(game: MatrixGame, params: MatchingParams = MatchingParams(), seed: int = 0,
