@@ -37,9 +37,9 @@ through ``numpy.random.SeedSequence``; nothing touches the global RNG.
 
 Speed: the rounds run in a compiled loop (numba, which draws from the same Generator
 with NumPy's own algorithms), number for number the numpy loop it replaced
-(``tests/test_matching.py`` keeps that loop as the specification): one call per round
-per step cost about 50 us of interpreter overhead a round, 3.5 of the 5.8 s of an
-``ei-forage game`` on one 15-robot trial (docs/benchmarks.md).
+(``tests/test_matching.py`` keeps that loop as the specification): its numpy calls cost
+45-70 us of interpreter a round, 3.2-5.1 s of the nine runs a game report makes, against
+0.6-0.85 s compiled (docs/benchmarks.md, "The game's anonymous matching compiled").
 """
 
 from __future__ import annotations
