@@ -26,7 +26,7 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install --quiet -e '.[test]' $(QUIET)
 	@echo "[4/4] compiling the numba kernels of every world and path, once (a few minutes; docs/benchmarks.md)"
 	@$(PY) -m compileall -q src $(QUIET)
-	@$(PY) -m ei_sim.world.warmup $(QUIET)
+	@$(PY) -m ei_sim.warmup $(QUIET)
 	@touch $(STAMP)
 
 demo: $(STAMP)

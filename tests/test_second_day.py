@@ -488,7 +488,7 @@ def test_the_readmes_live_example_runs_a_learning_selector():
 def test_the_warm_up_covers_every_world_cost_and_a_density():
     from ei_coordination.config import WORLDS
 
-    from ei_sim.world import warmup
+    from ei_sim import warmup
 
     assert {w for w, *_ in warmup.TRIALS} == set(WORLDS)
     assert {c for *_, c, _d in warmup.TRIALS} == {"none", "known", "unknown"}
@@ -496,15 +496,15 @@ def test_the_warm_up_covers_every_world_cost_and_a_density():
     for row in warmup.TRIALS:
         warmup._config(*row)  # every one a valid config
     make = (ROOT / "Makefile").read_text()
-    assert "-m ei_sim.world.warmup" in make
+    assert "-m ei_sim.warmup" in make
 
 
 @pytest.mark.slow
-def test_after_the_warm_up_the_first_commands_compile_nothing():
+def test_after_the_warm_up_the_first_commands_compile_nothing(tmp_path):
     """In the suite's own cache (make's install warmed it; after an edit this compiles
     what the other tests would compile anyway)."""
     env = dict(os.environ)
-    r = subprocess.run([sys.executable, "-m", "ei_sim.world.warmup"], env=env, capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "ei_sim.warmup"], env=env, capture_output=True,
                        text=True, timeout=1200)
     assert r.returncode == 0, r.stderr[-2000:]
     for argv in (["--cost", "known"], ["--density", "paper"], ["--world", "solver"],
@@ -513,3 +513,11 @@ def test_after_the_warm_up_the_first_commands_compile_nothing():
                            text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         assert "compiling the numba kernels" not in r.stderr, (argv, r.stderr)
+    # the game's matching, both designs: a symmetric game (one population), and pennies
+    for name, game in (("sym", {"row": [[0, 2], [1, 1]], "col": [[0, 1], [2, 1]]}),
+                       ("pennies", {"row": [[1, -1], [-1, 1]], "col": [[-1, 1], [1, -1]]})):
+        (tmp_path / f"{name}.json").write_text(json.dumps(game))
+        r = subprocess.run(CLI + ["game", "--matrix", str(tmp_path / f"{name}.json"), "--json"],
+                           env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0 and "matching" in r.stdout, r.stderr
+        assert "compiling the numba kernels" not in r.stderr, (name, r.stderr)

@@ -33,7 +33,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 #: the subcommands that run kernels in their own process: a compile there is announced
-COMPILING = frozenset({"sim", "launch", "demo", "robots", "acim-train"})
+COMPILING = frozenset({"sim", "launch", "demo", "robots", "acim-train", "game"})
 
 
 def build_parser(argv: list[str]) -> Parser:

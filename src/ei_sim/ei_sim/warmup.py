@@ -1,5 +1,5 @@
 """Compile every numba kernel a user can reach, once, into the on-disk cache
-(:mod:`ei_coordination.kernel_cache`): ``python -m ei_sim.world.warmup``, which
+(:mod:`ei_coordination.kernel_cache`): ``python -m ei_sim.warmup``, which
 ``make`` runs at the end of the install (issue 32, item 9).
 
 Which kernels a run compiles depends on the path it takes: the headless runner's
