@@ -7,10 +7,10 @@ one-pass loop (``sim``, sweeps, ``acim-train``), the dense observation and the b
 step of the ROS graph (``launch``, ``demo``: the simulator node senses for all robots at
 once, each robot node steps a batch of one), the neighbour grid and several homes (a
 world at a density), the solver world's bodies, the fuel paths of the cost scenarios and
-the selectors' own kernels, and the game's anonymous matching.  A newcomer's first commands compiled them one path at a
-time, about four minutes in all; here they compile in one process, each once: a short
-trial of every world on each path, with every selector family and cost scenario.  Core
-code: no rclpy, so it runs where the ROS graph does not.
+the selectors' own kernels, and the game's anonymous matching.  A newcomer's first
+commands compiled them one path at a time, about four minutes in all; here they compile in
+one process, each once: a short trial of every world on each path, with every selector
+family and cost scenario.  Core code: no rclpy, so it runs where the ROS graph does not.
 """
 
 from __future__ import annotations

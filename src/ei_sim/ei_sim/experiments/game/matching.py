@@ -173,15 +173,15 @@ def _q0(game: MatrixGame, params: MatchingParams) -> float:
 
 
 @njit(cache=True)
-def _choose(q, beta, rng, u, explore, pick, out):
+def _choose(q, beta, rng, out):
     """Epsilon-greedy actions for every agent into ``out``: greedy with ties broken at
     random, a uniformly random action with probability beta.  The draws, in this order:
     a uniform per agent and action (the greedy tie-break), a uniform per agent (explore?),
     an action per agent (the random one), all of them whatever the outcome."""
     n, k = q.shape
-    u[:] = rng.random((n, k))
-    explore[:] = rng.random(n)
-    pick[:] = rng.integers(0, k, size=n)
+    u = rng.random((n, k))
+    explore = rng.random(n)
+    pick = rng.integers(0, k, size=n)
     for i in range(n):
         if explore[i] < beta:
             out[i] = pick[i]
@@ -198,7 +198,7 @@ def _choose(q, beta, rng, u, explore, pick, out):
 
 
 @njit(cache=True)
-def _shares(actions, k, out):
+def _shares(actions, out):
     """Each action's share of ``actions`` into ``out``."""
     out[:] = 0.0
     for a in actions:
@@ -214,11 +214,9 @@ def _two_population(row, col, sd_r, sd_c, q_r, q_c, rounds, beta, rho, gamma, rn
     n = q_c.shape[1]
     rows, cols = np.empty((rounds, m)), np.empty((rounds, n))
     a_r, a_c = np.empty(big, np.int64), np.empty(big, np.int64)
-    u_r, u_c = np.empty((big, m)), np.empty((big, n))
-    explore, pick = np.empty(big), np.empty(big, np.int64)
     for t in range(rounds):
-        _choose(q_r, beta, rng, u_r, explore, pick, a_r)
-        _choose(q_c, beta, rng, u_c, explore, pick, a_c)
+        _choose(q_r, beta, rng, a_r)
+        _choose(q_c, beta, rng, a_c)
         partner = rng.permutation(big)  # row agent i meets column agent partner[i]
         z_r = rng.standard_normal(big)
         z_c = rng.standard_normal(big)
@@ -227,8 +225,8 @@ def _two_population(row, col, sd_r, sd_c, q_r, q_c, rounds, beta, rho, gamma, rn
             a, b = a_r[i], a_c[j]
             q_r[i, a] = q_step(q_r[i, a], row[a, b] + sd_r[a, b] * z_r[i], rho, gamma)
             q_c[j, b] = q_step(q_c[j, b], col[a, b] + sd_c[a, b] * z_c[i], rho, gamma)
-        _shares(a_r, m, rows[t])
-        _shares(a_c, n, cols[t])
+        _shares(a_r, rows[t])
+        _shares(a_c, cols[t])
     return rows, cols
 
 
@@ -240,9 +238,8 @@ def _one_population(row, sd, q, rounds, beta, rho, gamma, rng):
     half = big // 2
     shares = np.empty((rounds, k))
     act = np.empty(big, np.int64)
-    u, explore, pick = np.empty((big, k)), np.empty(big), np.empty(big, np.int64)
     for t in range(rounds):
-        _choose(q, beta, rng, u, explore, pick, act)
+        _choose(q, beta, rng, act)
         perm = rng.permutation(big)  # perm[i] meets perm[half + i]
         z_a = rng.standard_normal(half)
         z_b = rng.standard_normal(half)
@@ -251,7 +248,7 @@ def _one_population(row, sd, q, rounds, beta, rho, gamma, rng):
             a, b = act[ia], act[ib]
             q[ia, a] = q_step(q[ia, a], row[a, b] + sd[a, b] * z_a[i], rho, gamma)
             q[ib, b] = q_step(q[ib, b], row[b, a] + sd[b, a] * z_b[i], rho, gamma)
-        _shares(act, k, shares[t])
+        _shares(act, shares[t])
     return shares
 
 
