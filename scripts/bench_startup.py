@@ -13,12 +13,12 @@ also when interrupted::
 
 ``--floor`` times instead what no code of ours can go below (an empty interpreter, and
 one that imports numba and runs one cached kernel) beside the 20-minute 5-robot trial,
-whose TeamBots 2.0 time ``scripts/teambots_check.py`` prints.  ``--coverage`` measures
+whose TeamBots 2.0 time ``scripts/teambots_check.py`` prints.  ``--numba`` measures
 what ``ei_coordination.numba_startup`` saves: the CPU seconds of a process that imports
-numba after our package, with numba's coverage support refused the coverage library and,
-in the alternate round, with it allowed (the finder removed first)::
+our package and runs one cached kernel, with the imports numba does not need refused and,
+in the alternate round, allowed (the finder removed first)::
 
-    python scripts/bench_startup.py --coverage --rounds 5 --runs 9
+    python scripts/bench_startup.py --numba --rounds 5 --runs 9
 """
 
 from __future__ import annotations
@@ -142,10 +142,13 @@ def _median_cpu(cmd: list[str], runs: int) -> float:
     return statistics.median(cpus)
 
 
-def coverage(rounds: int, runs: int) -> int:
-    """numba imported after our package, coverage refused to it and allowed, alternating."""
+def numba_start(rounds: int, runs: int) -> int:
+    """A process running one cached kernel of ours, numba's needless imports refused to it
+    and allowed, alternating."""
     head = "import sys, ei_coordination.numba_startup as s; "
-    tail = "; import numba; assert ('coverage' in sys.modules) == {}"
+    tail = ("; import numpy as np; from ei_coordination.geometry import wrap; "
+            "wrap(4.0); "
+            "assert ('scipy.linalg' in sys.modules) == ('coverage' in sys.modules) == {}")
     cases = {"refused": [sys.executable, "-c", head + "pass" + tail.format(False)],
              "allowed": [sys.executable, "-c", head + "s.uninstall()" + tail.format(True)]}
     for cmd in cases.values():  # a first run of each: no round pays the disk's cold reads
@@ -154,11 +157,11 @@ def coverage(rounds: int, runs: int) -> int:
     for r in range(rounds):
         for name in (cases if r % 2 == 0 else reversed(cases)):
             times[name].append(_median_cpu(cases[name], runs))
-            print(f"round {r + 1} coverage {name}: median {times[name][-1]:.3f} CPU-s", flush=True)
+            print(f"round {r + 1} imports {name}: median {times[name][-1]:.3f} CPU-s", flush=True)
     refused, allowed = (statistics.median(times[n]) for n in ("refused", "allowed"))
-    print(f"numba imported after ei_coordination: {refused:.3f} CPU-s with coverage refused to "
-          f"it, {allowed:.3f} CPU-s with it allowed ({allowed - refused:+.3f} CPU-s, the median "
-          f"of {rounds} round medians)")
+    print(f"one cached kernel of ours: {refused:.3f} CPU-s with coverage and scipy.linalg "
+          f"refused to numba, {allowed:.3f} CPU-s with them allowed ({allowed - refused:+.3f} "
+          f"CPU-s, the median of {rounds} round medians)")
     return 0
 
 
@@ -169,15 +172,15 @@ def main() -> int:
     ap.add_argument("--floor", action="store_true",
                     help="instead: a 20-minute 5-robot trial against a process that only "
                          "imports numba and runs one cached kernel, and an empty one")
-    ap.add_argument("--coverage", action="store_true",
-                    help="instead: numba's start with and without the coverage library "
-                         "(ei_coordination.numba_startup), in CPU seconds")
+    ap.add_argument("--numba", action="store_true",
+                    help="instead: a cached kernel's process with and without the imports "
+                         "ei_coordination.numba_startup refuses to numba, in CPU seconds")
     a = ap.parse_args()
     if not (1 <= a.rounds <= 100 and 1 <= a.runs <= 100):
         print("bench_startup.py: --rounds and --runs must be in [1, 100]", file=sys.stderr)
         return 2
-    if a.coverage:
-        return coverage(a.rounds, a.runs)
+    if a.numba:
+        return numba_start(a.rounds, a.runs)
     return floor(a.rounds, a.runs) if a.floor else bytecode(a.rounds, a.runs)
 
 

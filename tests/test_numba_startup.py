@@ -1,6 +1,7 @@
-"""ei_coordination.numba_startup: numba, imported through our packages, starts without the
-coverage library (about 0.1 CPU-s a process, scripts/bench_startup.py --coverage), and a
-process that imported coverage first, or imports it later, gets it as before."""
+"""ei_coordination.numba_startup: numba, imported through our packages, runs a kernel
+without importing coverage or scipy.linalg (about half a CPU-second a process,
+scripts/bench_startup.py --numba); a process that imported them first gives them to
+numba as before, and both still import, and np.dot still compiles, afterwards."""
 
 from __future__ import annotations
 
@@ -12,23 +13,29 @@ import pytest
 pytest.importorskip("coverage")  # in the test venv through colcon-core's pytest-cov
 
 
-def _python(code: str) -> str:
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+def _python(code: str) -> list[str]:
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    return r.stdout.strip()
+    return r.stdout.split()
 
 
-def test_numba_through_our_package_does_not_import_coverage_and_coverage_still_imports():
+def test_a_kernel_through_our_package_imports_neither_and_both_still_import_after():
     out = _python(
-        "import sys, ei_sim.world.runner, numba.misc.coverage_support as c, "
-        "ei_coordination.numba_startup as s\n"
-        "print('coverage' in sys.modules, c.coverage_available, s._FINDER in sys.meta_path)\n"
-        "import coverage\n"
-        "print(coverage.Coverage is not None)")
-    assert out.splitlines() == ["False False False", "True"]
+        "import sys, ei_coordination.numba_startup as s\n"
+        "from ei_coordination.geometry import wrap\n"
+        "import numba.misc.coverage_support as c, numba.np.arraymath as am\n"
+        "print(round(wrap(4.0), 6), 'coverage' in sys.modules, 'scipy.linalg' in sys.modules,\n"
+        "      c.coverage_available, am._HAVE_BLAS, s._FINDER in sys.meta_path)\n"
+        "import coverage, scipy.linalg, numpy as np, numba\n"
+        "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "print(coverage.Coverage.__name__, dot(np.ones(3), np.arange(3.0)))")
+    assert out == ["-2.283185", "False", "False", "False", "False", "False", "Coverage", "3.0"]
 
 
-def test_a_process_that_imported_coverage_first_gives_it_to_numba():
-    out = _python("import coverage, ei_coordination, numba.misc.coverage_support as c\n"
-                  "print(c.coverage_available)")
-    assert out == "True"
+def test_a_process_that_imported_them_first_gives_them_to_numba():
+    out = _python("import coverage, scipy.linalg.cython_blas, ei_coordination\n"
+                  "from ei_coordination.geometry import wrap\n"
+                  "wrap(4.0)\n"
+                  "import numba.misc.coverage_support as c, numba.np.arraymath as am\n"
+                  "print(c.coverage_available, am._HAVE_BLAS)")
+    assert out == ["True", "True"]

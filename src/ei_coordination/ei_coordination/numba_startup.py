@@ -1,46 +1,70 @@
-"""numba's start-up without the coverage library it does not need.
+"""numba's start-up without two libraries our kernels never use.
 
-``numba.misc.coverage_support`` runs ``import coverage`` when numba is imported, so that a
-coverage run can be told which lines of a kernel were compiled.  In our venv coverage is
-installed (colcon-core, in the ``test`` extra, requires pytest-cov), and importing it
-costs every process that imports numba about 0.1 CPU-s (docs/benchmarks.md, "numba
-without coverage"): every ``ei-forage sim``, robot container and launcher, a few hundred
-processes in ``make test``.
+Two of numba's modules import, while they are imported themselves, a library for a
+feature we do not use:
 
-:func:`install` puts a finder on ``sys.meta_path`` that refuses ``coverage`` to that one
-module, while it is being executed, and only when coverage is not imported yet (under
-``coverage run`` or pytest-cov it is, and numba gets it as before).  Every other importer
-of coverage is untouched; the finder removes itself once numba's module has loaded.
+* ``numba.misc.coverage_support`` runs ``import coverage``, so that a coverage run can be
+  told which lines of a kernel were compiled.  In our venv coverage is installed
+  (colcon-core, in the ``test`` extra, requires pytest-cov).
+* ``numba.np.arraymath`` (loaded with the first kernel) runs ``import
+  scipy.linalg.cython_blas`` to learn whether ``np.convolve`` and ``np.correlate`` may
+  call BLAS for their inner products.  No kernel of ours calls either (nor any BLAS
+  function); ``np.dot``, ``@`` and ``np.linalg`` in a kernel still work, since numba
+  imports scipy again when it compiles them.
+
+Together they cost every process that runs a kernel about 0.5 of its 1.4 CPU-s of numba
+start-up (``scripts/bench_startup.py --numba``): every ``ei-forage sim``, launcher, robot
+container and sweep worker, a few hundred processes in ``make test``.
+
+:func:`install` puts a finder on ``sys.meta_path`` that refuses those imports to those two
+modules only, while each is being executed, and only where the library is not imported
+yet (under ``coverage run`` coverage is, and numba gets it as before; a process that
+imported scipy.linalg keeps BLAS for np.convolve).  Every other importer is untouched;
+the finder removes itself once both modules have loaded.
 """
 
 from __future__ import annotations
 
 import sys
 
-_SUPPORT = "numba.misc.coverage_support"
+#: numba's module -> the imports refused to it while it is executed
+REFUSED = {
+    "numba.misc.coverage_support": ("coverage",),
+    "numba.np.arraymath": ("scipy", "scipy.linalg", "scipy.linalg.cython_blas"),
+}
 
 
-class _NoCoverageForNumba:
-    """A meta-path finder that consults nothing: it only refuses ``coverage`` to
-    numba's coverage support while that module runs."""
+def _initializing(module) -> bool:
+    return bool(getattr(getattr(module, "__spec__", None), "_initializing", False))
+
+
+class _Refuser:
+    """A meta-path finder that finds nothing: it only refuses :data:`REFUSED`'s imports
+    to the module that makes them, while it runs."""
 
     def find_spec(self, name, path=None, target=None):
-        support = sys.modules.get(_SUPPORT)
-        initializing = getattr(getattr(support, "__spec__", None), "_initializing", False)
-        if support is not None and not initializing:
+        loaded = 0
+        for importer, names in REFUSED.items():
+            module = sys.modules.get(importer)
+            if module is None:
+                continue
+            if not _initializing(module):
+                loaded += 1
+            elif name in names:
+                raise ModuleNotFoundError(f"{name} is not imported for {importer} "
+                                          "(ei_coordination.numba_startup)", name=name)
+        if loaded == len(REFUSED):
             uninstall()  # numba is up: nothing left to refuse
-        elif name == "coverage" and initializing:
-            raise ModuleNotFoundError("hidden from numba's coverage support", name=name)
         return None
 
 
-_FINDER = _NoCoverageForNumba()
+_FINDER = _Refuser()
 
 
 def install() -> None:
-    """Refuse coverage to numba's coverage support (no-op when numba or coverage is
-    already imported)."""
-    if _SUPPORT in sys.modules or "coverage" in sys.modules or _FINDER in sys.meta_path:
+    """Refuse :data:`REFUSED`'s imports to numba (a no-op once numba's first kernel has
+    loaded)."""
+    if all(m in sys.modules for m in REFUSED) or _FINDER in sys.meta_path:
         return
     sys.meta_path.insert(0, _FINDER)
 
