@@ -165,9 +165,11 @@ def test_key_flags_without_remote_robots_are_refused():
 
 TRIAL = ["--robots", "4", "--selector", "ei", "--seed", "5", "--duration", "20"]
 # long enough that the robot hosts hear the stranger for seconds after discovering it: with
-# TRIAL the joined hosts lived about a second (4 robots run at about 170x real time), and a
-# host that discovered the stranger late heard none of its junk (a flake, 3 runs in 7)
-LONG_TRIAL = [*TRIAL[:-1], "600"]
+# TRIAL the joined hosts lived about a second, and a host that discovered the stranger late
+# heard none of its junk (a flake, 3 runs in 7).  Robots on robot hosts run at about 24x
+# real time here (2,000 ticks in 7.8-8.4 s, 2026-12-25), so 300 s keeps them about 12 s
+# (600 s did 25-30 s, the suite's most expensive test)
+LONG_TRIAL = [*TRIAL[:-1], "300"]
 
 
 def _popen(argv: list[str], env: dict | None = None) -> subprocess.Popen:
