@@ -39,3 +39,45 @@ def test_a_process_that_imported_them_first_gives_them_to_numba():
                   "import numba.misc.coverage_support as c, numba.np.arraymath as am\n"
                   "print(c.coverage_available, am._HAVE_BLAS)")
     assert out == ["True", "True"]
+
+
+def test_only_the_importers_own_imports_are_refused_not_another_threads(tmp_path, monkeypatch):
+    """The finder's rule on stand-in modules: while ``importer`` runs, its own import of a
+    refused name fails, and another thread importing a refused name meanwhile gets it."""
+    import threading
+
+    from ei_coordination import numba_startup
+
+    (tmp_path / "sync_ns.py").write_text("import threading\nstarted = threading.Event()\n"
+                                         "done = threading.Event()\n")
+    (tmp_path / "lib_a.py").write_text("")
+    (tmp_path / "lib_b.py").write_text("")
+    (tmp_path / "importer_ns.py").write_text(
+        "import sync_ns\nsync_ns.started.set()\nsync_ns.done.wait(30)\n"
+        "try:\n    import lib_b\n    refused = False\nexcept ImportError:\n    refused = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(numba_startup, "REFUSED", {"importer_ns": ("lib_a", "lib_b")})
+    got = {}
+
+    def other_thread():
+        import sync_ns
+
+        sync_ns.started.wait(30)
+        try:
+            import lib_a  # noqa: F401
+            got["a"] = True
+        except ImportError:
+            got["a"] = False
+        sync_ns.done.set()
+
+    numba_startup.install()
+    try:
+        t = threading.Thread(target=other_thread)
+        t.start()
+        import importer_ns
+        t.join(30)
+    finally:
+        numba_startup.uninstall()
+        for m in ("sync_ns", "lib_a", "lib_b", "importer_ns"):
+            sys.modules.pop(m, None)
+    assert got == {"a": True} and importer_ns.refused is True

@@ -19,8 +19,9 @@ container and sweep worker, a few hundred processes in ``make test``.
 :func:`install` puts a finder on ``sys.meta_path`` that refuses those imports to those two
 modules only, while each is being executed, and only where the library is not imported
 yet (under ``coverage run`` coverage is, and numba gets it as before; a process that
-imported scipy.linalg keeps BLAS for np.convolve).  Every other importer is untouched;
-the finder removes itself once both modules have loaded.
+imported scipy.linalg keeps BLAS for np.convolve).  Every other importer, another thread
+importing scipy meanwhile included, is untouched; the finder removes itself once both
+modules have loaded.
 """
 
 from __future__ import annotations
@@ -38,6 +39,17 @@ def _initializing(module) -> bool:
     return bool(getattr(getattr(module, "__spec__", None), "_initializing", False))
 
 
+def _running(importer: str) -> bool:
+    """Whether this thread's stack holds ``importer``'s module code (the import comes
+    from it, or from a function it called); another thread's import is never refused."""
+    frame = sys._getframe(2)
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == importer:
+            return True
+        frame = frame.f_back
+    return False
+
+
 class _Refuser:
     """A meta-path finder that finds nothing: it only refuses :data:`REFUSED`'s imports
     to the module that makes them, while it runs."""
@@ -50,7 +62,7 @@ class _Refuser:
                 continue
             if not _initializing(module):
                 loaded += 1
-            elif name in names:
+            elif name in names and _running(importer):
                 raise ModuleNotFoundError(f"{name} is not imported for {importer} "
                                           "(ei_coordination.numba_startup)", name=name)
         if loaded == len(REFUSED):
