@@ -101,6 +101,40 @@ def start_replay(bag: Path, domain: int, *args: str) -> subprocess.Popen:
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def test_fast_dds_own_errors_go_to_the_ros_log_dir_not_to_replays_stderr(recorded, domain,
+                                                                          tmp_path):
+    """Fast DDS logs an error (a transports setting it does not know) in the replay's
+    process: it goes to fastdds.log in ROS 2's log directory, as in a launched run's
+    processes, and the replay's stderr holds its own lines only.  (A loaded fresh-clone
+    run of 2026-12-25 failed the truncated-bag test below on Fast DDS's shared-memory
+    port error, printed on the replay's stderr.)"""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(tmp_path), FASTDDS_BUILTIN_TRANSPORTS="BOGUS")
+    env.pop("FASTDDS_DEFAULT_PROFILES_FILE", None)
+    r = subprocess.run([sys.executable, "-m", "ei_sim.cli.main", "replay", str(recorded),
+                        "--rate", "50", "--topics", topics.CLOCK], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "Error]" not in r.stderr and "BOGUS" not in r.stderr + r.stdout, r.stderr
+    assert all(line.startswith(("ei-forage: ", "replay: ")) for line in r.stderr.splitlines())
+    # Fast DDS's file consumer, which our profile names, made the file (its writing thread
+    # may not have flushed the line before so short a process ended; test_launch.py's
+    # test_fast_dds_logs_to_ros_log_dir_not_to_stderr reads it back)
+    assert (tmp_path / "fastdds.log").is_file()
+
+
+@pytest.mark.parametrize("value", ["240", "seven", "-1"])
+def test_a_domain_id_fast_dds_cannot_use_is_one_line_and_exit_2(recorded, value, monkeypatch,
+                                                                capsys):
+    """ROS_DOMAIN_ID over 232 made Fast DDS print to stdout and exit 1; not a number, rcl
+    refused it with a traceback of ours.  Now one line, exit 2, before any participant."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", value)
+    assert main(["replay", str(recorded)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith("ei-forage: error: ROS_DOMAIN_ID must be a domain id in 0-232")
+
+
 def test_replay_republishes_every_message_in_order(recorded, domain):
     expected = recorded_messages(recorded)
     listener = Listener(domain, recorded, list(expected))

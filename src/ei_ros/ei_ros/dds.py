@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Collection, Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
-           "HOSTS_PROFILE", "adopt_profile", "domain_in_use", "domain_range", "domain_slice",
-           "fastdds_profile",
+           "HOSTS_PROFILE", "adopt_log_profile", "adopt_profile", "domain_in_use", "domain_range",
+           "domain_slice", "environment_domain_id", "fastdds_profile",
            "fastdds_segments", "isolated_env", "network_env", "pick_domain_id", "remove_segments",
            "remove_stale_segments", "ros_log_dir", "shm_cleanup"]
 
@@ -164,6 +164,31 @@ def adopt_profile(env: dict[str, str]) -> None:
     mine = os.environ.get(_PROFILE_VARIABLE)
     if _PROFILE_VARIABLE in env and (mine is None or Path(mine).name in _OUR_PROFILES):
         os.environ[_PROFILE_VARIABLE] = env[_PROFILE_VARIABLE]  # a user's own stays
+
+
+def adopt_log_profile() -> None:
+    """This process's Fast DDS log to ``fastdds.log`` (:func:`fastdds_profile`), for a
+    command of ours that joins the user's own domain rather than a run's (``ei-forage
+    replay``); a profile the user named stays, and Fast DDS then logs as it says."""
+    profile = fastdds_profile()
+    if profile is not None:
+        adopt_profile({_PROFILE_VARIABLE: str(profile)})
+
+
+def environment_domain_id(env: dict[str, str] | None = None) -> int:
+    """``ROS_DOMAIN_ID`` of the environment as rcl reads it (unset or empty: 0); ValueError
+    naming it when it is not a domain id Fast DDS can use (0-232: above, the ports it
+    computes overflow, and it prints to stdout and exits 1)."""
+    text = (os.environ if env is None else env).get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return 0
+    try:
+        domain = int(text)
+    except ValueError:
+        domain = -1
+    if not 0 <= domain <= 232:
+        raise ValueError(f"ROS_DOMAIN_ID must be a domain id in 0-232, got {text[:40]!r}")
+    return domain
 
 
 # ------------------------------------------------------------ Fast DDS's own log

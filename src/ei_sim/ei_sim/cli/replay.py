@@ -50,9 +50,12 @@ def run(args: argparse.Namespace) -> int:
     from ei_sim.live.playback import PlaybackClock
     from ei_sim.ros import replay
 
+    from ei_ros.dds import environment_domain_id
+
     try:
         live_options.check(args)  # a malformed --foxglove / --view address, before the bag
-    except ConfigError as e:
+        environment_domain_id()  # the domain it will publish in: the user's
+    except (ConfigError, ValueError) as e:
         return fail(str(e))
     quiet_bag_log()  # the truncation gets our one warning line, not the reader's too
     try:

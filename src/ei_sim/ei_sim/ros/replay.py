@@ -237,10 +237,12 @@ def play(p: Plan, options: Options, clock, live=None) -> ReplayStats:
     or what behaves as one); ``live``: a viewer's server, which logs each message first
     (``log(topic, data, log_ns)``) and counts its clients (``stats()``, ``url``)."""
     from ei_msgs_py import topics as topic_names
+    from ei_ros.dds import adopt_log_profile
     from ei_ros.process import Interrupted, RosProcess
     from rclpy.duration import Duration
     from rclpy.node import Node
 
+    adopt_log_profile()  # Fast DDS's own log to fastdds.log, not among our lines on stderr
     stats = ReplayStats()
     try:
         # a signal raises Interrupted wherever the publishing loop is (it blocks in sleeps)
