@@ -5,4 +5,4 @@ offline game analysis of Section V is an experiment: :mod:`ei_sim.experiments.ga
 from ei_coordination import kernel_cache, numba_startup
 
 kernel_cache.configure()  # before any compiled kernel is decorated (see kernel_cache)
-numba_startup.install()  # numba starts without importing coverage (see numba_startup)
+numba_startup.install()  # numba starts without coverage and scipy.linalg (see numba_startup)

@@ -12,9 +12,10 @@ feature we do not use:
   function); ``np.dot``, ``@`` and ``np.linalg`` in a kernel still work, since numba
   imports scipy again when it compiles them.
 
-Together they cost every process that runs a kernel about 0.5 of its 1.4 CPU-s of numba
-start-up (``scripts/bench_startup.py --numba``): every ``ei-forage sim``, launcher, robot
-container and sweep worker, a few hundred processes in ``make test``.
+Together they cost every process that runs a kernel 0.3-0.4 of its 1.3-1.9 CPU-s of
+numba start-up (``scripts/bench_startup.py --numba``, docs/benchmarks.md): every
+``ei-forage sim``, launcher, robot container and sweep worker, a few hundred processes in
+``make test``.
 
 :func:`install` puts a finder on ``sys.meta_path`` that refuses those imports to those two
 modules only, while each is being executed, and only where the library is not imported

@@ -45,12 +45,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ei_coordination.config import ConfigError
     from ei_msgs_py.bag.errors import DamagedBagError
+    from ei_ros.dds import environment_domain_id
 
     from ei_sim.bags.summary import quiet_bag_log
     from ei_sim.live.playback import PlaybackClock
     from ei_sim.ros import replay
-
-    from ei_ros.dds import environment_domain_id
 
     try:
         live_options.check(args)  # a malformed --foxglove / --view address, before the bag
