@@ -19,6 +19,13 @@ our package and runs one cached kernel, with the imports numba does not need ref
 in the alternate round, allowed (the finder removed first)::
 
     python scripts/bench_startup.py --numba --rounds 5 --runs 9
+
+``--refresh`` measures the other half of ``numba_startup``: cached kernels loaded without
+numba's typing and lowering registries, against ``EI_FORAGING_NUMBA_REFRESH=eager``
+(numba's own load, the registries refreshed first), in CPU seconds, for the commands
+above and the 20-minute 5-robot trial::
+
+    python scripts/bench_startup.py --refresh --rounds 5 --runs 5
 """
 
 from __future__ import annotations
@@ -130,13 +137,14 @@ def floor(rounds: int, runs: int) -> int:
     return 0
 
 
-def _median_cpu(cmd: list[str], runs: int) -> float:
+def _median_cpu(cmd: list[str], runs: int, env: dict | None = None) -> float:
     """The median CPU seconds (user + system, the process and its children) of ``runs``
     runs of ``cmd``: on a shared host less noisy than the wall."""
     cpus = []
     for _ in range(runs):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
     return statistics.median(cpus)
@@ -165,6 +173,29 @@ def numba_start(rounds: int, runs: int) -> int:
     return 0
 
 
+def refresh(rounds: int, runs: int) -> int:
+    """Every command of :data:`COMMANDS` and the 5-robot trial, its cached kernels loaded
+    without numba's registries ("lazy", the default) and with them ("eager"), alternating."""
+    eager = {**os.environ, "EI_FORAGING_NUMBA_REFRESH": "eager"}
+    lazy = {k: v for k, v in os.environ.items() if k != "EI_FORAGING_NUMBA_REFRESH"}
+    commands = {**COMMANDS, "sim 5 robots 1200 s": TRIAL_5}
+    for cmd in commands.values():  # a first run of each: the cache filled, the disk warm
+        _median_cpu(cmd, 1, lazy)
+    times: dict[tuple[str, str], list[float]] = {}
+    for r in range(rounds):
+        order = (("lazy", lazy), ("eager", eager))
+        for label, env in (order if r % 2 == 0 else reversed(order)):
+            for name, cmd in commands.items():
+                times.setdefault((name, label), []).append(_median_cpu(cmd, runs, env))
+                print(f"round {r + 1} {label:5s} {name}: median "
+                      f"{times[(name, label)][-1]:.3f} CPU-s", flush=True)
+    for name in commands:
+        a, b = (statistics.median(times[(name, v)]) for v in ("lazy", "eager"))
+        print(f"{name}: {a:.3f} CPU-s without numba's registries, {b:.3f} CPU-s with them "
+              f"({b - a:+.3f} CPU-s, the median of {rounds} round medians)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
@@ -175,12 +206,18 @@ def main() -> int:
     ap.add_argument("--numba", action="store_true",
                     help="instead: a cached kernel's process with and without the imports "
                          "ei_coordination.numba_startup refuses to numba, in CPU seconds")
+    ap.add_argument("--refresh", action="store_true",
+                    help="instead: commands with their cached kernels loaded without numba's "
+                         "registries and with them (EI_FORAGING_NUMBA_REFRESH=eager), in CPU "
+                         "seconds")
     a = ap.parse_args()
     if not (1 <= a.rounds <= 100 and 1 <= a.runs <= 100):
         print("bench_startup.py: --rounds and --runs must be in [1, 100]", file=sys.stderr)
         return 2
     if a.numba:
         return numba_start(a.rounds, a.runs)
+    if a.refresh:
+        return refresh(a.rounds, a.runs)
     return floor(a.rounds, a.runs) if a.floor else bytecode(a.rounds, a.runs)
 
 

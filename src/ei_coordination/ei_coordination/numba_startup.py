@@ -23,10 +23,27 @@ yet (under ``coverage run`` coverage is, and numba gets it as before; a process 
 imported scipy.linalg keeps BLAS for np.convolve).  Every other importer, another thread
 importing scipy meanwhile included, is untouched; the finder removes itself once both
 modules have loaded.
+
+A third cost is not an import of a library but numba's own registries.  Before it loads a
+kernel from its on-disk cache, numba's ``Cache.load_overload`` calls
+``target_context.refresh()``, which imports some forty of numba's modules (every typing
+declaration and lowering implementation it has: ``numba.np.arraymath``, ``npdatetime``,
+``npyfuncs``, ``mathimpl``, ...) and registers them, about 0.4 CPU-s.  Machine code read
+back from the cache needs none of them: they type and lower a function being *compiled*.
+What it does need of that refresh, numba's runtime (``rtsys.initialize``: the allocator a
+kernel's arrays use), it still gets.  So once ``numba.core.caching`` has executed,
+:func:`install`'s finder wraps ``Cache.load_overload`` to initialize the runtime and load,
+without the refresh.  A kernel that is not in the cache is compiled as before, and
+numba's compiler refreshes the contexts itself before it types anything
+(``numba.core.compiler``); so does the target context when it lacks an implementation.
+The wrapper is applied only where ``load_overload`` is the function it replaces (its
+names checked), and ``EI_FORAGING_NUMBA_REFRESH=eager`` (docs/choices.md) keeps
+numba's own, the way back should a plugin's kernel need it.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 
 #: numba's module -> the imports refused to it while it is executed
@@ -51,11 +68,65 @@ def _running(importer: str) -> bool:
     return False
 
 
-class _Refuser:
-    """A meta-path finder that finds nothing: it only refuses :data:`REFUSED`'s imports
-    to the module that makes them, while it runs."""
+#: numba's module whose ``Cache.load_overload`` loads cached kernels without the refresh
+CACHING = "numba.core.caching"
+#: ``Cache.load_overload``'s names in numba 0.68 (the function the wrapper replaces)
+_LOAD_OVERLOAD_NAMES = ("refresh", "_guard_against_spurious_io_errors", "_load_overload")
+#: ``EI_FORAGING_NUMBA_REFRESH=eager``: numba's own load_overload, its refresh included
+REFRESH_ENV = "EI_FORAGING_NUMBA_REFRESH"
+
+
+def _load_overload(self, sig, target_context):
+    """numba's ``Cache.load_overload`` without its ``target_context.refresh()``: the
+    runtime a loaded kernel's arrays need is initialized, the registries are not loaded
+    (numba's compiler loads them before it compiles anything)."""
+    from numba.core.runtime import rtsys
+
+    rtsys.initialize(target_context)
+    with self._guard_against_spurious_io_errors():
+        return self._load_overload(sig, target_context)
+
+
+def _loads_lazily(caching) -> bool:
+    """Wrap ``caching.Cache.load_overload`` (True), unless it is not the function this
+    module knows or the user asked for numba's own (False)."""
+    cache = getattr(caching, "Cache", None)
+    original = getattr(cache, "load_overload", None)
+    if original is _load_overload:
+        return True
+    if (os.environ.get(REFRESH_ENV, "") == "eager"
+            or getattr(getattr(original, "__code__", None), "co_names", ()) != _LOAD_OVERLOAD_NAMES):
+        return False
+    cache.load_overload = _load_overload
+    return True
+
+
+class _ThenWrap:
+    """The loader of ``numba.core.caching``, which wraps ``load_overload`` once the module
+    has executed and then hands the module its own loader back."""
+
+    def __init__(self, loader):
+        self.loader = loader
+
+    def create_module(self, spec):
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module):
+        try:
+            self.loader.exec_module(module)
+        finally:
+            module.__loader__ = module.__spec__.loader = self.loader
+        _loads_lazily(module)
+
+
+class _Finder:
+    """A meta-path finder that finds nothing of its own: it refuses :data:`REFUSED`'s
+    imports to the module that makes them, while it runs, and hands ``numba.core.caching``
+    to :class:`_ThenWrap`."""
 
     def find_spec(self, name, path=None, target=None):
+        if name == CACHING:
+            return self._caching_spec(name, path, target)
         loaded = 0
         for importer, names in REFUSED.items():
             module = sys.modules.get(importer)
@@ -66,18 +137,32 @@ class _Refuser:
             elif name in names and _running(importer):
                 raise ModuleNotFoundError(f"{name} is not imported for {importer} "
                                           "(ei_coordination.numba_startup)", name=name)
-        if loaded == len(REFUSED):
-            uninstall()  # numba is up: nothing left to refuse
+        if loaded == len(REFUSED) and CACHING in sys.modules:
+            uninstall()  # numba is up: nothing left to refuse or wrap
+        return None
+
+    def _caching_spec(self, name, path, target):
+        """numba.core.caching's spec from the finders after this one, its loader wrapped."""
+        finders = sys.meta_path[sys.meta_path.index(self) + 1:] if self in sys.meta_path else []
+        for finder in finders:
+            find = getattr(finder, "find_spec", None)
+            spec = find(name, path, target) if find is not None else None
+            if spec is not None:
+                if spec.loader is not None and hasattr(spec.loader, "exec_module"):
+                    spec.loader = _ThenWrap(spec.loader)
+                return spec
         return None
 
 
-_FINDER = _Refuser()
+_FINDER = _Finder()
 
 
 def install() -> None:
-    """Refuse :data:`REFUSED`'s imports to numba (a no-op once numba's first kernel has
-    loaded)."""
-    if all(m in sys.modules for m in REFUSED) or _FINDER in sys.meta_path:
+    """Refuse :data:`REFUSED`'s imports to numba and load cached kernels without numba's
+    registries (a no-op once numba's first kernel has loaded)."""
+    if CACHING in sys.modules:
+        _loads_lazily(sys.modules[CACHING])
+    if (all(m in sys.modules for m in REFUSED) and CACHING in sys.modules) or _FINDER in sys.meta_path:
         return
     sys.meta_path.insert(0, _FINDER)
 
