@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Collection, Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
-           "HOSTS_PROFILE", "adopt_log_profile", "adopt_profile", "domain_in_use", "domain_range",
+           "HOSTS_PROFILE", "MAX_DOMAIN_ID", "adopt_log_profile", "adopt_profile", "domain_in_use", "domain_range",
            "domain_slice", "environment_domain_id", "fastdds_profile",
            "fastdds_segments", "isolated_env", "network_env", "pick_domain_id", "remove_segments",
            "remove_stale_segments", "ros_log_dir", "shm_cleanup"]
@@ -27,9 +27,12 @@ DISCOVERY_VARIABLES = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS
 #: within 50 ms instead of up to 3 s (Fast DDS's default heartbeat period), which at 5%
 #: loss makes a lockstep run some 50 times faster (docs/hosts.md)
 HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
-DOMAIN_RANGE = (150, 232)  # launcher runs; 0-101 default/common, 100-140 kept for developers
-#: narrows the launcher's (and the tests') picks to ``LO-HI`` inside 0-232, e.g. one slice
-#: a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Launcher": isolation)
+#: the largest ROS domain id Fast DDS can use: above it the ports its default port mapping
+#: gives a participant pass 65535 (every bound on a domain id here is this one)
+MAX_DOMAIN_ID = 232
+DOMAIN_RANGE = (150, MAX_DOMAIN_ID)  # launcher runs; 0-101 default/common, 100-140 kept for developers
+#: narrows the launcher's (and the tests') picks to ``LO-HI`` inside 0-MAX_DOMAIN_ID, e.g.
+#: one slice a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Launcher": isolation)
 DOMAIN_RANGE_VARIABLE = "EI_FORAGING_DOMAIN_RANGE"
 #: the file, in ROS 2's log directory, that Fast DDS's own log of our runs goes to
 #: (docs/ros.md, "Fast DDS's own log"): its errors, such as the shared-memory port races of
@@ -85,9 +88,9 @@ def domain_range(env: dict[str, str] | None = None) -> tuple[int, int]:
         lo_i, hi_i = int(lo), int(hi)
     except ValueError:
         raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI (domain ids), got {text!r}") from None
-    if not 0 <= lo_i <= hi_i <= 232:
-        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI with 0 <= LO <= HI <= 232, "
-                         f"got {text!r}")
+    if not 0 <= lo_i <= hi_i <= MAX_DOMAIN_ID:
+        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LO-HI with "
+                         f"0 <= LO <= HI <= {MAX_DOMAIN_ID}, got {text!r}")
     return lo_i, hi_i
 
 
@@ -186,8 +189,9 @@ def environment_domain_id(env: dict[str, str] | None = None) -> int:
         domain = int(text)
     except ValueError:
         domain = -1
-    if not 0 <= domain <= 232:
-        raise ValueError(f"ROS_DOMAIN_ID must be a domain id in 0-232, got {text[:40]!r}")
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise ValueError(f"ROS_DOMAIN_ID must be a domain id in 0-{MAX_DOMAIN_ID}, "
+                         f"got {text[:40]!r}")
     return domain
 
 

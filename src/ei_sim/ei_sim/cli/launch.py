@@ -8,6 +8,7 @@ import sys
 
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.selectors import get as selector_spec, load_needs
+from ei_ros.dds import MAX_DOMAIN_ID
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
 from ei_sim.live import options as live_options
@@ -51,7 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="give up if the graph is not up after this long (default 60); in a "
                         "random domain, start over once in another first")
     p.add_argument("--domain-id", type=int, default=None, metavar="ID",
-                   help="ROS domain id of the run (default: a free one at random in 150-232)")
+                   help="ROS domain id of the run (default: a free one at random in "
+                        f"150-{MAX_DOMAIN_ID})")
     p.add_argument("--executor", choices=("events", "single"), default="events",
                    help="rclpy executor of every process (default events)")
     p.add_argument("--robot-clock", action=argparse.BooleanOptionalAction, default=True,
@@ -117,8 +119,8 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
         raise ConfigError(f"--dead-timeout must be in (0, 3600] seconds, got {args.dead_timeout}")
     if not 0 < args.graph_timeout <= 3600:
         raise ConfigError(f"--graph-timeout must be in (0, 3600] seconds, got {args.graph_timeout}")
-    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise ConfigError(f"--domain-id must be in 0-{MAX_DOMAIN_ID}, got {args.domain_id}")
     if args.domain_id is None:
         from ei_ros.dds import domain_range
 
@@ -164,7 +166,7 @@ def _hosts(args: argparse.Namespace, cfg: TrialConfig) -> tuple[list[int], list[
     peers = None
     if args.peers is not None:
         peers = parse_peers(args.peers)
-        if 0 <= args.domain_id <= 232:
+        if 0 <= args.domain_id <= MAX_DOMAIN_ID:
             check_peers_reachable(peers, args.domain_id)
     return remote, peers
 

@@ -8,6 +8,7 @@ import argparse
 import sys
 
 from ei_coordination.config import ConfigError
+from ei_ros.dds import MAX_DOMAIN_ID
 
 from ei_sim.auth import key_for_run
 from ei_sim.cli.common import number
@@ -47,8 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def validate(args: argparse.Namespace) -> tuple[list[int], list[str] | None, bytes | None]:
     ids = parse_ids(args.ids, "--ids")
-    if not 0 <= args.domain_id <= 232:
-        raise ConfigError(f"--domain-id must be in 0-232, got {args.domain_id}")
+    if not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise ConfigError(f"--domain-id must be in 0-{MAX_DOMAIN_ID}, got {args.domain_id}")
     if args.sim_timeout > 3600:
         raise ConfigError(f"--sim-timeout must be in (0, 3600] seconds, got {args.sim_timeout}")
     peers = None
