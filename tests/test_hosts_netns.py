@@ -25,9 +25,10 @@ import pytest
 pytest.importorskip("rclpy")
 
 from support import netns  # noqa: E402
-from support.helpers import headless_json, host_drops_line  # noqa: E402
+from support.helpers import headless_json, host_drops_line, wait_for  # noqa: E402
 from support.netns import Net, finish, stderr, wait_line  # noqa: E402
 
+from ei_msgs_py import topics  # noqa: E402
 from ei_sim.auth import ENV_KEY_FILE, write_key_file  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -229,6 +230,14 @@ def test_an_unreachable_peer_is_refused_before_anything_starts(net):
 # ------------------------------------------------------------ a stranger on the bridge
 
 
+def _forged_to(stranger: subprocess.Popen, topic: str) -> int:
+    """The most subscribers of ``topic`` (besides its own) that a round of the stranger's
+    forgeries has reached so far (its stderr reports, tests/support/stranger.py)."""
+    found = (re.search(r"forged to (\d+) other subscribers of (\S+)$", line.strip())
+             for line in stranger.err_lines)
+    return max((int(m.group(1)) for m in found if m and m.group(2) == topic), default=0)
+
+
 def _stranger(net: Net, domain: int, seconds: str, ids: str = "2,3") -> subprocess.Popen:
     """The hostile neighbour (tests/support/stranger.py) on host "evil", same domain, subnet
     discovery: it finds every participant on the bridge, as a neighbour would."""
@@ -256,25 +265,35 @@ def test_a_strangers_junk_heartbeats_do_not_keep_a_robot_host_alive(net):
 def test_a_stranger_host_takes_no_ids_is_counted_and_the_run_is_exact(net):
     """Forged join requests for the remote robots (bare and sealed under another key),
     forged announcements and heartbeats, and replays of everything it hears: no ids
-    taken, all of it dropped and counted on both sides, ``--json`` the headless one."""
+    taken, all of it dropped and counted on both sides, ``--json`` the headless one.
+
+    The robot hosts start first and wait for a trial until a round of the stranger's
+    forgeries has reached both (its own report of its matched subscribers): each then has
+    something to drop, however fast the run that follows.  (Started after the launcher, a
+    host of a fast idle machine could join, run its robot and finish before it had
+    discovered the stranger, and had nothing to drop.)  The simulator hears the stranger
+    from its start through the join and a 60-s run: measured beside two busy loops, the
+    stranger's forgeries reached the hosts 1.5-4.8 s after they started and the launcher
+    1.4-3.0 s after it started, which lived 11-14 s."""
     domain = secrets.randbelow(233)
-    evil = _stranger(net, domain, "60")
-    time.sleep(2.0)
+    evil = _stranger(net, domain, "120")
     env = _env()
-    sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
-        "--duration", "20", "--remote-robots", "2-3", "--domain-id", str(domain),
-        "--join-timeout", "60", "--json", "-v"], env)
-    time.sleep(4.0)  # the stranger hears the announcement and replays it meanwhile
-    hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain), "-v"], env)
+    hosts = {h: net.popen(h, CLI + ["robots", "--ids", ids, "--domain-id", str(domain),
+                                    "--sim-timeout", "120", "-v"], env)
              for h, ids in SPLIT.items()}
+    wait_for(lambda: _forged_to(evil, topics.TRIAL_CONFIG) >= 2, 90,
+             "a round of the stranger's forgeries reaching both robot hosts")
+    sim = net.popen("sim", CLI + ["launch"] + TRIAL + [
+        "--duration", "60", "--remote-robots", "2-3", "--domain-id", str(domain),
+        "--join-timeout", "60", "--json", "-v"], env)
     code, out, err = finish(sim, 120)
     ended = {h: finish(p, 30) for h, p in hosts.items()}
     # the stranger was at it the whole run; SIGTERM: it stops and prints what it sent
-    # (it ran out its 60 s before, 40 s after everyone else had finished)
+    # (it runs out its 120 s long after everyone else has finished)
     evil.terminate()
     sent = finish(evil, 30)[1]
     assert code == 0, err
-    assert out == _headless("20")
+    assert out == _headless("60")
     assert "joined with robots 2" in err and "joined with robots 3" in err
     assert "robot host evil:1 joined" not in err
     warning = next(line for line in err.splitlines() if "malformed messages dropped" in line)

@@ -4,7 +4,9 @@ another key), forged join requests for IDS (a bare request with no MAC, as today
 took, and a sealed one under another key), forged announcements, and it replays every
 message it hears on ``/trial/join``, ``/trial/heartbeat`` and ``/trial/config`` a second
 later, again and again.  It prints, at the end (after SECONDS, or at SIGTERM, whichever is
-first), how many messages it sent of each kind.
+first), how many messages it sent of each kind; on stderr, whenever a round of forgeries
+reached another number of matched subscribers on a topic, ``stranger: forged to N other
+subscribers of TOPIC`` (its own subscription not counted).
 Discovery comes from the environment.  ``stranger.py SECONDS IDS``; ``stranger.py SECONDS
 IDS observations`` publishes instead malformed observations to robots IDS, 20 a second."""
 
@@ -90,9 +92,11 @@ def main() -> int:
                     pass
         return cb
 
+    heard_qos = ((topics.TRIAL_JOIN, HOSTS), (topics.TRIAL_HEARTBEAT, HEARTBEAT),
+                 (topics.TRIAL_CONFIG, LATCHED))
+    heard_topics = {t for t, _ in heard_qos}
     subs = [node.create_subscription(String, t, keep(t), to_rclpy(q))  # noqa: F841
-            for t, q in ((topics.TRIAL_JOIN, HOSTS), (topics.TRIAL_HEARTBEAT, HEARTBEAT),
-                         (topics.TRIAL_CONFIG, LATCHED))]
+            for t, q in heard_qos]
 
     def publish(topic: str, data: str) -> None:
         mine.add(data)
@@ -119,12 +123,30 @@ def main() -> int:
             sent["forged"] += 3
         sent["forged"] += 1
 
+    matched: dict[str, int] = {}
+
+    def report_matches() -> None:
+        """``stranger: forged to N other subscribers of TOPIC`` on stderr whenever a forge
+        round reached another number of matched subscribers (its own subscription not
+        counted): the tests wait for it (a robot host that has not matched the stranger
+        yet cannot have dropped its messages)."""
+        for topic, pub in pubs.items():
+            n = pub.get_subscription_count() - (topic in heard_topics)
+            if matched.get(topic) != n:
+                matched[topic] = n
+                print(f"stranger: forged to {n} other subscribers of {topic}",
+                      file=sys.stderr, flush=True)
+
+    def forge_and_report() -> None:
+        forge()
+        report_matches()
+
     def replay() -> None:
         for topic, data in list(heard):
             pubs[topic].publish(String(data=data))  # not in ``mine``: it is someone else's
             sent["replayed"] += 1
 
-    node.create_timer(0.2, forge)
+    node.create_timer(0.2, forge_and_report)
     node.create_timer(1.0, replay)
     running = _until(seconds)
     while running():
