@@ -94,8 +94,8 @@ def _loads_lazily(caching) -> bool:
     original = getattr(cache, "load_overload", None)
     if original is _load_overload:
         return True
-    if (os.environ.get(REFRESH_ENV, "") == "eager"
-            or getattr(getattr(original, "__code__", None), "co_names", ()) != _LOAD_OVERLOAD_NAMES):
+    names = getattr(getattr(original, "__code__", None), "co_names", ())
+    if os.environ.get(REFRESH_ENV, "") == "eager" or names != _LOAD_OVERLOAD_NAMES:
         return False
     cache.load_overload = _load_overload
     return True
@@ -162,7 +162,8 @@ def install() -> None:
     registries (a no-op once numba's first kernel has loaded)."""
     if CACHING in sys.modules:
         _loads_lazily(sys.modules[CACHING])
-    if (all(m in sys.modules for m in REFUSED) and CACHING in sys.modules) or _FINDER in sys.meta_path:
+    numba_up = all(m in sys.modules for m in REFUSED) and CACHING in sys.modules
+    if numba_up or _FINDER in sys.meta_path:
         return
     sys.meta_path.insert(0, _FINDER)
 

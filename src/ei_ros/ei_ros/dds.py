@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Collection, Iterator
 
 __all__ = ["DISCOVERY_VARIABLES", "DOMAIN_RANGE", "DOMAIN_RANGE_VARIABLE", "FASTDDS_LOG",
-           "HOSTS_PROFILE", "MAX_DOMAIN_ID", "adopt_log_profile", "adopt_profile", "domain_in_use", "domain_range",
-           "domain_slice", "environment_domain_id", "fastdds_profile",
+           "HOSTS_PROFILE", "MAX_DOMAIN_ID", "adopt_log_profile", "adopt_profile",
+           "domain_in_use", "domain_range", "domain_slice", "environment_domain_id", "fastdds_profile",
            "fastdds_segments", "isolated_env", "network_env", "pick_domain_id", "remove_segments",
            "remove_stale_segments", "ros_log_dir", "shm_cleanup"]
 
@@ -30,9 +30,11 @@ HOSTS_PROFILE = Path(__file__).with_name("fastdds_hosts.xml")
 #: the largest ROS domain id Fast DDS can use: above it the ports its default port mapping
 #: gives a participant pass 65535 (every bound on a domain id here is this one)
 MAX_DOMAIN_ID = 232
-DOMAIN_RANGE = (150, MAX_DOMAIN_ID)  # launcher runs; 0-101 default/common, 100-140 kept for developers
+#: launcher runs; 0-101 default/common, 100-140 kept for developers
+DOMAIN_RANGE = (150, MAX_DOMAIN_ID)
 #: narrows the launcher's (and the tests') picks to ``LO-HI`` inside 0-MAX_DOMAIN_ID, e.g.
-#: one slice a pytest-xdist worker or a CI job sharing the machine (docs/ros.md, "Launcher": isolation)
+#: one slice a pytest-xdist worker or a CI job sharing the machine (docs/ros.md,
+#: "Launcher": isolation)
 DOMAIN_RANGE_VARIABLE = "EI_FORAGING_DOMAIN_RANGE"
 #: the file, in ROS 2's log directory, that Fast DDS's own log of our runs goes to
 #: (docs/ros.md, "Fast DDS's own log"): its errors, such as the shared-memory port races of

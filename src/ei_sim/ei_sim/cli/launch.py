@@ -8,7 +8,7 @@ import sys
 
 from ei_coordination.config import ConfigError, TrialConfig
 from ei_coordination.selectors import get as selector_spec, load_needs
-from ei_ros.dds import MAX_DOMAIN_ID
+from ei_ros.dds import MAX_DOMAIN_ID, domain_range
 
 from ei_sim.cli.common import add_trial_arguments, config_from_args, progress_bar
 from ei_sim.live import options as live_options
@@ -122,8 +122,6 @@ def validate(args: argparse.Namespace) -> tuple[TrialConfig, int, int, str | Non
     if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
         raise ConfigError(f"--domain-id must be in 0-{MAX_DOMAIN_ID}, got {args.domain_id}")
     if args.domain_id is None:
-        from ei_ros.dds import domain_range
-
         try:
             domain_range()  # the range its domain is picked in
         except ValueError as e:
