@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install --quiet --upgrade pip $(QUIET)
 	@echo "[3/4] installing ei-foraging and its pinned dependencies (a few minutes the first time; log: $(LOG))"
 	@$(PY) -m pip install --quiet -e '.[test]' $(QUIET)
-	@echo "[4/4] compiling the numba kernels of every world and path, once (a few minutes; docs/benchmarks.md)"
+	@echo "[4/4] compiling the numba kernels of every world and path, once, on two cores where there are (about a minute; docs/benchmarks.md)"
 	@$(PY) -m compileall -q src $(QUIET)
 	@$(PY) -m ei_sim.warmup $(QUIET)
 	@touch $(STAMP)

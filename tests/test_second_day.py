@@ -521,3 +521,10 @@ def test_after_the_warm_up_the_first_commands_compile_nothing(tmp_path):
                            env=env, capture_output=True, text=True, timeout=300)
         assert r.returncode == 0 and "matching" in r.stdout, r.stderr
         assert "compiling the numba kernels" not in r.stderr, (name, r.stderr)
+
+
+def test_the_warm_up_refuses_a_bad_flag_with_one_line():
+    r = subprocess.run([sys.executable, "-m", "ei_sim.warmup", "--jobs", "3"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and "--jobs" in r.stderr and "Traceback" not in r.stderr

@@ -11,10 +11,24 @@ the selectors' own kernels, and the game's anonymous matching.  A newcomer's fir
 commands compiled them one path at a time, about four minutes in all; here they compile in
 one process, each once: a short trial of every world on each path, with every selector
 family and cost scenario.  Core code: no rclpy, so it runs where the ROS graph does not.
+
+On two cores or more the two paths compile at once (``--jobs``, by default 2 where the
+machine has them): a child process compiles the game's matching and the headless loop of
+every trial, this one the dense path of every trial, each into the same on-disk cache;
+then this process runs every trial once more, which loads what both compiled and
+compiles whatever they did not leave there.  The split is by path, not by trial: halves
+of the trials compile nearly the same kernels twice (the seventh session measured it),
+the two paths share only the small functions both inline.  Numba's cache index is a
+file per function that a writer reads, extends and replaces, so two processes saving two
+signatures of one function at once can keep only one; the last pass is what makes the
+cache whole whatever the interleaving, and its count of compiled functions says what it
+found missing (docs/benchmarks.md, "The kernels' warm-up on two cores").
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import time
 
@@ -104,22 +118,31 @@ def _matching() -> None:
     matching.run_matching(MatrixGame(symmetric, -symmetric), params, mode="two")
 
 
-def warm(out=sys.stderr) -> float:
-    """Compile (or load) every kernel; the seconds it took."""
+#: the paths one process of the warm-up compiles (``--part``)
+PARTS = ("headless", "dense")
+
+
+def warm(out=sys.stderr, parts=PARTS) -> float:
+    """Compile (or load) every kernel of ``parts`` (the game's matching goes with the
+    headless loop); the seconds it took."""
     t0 = time.perf_counter()
-    _matching()
-    print(f"  the game's matching: {time.perf_counter() - t0:.0f} s", file=out, flush=True)
+    if "headless" in parts:
+        _matching()
+        print(f"  the game's matching: {time.perf_counter() - t0:.0f} s", file=out, flush=True)
     for world, robots, selector, cost, density in TRIALS:
         cfg = _config(world, robots, selector, cost, density)
-        _headless(cfg)
-        _dense(cfg)
-        print(f"  {world}, {robots} robots, {selector}, cost {cost}"
+        if "headless" in parts:
+            _headless(cfg)
+        if "dense" in parts:
+            _dense(cfg)
+        print(f"  {'+'.join(parts)}: {world}, {robots} robots, {selector}, cost {cost}"
               f"{f', density {density}' if density else ''}: {time.perf_counter() - t0:.0f} s",
               file=out, flush=True)
     return time.perf_counter() - t0
 
 
-def main() -> int:
+def _counting() -> list:
+    """numba's compile events, as they start, in this process."""
     from numba.core import event
 
     compiled = []
@@ -132,9 +155,57 @@ def main() -> int:
             pass
 
     event.register("numba:compile", _Count())
-    seconds = warm()
-    print(f"ei-forage: every kernel is in the cache ({len(compiled)} functions compiled, "
-          f"{seconds:.0f} s)", file=sys.stderr)
+    return compiled
+
+
+def _parser():
+    import argparse
+
+    from ei_sim.cli.usage import Parser
+
+    p = Parser(prog="python -m ei_sim.warmup", description=__doc__.split("\n\n")[0])
+    p.add_argument("--jobs", type=int, choices=(1, 2), default=2 if (os.cpu_count() or 1) > 1 else 1,
+                   help="processes that compile at once (default: 2 on a machine of two cores or more)")
+    p.add_argument("--part", choices=PARTS, help=argparse.SUPPRESS)  # the child's half
+    return p
+
+
+def main(argv=None) -> int:
+    from ei_sim.cli.usage import UsageError, fail
+
+    try:
+        args = _parser().parse_args(argv)
+    except UsageError as e:
+        return fail(str(e))
+    compiled = _counting()
+    t0 = time.perf_counter()
+    if args.part:  # the child of a --jobs 2 warm-up: its path, its count on stdout
+        warm(parts=(args.part,))
+        print(len(compiled))
+        return 0
+    child, theirs = None, 0
+    if args.jobs == 2:
+        child = subprocess.Popen([sys.executable, "-m", "ei_sim.warmup", "--part", "headless"],
+                                 stdout=subprocess.PIPE, text=True)
+        try:
+            warm(parts=("dense",))
+        except BaseException:
+            child.kill()
+            child.wait()
+            raise
+        out, _ = child.communicate()
+        if child.returncode != 0:
+            print(f"ei-forage: the warm-up's headless part failed (exit {child.returncode})",
+                  file=sys.stderr)
+            return 1
+        theirs = int(out.split()[-1])
+    before = len(compiled)
+    warm()  # every path once more: loads what the parts compiled, compiles what they left out
+    last = len(compiled) - before
+    split = (f"; {theirs} in the headless part, {before} in the dense part, {last} in the "
+             "last pass" if child is not None else "")
+    print(f"ei-forage: every kernel is in the cache ({theirs + len(compiled)} functions "
+          f"compiled{split}, {time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     return 0
 
 
