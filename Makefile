@@ -40,21 +40,24 @@ demo: $(STAMP)
 #
 # Three tiers: the tests that start no ROS 2 participant, namespace or browser run on
 # TEST_JOBS pytest-xdist workers (each test in its own temporary folder, nothing shared);
-# then the ROS 2, network-namespace and browser tests, also on TEST_JOBS workers (each
-# worker picks its ROS domains in a slice of its own, each test's namespaces are its own;
-# a third of the serial tier's time was waiting for timeouts); last, serially, the few
+# then the ROS 2, network-namespace and browser tests on TEST_JOBS_GRAPH workers, one more
+# than the cores (each worker picks its ROS domains in a slice of its own, each test's
+# namespaces are its own; about a third of their time is waiting for a timeout or a peer,
+# which a third worker fills: 298-301 s against 396-419 s on two, docs/benchmarks.md,
+# "The kernels' warm-up on two cores, tier 2 on three workers"); last, serially, the few
 # marked `alone` (they watch /dev/shm or time the graph, so they get the machine to
 # themselves).  Every tier always runs; `make test` fails if any did.  Each tier ends with
 # its ten slowest tests (--durations), where a suite that got slower shows why.
 TEST_JOBS ?= 2
+TEST_JOBS_GRAPH ?= 3
 test: $(STAMP)
 	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
 	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
 	@rc=0; \
 	echo "pytest, tier 1 of 3: no ROS 2 (-n $(TEST_JOBS))"; \
 	$(PY) -m pytest -q --durations=10 -n $(TEST_JOBS) -m "not (ros or netns or browser)" || rc=$$?; \
-	echo "pytest, tier 2 of 3: ROS 2, network namespaces, browser (-n $(TEST_JOBS))"; \
-	$(PY) -m pytest -q --durations=10 -n $(TEST_JOBS) -m "(ros or netns or browser) and not alone" || rc=$$?; \
+	echo "pytest, tier 2 of 3: ROS 2, network namespaces, browser (-n $(TEST_JOBS_GRAPH))"; \
+	$(PY) -m pytest -q --durations=10 -n $(TEST_JOBS_GRAPH) -m "(ros or netns or browser) and not alone" || rc=$$?; \
 	echo "pytest, tier 3 of 3: the tests that need the machine alone (serial)"; \
 	$(PY) -m pytest -q --durations=10 -m "alone" || rc=$$?; \
 	exit $$rc

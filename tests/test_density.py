@@ -67,12 +67,14 @@ def test_a_thousand_robots_deliver_at_several_homes():
     loop = HeadlessLoop(world, sensors, ctrl, batch)
     assert loop.grid and world.neighbour_grid
     where = set()
-    for _ in range(cfg.ticks):
+    for _ in range(cfg.ticks):  # (seed 2: about 90 of the 1,200 ticks until it holds)
         before = len(world.deliveries)
         loop.tick()
         for d in world.deliveries[before:]:
             where.add(nearest(world.robot_pose[d.robot, 0], world.robot_pose[d.robot, 1],
                               world.homes.arrays))
+        if len(world.deliveries) > 20 and len(where) > 5:
+            break
     assert len(world.deliveries) > 20 and len(where) > 5  # many homes in use
 
 

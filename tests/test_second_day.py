@@ -493,8 +493,17 @@ def test_the_warm_up_covers_every_world_cost_and_a_density():
     assert {w for w, *_ in warmup.TRIALS} == set(WORLDS)
     assert {c for *_, c, _d in warmup.TRIALS} == {"none", "known", "unknown"}
     assert any(d == "paper" and n > 39 for _w, n, _s, _c, d in warmup.TRIALS)  # several homes, the grid
-    for row in warmup.TRIALS:
+    for row in warmup.TRIALS + warmup.GRID_TRIALS:
         warmup._config(*row)  # every one a valid config
+    # the headless loop's neighbour-grid variant (compiled apart) is warmed too
+    from ei_sim.world.grid import worthwhile
+
+    def grid(row):
+        wc = warmup._config(*row).world
+        return worthwhile(wc.arena_size, max(wc.robot_sense_range, wc.vision_range))
+
+    assert any(grid(row) for row in warmup.GRID_TRIALS)
+    assert not any(grid(row) for row in warmup.TRIALS)  # the dense path's rows: no grid there
     make = (ROOT / "Makefile").read_text()
     assert "-m ei_sim.warmup" in make
 

@@ -139,9 +139,13 @@ def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, brows
         seen = {}
 
         def complete():
+            # the carried pucks drawn too: the page counts them when their message comes and
+            # draws them at its next frame, which a loaded machine showed apart (10 counted, 0
+            # drawn, with tier 2 on three workers)
             s = seen["last"] = state() or {}
             return (s.get("robotsDrawn") == n and s.get("run") and s["markers"].get("home")
                     and s["markers"].get("robots") and s.get("progress")
+                    and s.get("carriedDrawn", 0) >= 1 and s.get("carried") == s["carriedDrawn"]
                     and (s.get("playback") or {}).get("paused") and s)
 
         try:
@@ -167,7 +171,7 @@ def test_view_joined_mid_run_shows_the_robots_in_their_methods(ros_domain, brows
         assert browser.find_element("id", "pause").text == "resume"
         # the carried pucks are drawn (on their robots) and counted (issue 32 item 16)
         pucks_tick = round(joined["simTime"] / 0.1)
-        assert joined["carried"] == joined["carriedDrawn"] == carried_at(pucks_tick) >= 1
+        assert joined["carried"] == carried_at(pucks_tick)
         assert int(browser.find_element("id", "carried").text) == joined["carried"]
         # each colour is named once on the page: the shares table is the robots' key
         panel = browser.find_element("id", "panel").text.lower().split()

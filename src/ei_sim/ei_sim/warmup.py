@@ -13,8 +13,8 @@ one process, each once: a short trial of every world on each path, with every se
 family and cost scenario.  Core code: no rclpy, so it runs where the ROS graph does not.
 
 On two cores or more the two paths compile at once (``--jobs``, by default 2 where the
-machine has them): a child process compiles the game's matching and the headless loop of
-every trial, this one the dense path of every trial, each into the same on-disk cache;
+machine has them): a child process compiles the headless loop of every trial, this one
+the dense path of every trial and the game's matching, each into the same on-disk cache;
 then this process runs every trial once more, which loads what both compiled and
 compiles whatever they did not leave there.  The split is by path, not by trial: halves
 of the trials compile nearly the same kernels twice (the seventh session measured it),
@@ -52,6 +52,11 @@ TRIALS = (
     ("solver", 5, "ei", "none", None),
     ("solver", 100, "ei", "none", "paper"),
 )
+#: the headless loop's neighbour-grid variant, which numba compiles apart from the
+#: all-pairs scans: an arena more than ``grid.GRID_MIN_CELLS`` cells a side (about 600
+#: robots at the paper's density, the README's 10,000 included); headless only, the dense
+#: observation has no grid
+GRID_TRIALS = (("teambots", 1000, "ei", "none", "paper"),)
 TICKS = 20
 
 
@@ -124,16 +129,16 @@ PARTS = ("headless", "dense")
 
 def warm(out=sys.stderr, parts=PARTS) -> float:
     """Compile (or load) every kernel of ``parts`` (the game's matching goes with the
-    headless loop); the seconds it took."""
+    dense path, which balances the two); the seconds it took."""
     t0 = time.perf_counter()
-    if "headless" in parts:
+    if "dense" in parts:
         _matching()
         print(f"  the game's matching: {time.perf_counter() - t0:.0f} s", file=out, flush=True)
-    for world, robots, selector, cost, density in TRIALS:
+    for world, robots, selector, cost, density in TRIALS + GRID_TRIALS:
         cfg = _config(world, robots, selector, cost, density)
         if "headless" in parts:
             _headless(cfg)
-        if "dense" in parts:
+        if "dense" in parts and (world, robots, selector, cost, density) not in GRID_TRIALS:
             _dense(cfg)
         print(f"  {'+'.join(parts)}: {world}, {robots} robots, {selector}, cost {cost}"
               f"{f', density {density}' if density else ''}: {time.perf_counter() - t0:.0f} s",
