@@ -40,16 +40,17 @@ demo: $(STAMP)
 #
 # Three tiers: the tests that start no ROS 2 participant, namespace or browser run on
 # TEST_JOBS pytest-xdist workers (each test in its own temporary folder, nothing shared);
-# then the ROS 2, network-namespace and browser tests on TEST_JOBS_GRAPH workers, one more
-# than the cores (each worker picks its ROS domains in a slice of its own, each test's
-# namespaces are its own; about a third of their time is waiting for a timeout or a peer,
-# which a third worker fills: 298-301 s against 396-419 s on two, docs/benchmarks.md,
-# "The kernels' warm-up on two cores, tier 2 on three workers"); last, serially, the few
+# then the ROS 2, network-namespace and browser tests on TEST_JOBS_GRAPH workers (each
+# worker picks its ROS domains in a slice of its own, each test's namespaces are its own;
+# about a third of their time is waiting for a timeout or a peer: three workers took
+# 298-301 s against 396-419 s on two, but a fresh idle clone on three then failed a robot
+# host test, not yet understood, so two stay the default; docs/benchmarks.md, "The
+# kernels' warm-up on two cores, tier 2 on three workers"); last, serially, the few
 # marked `alone` (they watch /dev/shm or time the graph, so they get the machine to
 # themselves).  Every tier always runs; `make test` fails if any did.  Each tier ends with
 # its ten slowest tests (--durations), where a suite that got slower shows why.
 TEST_JOBS ?= 2
-TEST_JOBS_GRAPH ?= 3
+TEST_JOBS_GRAPH ?= 2
 test: $(STAMP)
 	@$(VENV)/bin/ei-forage sim --robots 3 --duration 5 >/dev/null
 	@$(VENV)/bin/ei-forage launch --robots 3 --duration 5 >/dev/null
