@@ -492,7 +492,7 @@ def test_the_warm_up_covers_every_world_cost_and_a_density():
 
     assert {w for w, *_ in warmup.TRIALS} == set(WORLDS)
     assert {c for *_, c, _d in warmup.TRIALS} == {"none", "known", "unknown"}
-    assert any(d == "paper" and n > 39 for _w, n, _s, _c, d in warmup.TRIALS)  # several homes, the grid
+    assert any(d == "paper" and n > 39 for _w, n, _s, _c, d in warmup.TRIALS)  # several homes
     for row in warmup.TRIALS + warmup.GRID_TRIALS:
         warmup._config(*row)  # every one a valid config
     # the headless loop's neighbour-grid variant (compiled apart) is warmed too

@@ -134,11 +134,12 @@ def warm(out=sys.stderr, parts=PARTS) -> float:
     if "dense" in parts:
         _matching()
         print(f"  the game's matching: {time.perf_counter() - t0:.0f} s", file=out, flush=True)
-    for world, robots, selector, cost, density in TRIALS + GRID_TRIALS:
-        cfg = _config(world, robots, selector, cost, density)
+    for row in TRIALS + GRID_TRIALS:
+        world, robots, selector, cost, density = row
+        cfg = _config(*row)
         if "headless" in parts:
             _headless(cfg)
-        if "dense" in parts and (world, robots, selector, cost, density) not in GRID_TRIALS:
+        if "dense" in parts and row in TRIALS:
             _dense(cfg)
         print(f"  {'+'.join(parts)}: {world}, {robots} robots, {selector}, cost {cost}"
               f"{f', density {density}' if density else ''}: {time.perf_counter() - t0:.0f} s",
